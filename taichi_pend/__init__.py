@@ -16,6 +16,7 @@ from ._physics import critical_amplitude
 from ._plotting import plot_diagram
 from ._runtime import init, runtime_info
 from ._scan import scan
+from ._shards import merge_shards
 from ._stats import wilson_interval
 
 try:
@@ -33,6 +34,7 @@ __all__ = [
     "fit_boltzmann",
     "init",
     "load",
+    "merge_shards",
     "numerical_critical_amplitude",
     "plot_diagram",
     "runtime_info",

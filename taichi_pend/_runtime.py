@@ -69,11 +69,17 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
     return used
 
 
-def ensure_init() -> str:
-    """Initialise with ``arch="auto"`` if nobody has yet; return the arch in use."""
+def ensure_init(arch: str = "auto", *, threads: int | None = None) -> str:
+    """Initialise with ``arch`` (and ``threads``) if nobody in this process has yet; return the
+    arch in use.  An executor's worker process thus initialises Taichi once, at its first chunk."""
     if _state["arch"] is None:
-        init("auto")
+        init(arch, threads=threads)
     return _state["arch"]
+
+
+def requested() -> tuple[str, int | None]:
+    """(arch, threads) for worker processes: what this process runs on, or "auto"."""
+    return (_state["arch"] or "auto"), _state["threads"]
 
 
 def workspaces() -> dict:

@@ -1,69 +1,53 @@
-"""Grid-level driver: the paper's experiments as labelled xarray Datasets."""
+"""Grid-level driver: the paper's experiments as labelled xarray Datasets, computed chunk by
+chunk in this process or on an executor, optionally checkpointed and sharded."""
 
 from __future__ import annotations
 
 import datetime
 import math
 import os
+import subprocess
 
 import numpy as np
 
 from . import _runtime
-from ._config import Numerics
-from ._ensemble import Members, integrate, member_bytes
-from ._physics import PROBLEMS, critical_amplitude, omega0_squared
-from ._sampling import as_seed_sequence, draw_cell
+from ._checkpoint import Checkpoint
+from ._chunks import ChunkTask, run_chunk, split_cells
+from ._ensemble import member_bytes
+from ._plan import GRID_PARAMS, PLAN_ARGS, UNITS, plan_scan
+from ._progress import make_progress
+from ._shards import parse_shard, shard_cells
 from ._stats import wilson_interval
-from ._validation import check_choice, check_positive, check_positive_int
+from ._validation import check_positive_int
 
-__all__ = ["scan", "default_max_memory"]
+__all__ = ["scan", "default_max_memory", "GRID_PARAMS", "UNITS"]
 
-#: Grid parameters in the order their dimensions appear in the result.
-GRID_PARAMS = ("omega_min", "omega_max", "n_sines", "length", "amplitude", "amplitude_ratio", "epsilon")
-UNITS = {
-    "omega_min": "rad/s",
-    "omega_max": "rad/s",
-    "n_sines": "1",
-    "length": "m",
-    "amplitude": "1/s^2",
-    "amplitude_ratio": "1",
-    "epsilon": "1/s^2",
-}
+#: Members per chunk when chunks are checkpointed or sent to workers (a few s to ~1 min each).
+BOUNDED_CHUNK_MEMBERS = 32768
+
+
+def _free_gpu_memory() -> int | None:
+    try:
+        out = subprocess.run(["nvidia-smi", "--query-gpu=memory.free", "--format=csv,noheader,nounits"],
+                             capture_output=True, text=True, timeout=10, check=True).stdout
+        return int(out.split()[0]) << 20
+    except (OSError, ValueError, IndexError, subprocess.SubprocessError):
+        return None
 
 
 def default_max_memory() -> int:
-    """A quarter of the memory available now (bytes), at least 256 MiB."""
+    """A quarter of the RAM available now (bytes), at least 256 MiB; on CUDA also at most half
+    the GPU memory free now."""
     try:
         avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         avail = 4 << 30
-    return max(256 << 20, avail // 4)
-
-
-def _axis(name: str, value, *, integer: bool = False):
-    """Return (values as 1-D array, is_dimension)."""
-    if isinstance(value, str):
-        raise ValueError(f"{name}={value!r} must be a number or a 1-D sequence of numbers")
-    arr = np.asarray(value)
-    if arr.ndim > 1:
-        raise ValueError(f"{name} must be a number or a 1-D sequence, got shape {arr.shape}")
-    if arr.size == 0:
-        raise ValueError(f"{name} is an empty sequence; give at least one value")
-    if arr.dtype.kind not in "iuf" or arr.dtype.kind == "b":
-        raise ValueError(f"{name}={value!r} must be numeric")
-    if integer:
-        if arr.dtype.kind == "f":
-            raise ValueError(f"{name}={value!r} must be an integer (or a sequence of integers), not float")
-        if np.any(arr < 1):
-            raise ValueError(f"{name} must be >= 1, got {value!r}")
-        arr = arr.astype(np.int64)
-    else:
-        arr = arr.astype(np.float64)
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} contains NaN or inf; pass finite values")
-    if arr.ndim == 1 and len(np.unique(arr)) != arr.size:
-        raise ValueError(f"{name} has repeated values {value!r}; each grid value must be unique")
-    return arr.reshape(-1), arr.ndim == 1
+    budget = max(256 << 20, avail // 4)
+    if _runtime.requested()[0] == "cuda":
+        gpu = _free_gpu_memory()
+        if gpu:
+            budget = min(budget, max(256 << 20, gpu // 2))
+    return budget
 
 
 def scan(
@@ -90,7 +74,11 @@ def scan(
     keep_tau: bool = False,
     max_memory: int | None = None,
     allow_chunking: bool = True,
-    progress: bool | None = None,
+    progress: bool | str | None = None,
+    checkpoint=None,
+    shard=None,
+    executor=None,
+    chunk_members: int | None = None,
 ):
     r"""Survival statistics over a grid of parameters: the paper's stability diagrams and sweeps.
 
@@ -127,12 +115,31 @@ def scan(
     keep_tau : bool
         Also return every member's survival time as ``tau`` (dims ... x run).
     max_memory : int, optional
-        Byte budget for the members in flight (default: a quarter of available RAM).
+        Byte budget for the members in flight in one process (default: a quarter of the
+        available RAM, and at most half the free GPU memory on CUDA).
     allow_chunking : bool
         Split the cells into chunks that fit ``max_memory``.  Results are identical either way;
         with False, a scan over budget raises ValueError.
-    progress : bool or None
-        Show a tqdm bar (None: only on a terminal).
+    progress : bool, "bar", "log" or None
+        A tqdm bar of members done, rate and ETA (True or "bar"), a plain log line on stderr
+        every 30 s ("log"), nothing (False); None: a bar on a terminal, else nothing.
+    checkpoint : str or path, optional
+        Directory where every finished chunk is written atomically.  Calling ``scan`` again
+        with the same arguments and directory (after a crash, Ctrl-C or a kill) does only the
+        unfinished cells; the result is bit-identical to an uninterrupted run.  A directory
+        holding another scan's chunks is refused; damaged chunk files are recomputed.
+    shard : "i/n" or (i, n), optional
+        Compute only shard i of n (cells with flat index c % n == i); the Dataset then has a
+        boolean ``computed`` variable (other cells hold NaN, or -1 for counts) and the attribute
+        ``shard``.  Join the shards with :func:`merge_shards`.
+    executor : concurrent.futures.Executor, optional
+        Run the chunks on it (a spawn-based ``ProcessPoolExecutor``, Dask's
+        ``Client.get_executor()``, an MPI pool); each worker process initialises Taichi once,
+        on the arch this process uses (or "auto").  Results equal the in-process ones bit for bit.
+    chunk_members : int, optional
+        Upper bound on the members of one chunk (whole cells; at least one cell).  Default: as
+        many as ``max_memory`` allows, and at most 32768 with a checkpoint or an executor so
+        that chunks finish, and are saved, every few seconds to a minute.
 
     Returns
     -------
@@ -141,179 +148,174 @@ def scan(
         omega_min, omega_max, n_sines, length, amplitude, amplitude_ratio, epsilon; scalar
         parameters are scalar coordinates.  Variables: ``p`` = n_survived / n_runs, ``p_low``,
         ``p_high`` (95% Wilson interval), ``n_survived``, ``mean_tau`` = <tau>/tau_max,
-        ``A`` (amplitude used), ``A_c``; attributes record seed entropy and numerics.
+        ``A`` (amplitude used), ``A_c``; attributes record seed entropy, numerics and the
+        ``config_fingerprint`` (SHA-256 of every input that determines the results).
     """
-    import xarray as xr
+    plan = plan_scan({name: value for name, value in locals().items() if name in PLAN_ARGS})
+    if seed is None and (checkpoint is not None or shard is not None):
+        raise ValueError("seed=None draws fresh random numbers each call, so a checkpointed or "
+                         "sharded scan could not be resumed or merged; pass an integer seed")
+    shard = None if shard is None else parse_shard(shard)
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ValueError(f"executor={executor!r} has no submit(); pass a concurrent.futures.Executor")
+    per_cell = n_runs * member_bytes(plan.n_max, 1, precision)
+    cells_per_chunk = _cells_per_chunk(plan, per_cell, max_memory, allow_chunking, chunk_members,
+                                       bounded=checkpoint is not None or executor is not None)
 
-    numerics = Numerics(dt=dt, n_steps=n_steps, theta0=theta0, dtheta0=dtheta0, model=model,
-                        method=method, precision=precision, resync_every=resync_every)
-    check_choice("problem", problem, PROBLEMS)
-    g = check_positive("g", g)
-    n_runs = check_positive_int("n_runs", n_runs)
-    root = as_seed_sequence(seed)
-
-    params = {
-        "omega_min": _axis("omega_min", omega_min),
-        "omega_max": _axis("omega_max", omega_max),
-        "n_sines": _axis("n_sines", n_sines, integer=True),
-        "length": _axis("length", length),
-    }
-    critical = isinstance(amplitude, str)
-    if critical:
-        if amplitude != "critical":
-            raise ValueError(f"amplitude={amplitude!r}: use a number, a sequence, or 'critical'")
-        params["amplitude_ratio"] = _axis("amplitude_ratio", amplitude_ratio)
-        params["epsilon"] = _axis("epsilon", epsilon)
+    n_cells = plan.n_cells
+    out = _Results(plan)
+    mine = shard_cells(n_cells, shard)
+    ckpt = None if checkpoint is None else Checkpoint(checkpoint, plan)
+    if ckpt is not None:
+        owned = np.zeros(n_cells, bool)
+        owned[mine] = True
+        for res in ckpt.load(n_cells):
+            out.store(res, only=owned)
+    todo = mine[~out.computed[mine]]
+    if executor is None:
+        arch, threads = _runtime.ensure_init(), None
     else:
-        if not (np.ndim(amplitude_ratio) == 0 and amplitude_ratio == 1.0
-                and np.ndim(epsilon) == 0 and epsilon == 0.0):
-            raise ValueError("amplitude_ratio and epsilon apply only with amplitude='critical'")
-        params["amplitude"] = _axis("amplitude", amplitude)
-    for name in ("omega_min", "omega_max", "length"):
-        if np.any(params[name][0] <= 0):
-            raise ValueError(f"{name} must be > 0, got {params[name][0].tolist()}")
-    if problem == "cosmological" and params["length"][1]:
-        raise ValueError("length must be a single number for problem='cosmological' (omega0^2 = 1)")
+        arch, threads = _runtime.requested()
+    tasks = [ChunkTask.from_plan(plan, cells, arch=arch, threads=threads)
+             for cells in split_cells(todo, cells_per_chunk)]
+    bar = make_progress(progress, mine.size * n_runs, plan.numerics.n_steps,
+                        done=(mine.size - todo.size) * n_runs)
 
-    dims = [name for name in GRID_PARAMS if name in params and params[name][1]]
-    shape = tuple(params[name][0].size for name in dims)
+    def finished(res):
+        out.store(res)
+        if ckpt is not None:
+            ckpt.write(res)
 
-    def grid(name):
-        values, is_dim = params[name]
-        if not is_dim:
-            return np.full(shape, values[0])
-        view = [1] * len(dims)
-        view[dims.index(name)] = values.size
-        return np.broadcast_to(values.reshape(view), shape)
+    try:
+        if executor is None:
+            for task in tasks:
+                finished(run_chunk(task, progress=bar))
+        else:
+            _run_on(executor, tasks, finished, bar)
+    except BaseException as exc:
+        if ckpt is not None and hasattr(exc, "add_note"):
+            exc.add_note(f"taichi-pend: {int(out.computed[mine].sum())} of {mine.size} cells are saved in "
+                         f"{ckpt.path}; call scan again with the same checkpoint to resume")
+        raise
+    finally:
+        bar.close()
+    return out.dataset(shard=shard, arch=arch if executor is None else f"{arch} (executor workers)")
 
-    wmin, wmax, nsin, ell = (grid(n) for n in ("omega_min", "omega_max", "n_sines", "length"))
-    bad = wmin >= wmax
-    if np.any(bad):
-        i = tuple(int(x) for x in np.argwhere(bad)[0])
-        raise ValueError(
-            f"omega_min={wmin[i]:g} >= omega_max={wmax[i]:g} in a grid cell; "
-            "choose omega_min values all below the omega_max values"
-        )
-    w0 = np.broadcast_to(omega0_squared(problem, length=ell, g=g), shape)
-    a_c = np.broadcast_to(critical_amplitude(omega_min=wmin, omega_max=wmax, n_sines=nsin,
-                                             length=ell, g=g, problem=problem), shape)
-    if critical:
-        amp = grid("amplitude_ratio") * a_c - grid("epsilon")
-    else:
-        amp = grid("amplitude")
-    if np.any(amp < 0):
-        i = tuple(int(x) for x in np.argwhere(amp < 0)[0])
-        raise ValueError(
-            f"the amplitude A={amp[i]:g} is negative in a grid cell (A_c={a_c[i]:g}); "
-            "use amplitude >= 0, or epsilon <= amplitude_ratio * A_c"
-        )
-    numerics.check_resolution(float(wmax.max()), float(np.max(np.abs(w0) + nsin * amp)))
 
-    n_cells = int(np.prod(shape, dtype=np.int64))
-    n_max = int(nsin.max())
-    per_member = member_bytes(n_max, 1, precision)
+def _cells_per_chunk(plan, per_cell, max_memory, allow_chunking, chunk_members, *, bounded) -> int:
     budget = default_max_memory() if max_memory is None else check_positive_int("max_memory", max_memory)
-    need = n_cells * n_runs * per_member
-    per_cell = n_runs * per_member
+    need = plan.n_cells * per_cell
     if need > budget and not allow_chunking:
         raise ValueError(
-            f"the scan needs ~{need / 2**20:.0f} MiB for {n_cells * n_runs} members but "
+            f"the scan needs ~{need / 2**20:.0f} MiB for {plan.n_members} members but "
             f"max_memory={budget / 2**20:.0f} MiB; set allow_chunking=True, raise max_memory, "
             "or reduce the grid or n_runs"
         )
     if per_cell > budget:
         raise ValueError(
-            f"one cell ({n_runs} runs x N={n_max}) needs ~{per_cell / 2**20:.1f} MiB, more than "
+            f"one cell ({plan.n_runs} runs x N={plan.n_max}) needs ~{per_cell / 2**20:.1f} MiB, more than "
             f"max_memory={budget / 2**20:.1f} MiB; raise max_memory or lower n_runs"
         )
-    cells_per_chunk = max(1, min(n_cells, budget // per_cell))
+    cells = max(1, min(plan.n_cells, budget // per_cell))
+    if chunk_members is not None:
+        cells = min(cells, max(1, check_positive_int("chunk_members", chunk_members) // plan.n_runs))
+    elif bounded:
+        cells = min(cells, max(1, BOUNDED_CHUNK_MEMBERS // plan.n_runs))
+    return cells
 
-    flat = {k: np.ascontiguousarray(v).reshape(-1) for k, v in
-            dict(wmin=wmin, wmax=wmax, nsin=nsin, w0=w0, amp=amp).items()}
-    n_values = tuple(sorted(set(int(n) for n in np.unique(flat["nsin"]))))
-    tau_all = np.empty((n_cells, n_runs), dtype=np.int64)
-    fell_all = np.empty((n_cells, n_runs), dtype=bool)
 
-    _runtime.ensure_init()
-    from tqdm.auto import tqdm
+def _run_on(executor, tasks, finished, bar) -> None:
+    """Submit every chunk, collect them as they complete (any order: results go by cell)."""
+    from concurrent.futures import as_completed
 
-    bar = tqdm(total=n_cells * n_runs * numerics.n_steps, unit="member-step", unit_scale=True,
-               desc="scan", disable=(None if progress is None else not progress), leave=False)
+    futures = {executor.submit(run_chunk, task): task for task in tasks}
     try:
-        for start in range(0, n_cells, cells_per_chunk):
-            stop = min(n_cells, start + cells_per_chunk)
-            members = _chunk_members(root, flat, start, stop, n_runs, n_max)
-            res = integrate(members, numerics, n_values=n_values, progress=bar)
-            tau_all[start:stop] = res.tau.reshape(stop - start, n_runs)
-            fell_all[start:stop] = res.fell.reshape(stop - start, n_runs)
-    finally:
-        bar.close()
-
-    n_surv = (~fell_all).sum(axis=1).reshape(shape)
-    p_low, p_high = wilson_interval(n_surv, n_runs)
-    mean_tau = (tau_all.mean(axis=1) / numerics.n_steps).reshape(shape)
-    coords = {}
-    for name in params:
-        values, is_dim = params[name]
-        coords[name] = (name, values, {"units": UNITS[name]}) if is_dim else ((), values[0], {"units": UNITS[name]})
-    data = {
-        "p": (dims, n_surv / n_runs, {"long_name": "survival probability n_survived / n_runs"}),
-        "p_low": (dims, p_low, {"long_name": "95% Wilson lower bound of p"}),
-        "p_high": (dims, p_high, {"long_name": "95% Wilson upper bound of p"}),
-        "n_survived": (dims, n_surv.astype(np.int64), {"long_name": "members that never fell"}),
-        "mean_tau": (dims, mean_tau, {"long_name": "<tau> / tau_max"}),
-        "A": (dims, np.array(amp, dtype=float), {"long_name": "amplitude used", "units": "1/s^2"}),
-        "A_c": (dims, np.array(a_c, dtype=float), {"long_name": "perturbative critical amplitude",
-                                                     "units": "1/s^2"}),
-    }
-    if keep_tau:
-        data["tau"] = (dims + ["run"], tau_all.reshape(shape + (n_runs,)),
-                       {"long_name": "survival time", "units": "steps"})
-    info = _runtime.runtime_info()
-    from . import __version__
-
-    attrs = {
-        "title": "taichi-pend survival scan",
-        "problem": problem,
-        "g": g,
-        "n_runs": n_runs,
-        "seed_entropy": str(root.entropy),
-        "seed_spawn_key": str(tuple(root.spawn_key)),
-        "draws": "SeedSequence(entropy, spawn_key + (bits(omega_min), bits(omega_max), N)); "
-                 "rng.random((n_runs, 2, N)): [:,0] -> omega, [:,1] -> phi",
-        "dt": numerics.dt,
-        "n_steps": numerics.n_steps,
-        "tau_max": numerics.n_steps,
-        "theta0": numerics.theta0,
-        "dtheta0": numerics.dtheta0,
-        "model": numerics.model,
-        "method": numerics.method,
-        "precision": numerics.precision,
-        "resync_every": numerics.resync_every,
-        "amplitude_mode": "critical" if critical else "given",
-        "taichi_pend_version": __version__,
-        "taichi_version": info["taichi_version"],
-        "arch": info["arch"],
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-    }
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+        for fut in as_completed(futures):
+            finished(fut.result())
+            bar.add(futures[fut].n_members)
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
 
 
-def _chunk_members(root, flat, start, stop, n_runs, n_max) -> Members:
-    """Members of cells [start, stop), cell-major, padded to n_max columns."""
-    n_cells = stop - start
-    M = n_cells * n_runs
-    omega = np.ones((M, n_max))  # padding: never read (columns >= N), but keep it valid
-    phi = np.zeros((M, n_max))
-    cache = {}
-    for c in range(start, stop):
-        key = (float(flat["wmin"][c]), float(flat["wmax"][c]), int(flat["nsin"][c]))
-        if key not in cache:
-            cache[key] = draw_cell(root, key[0], key[1], key[2], n_runs)
-        om, ph = cache[key]
-        rows = slice((c - start) * n_runs, (c - start + 1) * n_runs)
-        omega[rows, : key[2]] = om
-        phi[rows, : key[2]] = ph
-    rep = lambda name, dtype=np.float64: np.repeat(flat[name][start:stop], n_runs).astype(dtype)  # noqa: E731
-    return Members(omega=omega, phi=phi, amp=rep("amp")[:, None], omega0_sq=rep("w0"),
-                   n_sines=rep("nsin", np.int32))
+class _Results:
+    """Per-cell results as chunks arrive; cells not computed hold -1."""
+
+    def __init__(self, plan):
+        self.plan = plan
+        n = plan.n_cells
+        self.computed = np.zeros(n, bool)
+        self.n_survived = np.full(n, -1, np.int64)
+        self.tau_sum = np.full(n, -1, np.int64)
+        self.tau = np.full((n, plan.n_runs), -1, np.int64) if plan.keep_tau else None
+
+    def store(self, res, only=None) -> None:
+        keep = np.ones(res.cells.size, bool) if only is None else only[res.cells]
+        cells = res.cells[keep]
+        self.n_survived[cells] = res.n_survived[keep]
+        self.tau_sum[cells] = res.tau_sum[keep]
+        if self.tau is not None:
+            self.tau[cells] = res.tau[keep]
+        self.computed[cells] = True
+
+    def dataset(self, *, shard=None, arch=None):
+        import xarray as xr
+
+        plan, shape, dims = self.plan, self.plan.shape, list(self.plan.dims)
+        n_runs, numerics = plan.n_runs, plan.numerics
+        if shard is None and not self.computed.all():
+            raise RuntimeError("internal error: a scan finished with cells not computed")
+        done = self.computed.reshape(shape)
+        n_surv = self.n_survived.reshape(shape)
+        p_low, p_high = wilson_interval(np.where(done, n_surv, 0), n_runs)
+        nan = lambda a: np.where(done, a, np.nan)  # noqa: E731
+        coords = {}
+        for name, (values, is_dim) in plan.params.items():
+            attrs = {"units": UNITS[name]}
+            coords[name] = (name, values, attrs) if is_dim else ((), values[0], attrs)
+        data = {
+            "p": (dims, nan(n_surv / n_runs), {"long_name": "survival probability n_survived / n_runs"}),
+            "p_low": (dims, nan(p_low), {"long_name": "95% Wilson lower bound of p"}),
+            "p_high": (dims, nan(p_high), {"long_name": "95% Wilson upper bound of p"}),
+            "n_survived": (dims, n_surv.copy(), {"long_name": "members that never fell"}),
+            "mean_tau": (dims, nan(self.tau_sum.reshape(shape) / n_runs / numerics.n_steps),
+                         {"long_name": "<tau> / tau_max"}),
+            "A": (dims, plan.amp.copy(), {"long_name": "amplitude used", "units": "1/s^2"}),
+            "A_c": (dims, plan.a_c.copy(), {"long_name": "perturbative critical amplitude", "units": "1/s^2"}),
+        }
+        if self.tau is not None:
+            data["tau"] = (dims + ["run"], self.tau.reshape(shape + (n_runs,)),
+                           {"long_name": "survival time", "units": "steps"})
+        if shard is not None:
+            data["computed"] = (dims, done.copy(), {"long_name": f"cell computed by shard {shard[0]}/{shard[1]}"})
+        from . import __version__
+
+        attrs = {
+            "title": "taichi-pend survival scan",
+            "problem": plan.problem,
+            "g": plan.g,
+            "n_runs": n_runs,
+            "seed_entropy": str(plan.root.entropy),
+            "seed_spawn_key": str(tuple(plan.root.spawn_key)),
+            "draws": "SeedSequence(entropy, spawn_key + (bits(omega_min), bits(omega_max), N)); "
+                     "rng.random((n_runs, 2, N)): [:,0] -> omega, [:,1] -> phi",
+            "dt": numerics.dt,
+            "n_steps": numerics.n_steps,
+            "tau_max": numerics.n_steps,
+            "theta0": numerics.theta0,
+            "dtheta0": numerics.dtheta0,
+            "model": numerics.model,
+            "method": numerics.method,
+            "precision": numerics.precision,
+            "resync_every": numerics.resync_every,
+            "amplitude_mode": "critical" if plan.critical else "given",
+            "config_fingerprint": plan.fingerprint(),
+            "taichi_pend_version": __version__,
+            "taichi_version": _runtime.runtime_info()["taichi_version"],
+            "arch": arch or "",
+            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        }
+        if shard is not None:
+            attrs["shard"] = f"{shard[0]}/{shard[1]}"
+        return xr.Dataset(data, coords=coords, attrs=attrs)

@@ -83,7 +83,7 @@ def test_chunked_equals_unchunked():
 
 
 def test_over_budget_without_chunking_is_refused_before_any_kernel(monkeypatch):
-    monkeypatch.setattr("taichi_pend._scan.integrate", _no_kernel)
+    monkeypatch.setattr("taichi_pend._chunks.integrate", _no_kernel)
     with pytest.raises(ValueError, match="max_memory.*allow_chunking=True"):
         small_scan(max_memory=1000, allow_chunking=False)
 

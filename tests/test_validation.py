@@ -12,7 +12,7 @@ def no_kernels(monkeypatch):
         raise AssertionError("a kernel ran before validation finished")
 
     monkeypatch.setattr("taichi_pend._ensemble.integrate", fail)
-    monkeypatch.setattr("taichi_pend._scan.integrate", fail)
+    monkeypatch.setattr("taichi_pend._chunks.integrate", fail)
 
 
 OK = dict(omega_min=100, omega_max=400, n_sines=4, n_runs=4, n_steps=100, seed=0)

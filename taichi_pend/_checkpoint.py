@@ -1,0 +1,164 @@
+"""Checkpoint directory of a scan: finished chunks on disk, written atomically, verified on read.
+
+Layout of ``DIR``::
+
+    manifest.json                     the scan's config and fingerprint (see ScanPlan.config)
+    chunk-<first cell>-<hash>.npz     cells, n_survived, tau_sum[, tau], fingerprint, digest
+
+A chunk file is written to a temporary name, flushed to disk and renamed, so a crash leaves
+either the whole file or none.  On reading, a file that is truncated, does not parse, belongs to
+another scan or fails its SHA-256 digest is reported, set aside as ``*.bad`` and its cells are
+computed again.  A directory whose manifest describes another scan is refused.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+import warnings
+
+import numpy as np
+
+from ._chunks import ChunkResult
+
+__all__ = ["Checkpoint"]
+
+_FIELDS = ("cells", "n_survived", "tau_sum")
+
+
+def _digest(fingerprint: str, arrays: dict) -> str:
+    h = hashlib.sha256(fingerprint.encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _fsync_dir(path: str) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
+    out = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key, "<absent>"), new.get(key, "<absent>")
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, prefix + key + ".")
+        elif a != b:
+            show = lambda v: (str(v) if len(str(v)) <= 40 else str(v)[:37] + "...")  # noqa: E731
+            out.append(f"{prefix}{key}: {show(a)} in the checkpoint, {show(b)} now")
+    return out
+
+
+class Checkpoint:
+    """Open (or create) the checkpoint directory ``path`` for the scan planned as ``plan``."""
+
+    def __init__(self, path, plan):
+        self.path = os.fspath(path)
+        self.fingerprint = plan.fingerprint()
+        self.n_runs = plan.n_runs
+        self.keep_tau = plan.keep_tau
+        if os.path.exists(self.path) and not os.path.isdir(self.path):
+            raise ValueError(f"checkpoint={self.path!r} is a file; give a directory (it is created if absent)")
+        os.makedirs(self.path, exist_ok=True)
+        manifest = os.path.join(self.path, "manifest.json")
+        config = plan.config()
+        if os.path.exists(manifest):
+            try:
+                with open(manifest) as fh:
+                    old = json.load(fh)
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"checkpoint {self.path!r}: manifest.json is unreadable ({exc}); "
+                                 "delete the directory or use another one") from exc
+            if old.get("fingerprint") != self.fingerprint:
+                diff = _differences(old.get("config", {}), config) or ["(fingerprint only)"]
+                raise ValueError(
+                    f"checkpoint {self.path!r} belongs to a different scan and is never mixed in:\n  "
+                    + "\n  ".join(diff[:8])
+                    + "\nuse another checkpoint directory for this scan, or delete that one to start afresh"
+                )
+        else:
+            self._write_bytes(manifest, json.dumps({"fingerprint": self.fingerprint, "config": config},
+                                                   indent=1, sort_keys=True).encode())
+
+    def _write_bytes(self, target: str, data: bytes) -> None:
+        tmp = f"{target}.tmp-{os.getpid()}"
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+        _fsync_dir(self.path)
+
+    def write(self, result: ChunkResult) -> str:
+        """Store a finished chunk atomically; return its path."""
+        arrays = {name: np.asarray(getattr(result, name), dtype=np.int64) for name in _FIELDS}
+        if result.tau is not None:
+            arrays["tau"] = np.asarray(result.tau, dtype=np.int64)
+        cells = arrays["cells"]
+        tag = hashlib.sha256(cells.tobytes()).hexdigest()[:10]
+        target = os.path.join(self.path, f"chunk-{int(cells[0]):010d}-{tag}.npz")
+        tmp = f"{target}.tmp-{os.getpid()}"
+        with open(tmp, "wb") as fh:
+            np.savez(fh, fingerprint=np.array(self.fingerprint),
+                     digest=np.array(_digest(self.fingerprint, arrays)), **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+        _fsync_dir(self.path)
+        return target
+
+    def _read(self, path: str) -> ChunkResult:
+        with np.load(path, allow_pickle=False) as z:
+            data = {name: z[name] for name in z.files}
+        for name in _FIELDS + ("fingerprint", "digest"):
+            if name not in data:
+                raise ValueError(f"no {name!r} entry")
+        if str(data["fingerprint"]) != self.fingerprint:
+            raise ValueError("written for another scan")
+        arrays = {k: v for k, v in data.items() if k not in ("fingerprint", "digest")}
+        if str(data["digest"]) != _digest(self.fingerprint, arrays):
+            raise ValueError("its digest does not match its contents")
+        k = arrays["cells"].size
+        if k == 0 or any(arrays[n].shape != (k,) for n in _FIELDS):
+            raise ValueError("inconsistent shapes")
+        tau = arrays.get("tau")
+        if self.keep_tau and (tau is None or tau.shape != (k, self.n_runs)):
+            raise ValueError("it lacks the per-run tau")
+        return ChunkResult(cells=arrays["cells"], n_survived=arrays["n_survived"],
+                           tau_sum=arrays["tau_sum"], tau=tau)
+
+    def load(self, n_cells: int) -> list[ChunkResult]:
+        """Every valid finished chunk; damaged ones are reported, renamed ``*.bad`` and skipped."""
+        results = []
+        for name in sorted(os.listdir(self.path)):
+            path = os.path.join(self.path, name)
+            if ".tmp-" in name:  # a write in progress elsewhere, or one a crash interrupted
+                if time.time() - os.path.getmtime(path) > 3600:
+                    os.remove(path)  # never trusted; stale ones are cleaned up
+                continue
+            if not (name.startswith("chunk-") and name.endswith(".npz")):
+                continue
+            try:
+                res = self._read(path)
+                if res.cells.min() < 0 or res.cells.max() >= n_cells:
+                    raise ValueError("cell indices outside the grid")
+            except Exception as exc:  # any damage: zip errors, bad pickles refused, ValueError
+                warnings.warn(f"checkpoint chunk {path} is damaged ({exc}); its cells are computed again",
+                              RuntimeWarning, stacklevel=3)
+                os.replace(path, path + ".bad")
+                continue
+            results.append(res)
+        return results

@@ -1,0 +1,83 @@
+"""Progress of a long scan in members: a tqdm bar on a terminal, plain log lines elsewhere."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+__all__ = ["Progress", "make_progress"]
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(max(0, seconds))
+    return f"{seconds // 3600:d}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+class Progress:
+    """Counts members done; kernels report member-steps, converted with ``n_steps``.
+
+    mode: "bar" (tqdm: members, rate, ETA), "log" (a line every ``interval`` s on ``stream``:
+    members done, percent, rate, ETA) or "off".
+    """
+
+    def __init__(self, total_members: int, n_steps: int, *, mode: str = "bar", done: int = 0,
+                 desc: str = "scan", interval: float = 30.0, stream=None):
+        self.total, self.n_steps, self.mode, self.desc = total_members, n_steps, mode, desc
+        self.done = float(done)
+        self.start_done = float(done)
+        self.interval, self.stream = interval, stream or sys.stderr
+        self.t0 = self.t_last = time.monotonic()
+        self.bar = None
+        if mode == "bar":
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total_members, initial=done, unit="member", unit_scale=True,
+                            desc=desc, leave=False, smoothing=0.1)
+        elif mode == "log" and done:
+            self._line(f"resuming with {done:,} of {total_members:,} members already done")
+
+    def _line(self, text: str) -> None:
+        print(f"[{self.desc}] {text}", file=self.stream, flush=True)
+
+    def update(self, member_steps: float) -> None:
+        """Kernel callback: ``member_steps`` more member-steps are done."""
+        self.add(member_steps / self.n_steps)
+
+    def add(self, members: float) -> None:
+        self.done = min(self.total, self.done + members)
+        if self.bar is not None:
+            self.bar.update(members)
+        elif self.mode == "log":
+            now = time.monotonic()
+            if now - self.t_last >= self.interval:
+                self.t_last = now
+                self._line(self.status(now))
+
+    def status(self, now=None) -> str:
+        now = time.monotonic() if now is None else now
+        rate = (self.done - self.start_done) / max(now - self.t0, 1e-9)
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        eta_text = _clock(eta) if eta != float("inf") else "?"
+        return (f"{self.done:,.0f}/{self.total:,} members ({100 * self.done / max(self.total, 1):.1f}%), "
+                f"{rate:,.0f} members/s, elapsed {_clock(now - self.t0)}, ETA {eta_text}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.mode == "log":
+            self._line(self.status())
+
+
+def make_progress(progress, total_members: int, n_steps: int, *, done: int = 0) -> Progress:
+    """``progress``: True/"bar", "log", False/"off", or None (a bar on a terminal, else off)."""
+    if progress is None:
+        mode = "bar" if sys.stderr.isatty() else "off"
+    elif progress is True:
+        mode = "bar"
+    elif progress is False:
+        mode = "off"
+    elif progress in ("bar", "log", "off"):
+        mode = progress
+    else:
+        raise ValueError(f"progress={progress!r}: use True, False, None, 'bar' or 'log'")
+    return Progress(total_members, n_steps, mode=mode, done=done)
