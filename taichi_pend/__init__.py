@@ -13,7 +13,14 @@ from ._ensemble import MemberResult, simulate
 from ._fits import BoltzmannFit, boltzmann, fit_boltzmann, numerical_critical_amplitude
 from ._io import load, save
 from ._physics import critical_amplitude
-from ._plotting import plot_diagram
+from ._plotting import (
+    plot_collapse,
+    plot_critical_amplitude,
+    plot_diagram,
+    plot_diagrams,
+    plot_p_vs_amplitude,
+    plot_vs_ratio,
+)
 from ._runtime import init, runtime_info
 from ._scan import scan
 from ._stats import wilson_interval
@@ -34,7 +41,12 @@ __all__ = [
     "init",
     "load",
     "numerical_critical_amplitude",
+    "plot_collapse",
+    "plot_critical_amplitude",
     "plot_diagram",
+    "plot_diagrams",
+    "plot_p_vs_amplitude",
+    "plot_vs_ratio",
     "runtime_info",
     "save",
     "scan",

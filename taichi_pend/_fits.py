@@ -112,3 +112,38 @@ def numerical_critical_amplitude(ds, *, dim: str = "amplitude", var: str = "p"):
     full = da >= 1.0
     values = da[dim]
     return values.where(full).min(dim).rename(f"numerical_critical_{dim}")
+
+
+def _amplitude_dim(ds) -> str:
+    """The amplitude-like dimension of a sweep: ``"amplitude_ratio"`` or ``"amplitude"``."""
+    for dim in ("amplitude_ratio", "amplitude"):
+        if dim in ds.dims:
+            return dim
+    raise ValueError(f"the dataset has no amplitude or amplitude_ratio dimension (dims {tuple(ds.dims)}); "
+                     "scan with a sequence of amplitude or amplitude_ratio")
+
+
+def critical_amplitude_sweep(ds):
+    """Numerical and perturbative A_c against N, from a sweep over n_sines and the amplitude.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A scan with dims (n_sines, amplitude_ratio) or (n_sines, amplitude), like the paper's
+        Figs. 5 and 6 (n_sines may also be a scalar coordinate).
+
+    Returns
+    -------
+    n : ndarray of int, shape (K,)
+        Number of sines N.
+    numerical : ndarray, shape (K,)
+        :func:`numerical_critical_amplitude` converted to 1/s^2 (NaN where p never reached 1).
+    analytic : ndarray, shape (K,)
+        The perturbative A_c of the scan (the ``A_c`` variable), 1/s^2.
+    """
+    dim = _amplitude_dim(ds)
+    numerical = numerical_critical_amplitude(ds, dim=dim)
+    analytic = ds.A_c.isel({dim: 0})
+    if dim == "amplitude_ratio":
+        numerical = numerical * analytic
+    return tuple(np.atleast_1d(np.asarray(x)) for x in (ds.n_sines.values, numerical.values, analytic.values))

@@ -1,17 +1,73 @@
-"""Plot functions: each takes an ``ax`` and returns the artists it drew."""
+"""Plot functions: each takes an ``ax`` (a new figure if None) and returns the artists it drew.
+
+They draw one panel and label its axes with units; titles, legends and saving are the caller's.
+Curves drawn per value of a dimension carry a legend label, so ``ax.legend()`` names them.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_diagram"]
+__all__ = ["plot_collapse", "plot_critical_amplitude", "plot_diagram", "plot_diagrams",
+           "plot_p_vs_amplitude", "plot_vs_ratio"]
 
 LABELS = {
     "omega_min": r"$\omega_{\min}$ (rad/s)",
     "omega_max": r"$\omega_{\max}$ (rad/s)",
+    "ratio": r"$\omega_{\min}/\omega_{\max}$",
     "p": "survival probability $p$",
     "mean_tau": r"$\langle\tau\rangle/\tau_{\max}$",
+    "A": r"amplitude $A$ (s$^{-2}$)",
+    "sqrtN_A": r"$N^{1/2} A$ (s$^{-2}$)",
+    "A_c": r"$A_c$ (s$^{-2}$)",
+    "n_sines": "number of sines $N$",
 }
+#: Legend labels of one curve (or panel) per value of a dimension.
+VALUE_LABELS = {
+    "n_sines": "N = {:g}",
+    "epsilon": r"$\varepsilon = {:g}$ s$^{{-2}}$",
+    "length": "$l = {:g}$ m",
+    "omega_min": r"$\omega_{{\min}} = {:g}$ rad/s",
+    "omega_max": r"$\omega_{{\max}} = {:g}$ rad/s",
+}
+P_LIMITS = (-0.02, 1.05)  # room for fitted p_max slightly above 1
+
+
+def _axes(ax):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    return ax
+
+
+def _value_label(dim, value):
+    return None if value is None else VALUE_LABELS.get(dim, dim + " = {:g}").format(value)
+
+
+def _per_value(ds, dim):
+    """(value, sub-dataset) for each value of ``dim``; one pair if ``dim`` is not a dimension."""
+    if dim is not None and dim in ds.dims:
+        return [(v.item(), ds.sel({dim: v})) for v in ds[dim].values]
+    value = ds[dim].item() if dim is not None and dim in ds.coords else None
+    return [(value, ds)]
+
+
+def _along(sub, dim, func):
+    """``sub`` sorted along ``dim``, after checking ``p`` depends on nothing else."""
+    if sub.p.dims != (dim,):
+        raise ValueError(f"{func} needs one curve per value of n_sines along {dim!r}, got p with dims "
+                         f"{sub.p.dims}; select the other dimensions first, e.g. ds.sel(length=9.8)")
+    return sub.sortby(dim)
+
+
+def _a_c_formula(ds, *, times_sqrt_n: bool) -> str:
+    """The paper's Eq. (Critical_A_c) in TeX, for the problem of ``ds`` (omega0^2 = g/l or 1)."""
+    pendulum = ds.attrs.get("problem", "pendulum") == "pendulum"
+    top = r"2 g\omega_{\max}\omega_{\min}" if pendulum else r"2\omega_{\max}\omega_{\min}"
+    bottom = {(True, False): "/(N l)", (True, True): "/l", (False, False): "/N", (False, True): ""}
+    lhs = "N^{1/2}A_c" if times_sqrt_n else "A_c"
+    return rf"${lhs} = \sqrt{{{top}{bottom[pendulum, times_sqrt_n]}}}$"
 
 
 def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorbar: bool = True):
@@ -33,8 +89,6 @@ def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorb
     mesh : QuadMesh
     cbar : Colorbar or None
     """
-    import matplotlib.pyplot as plt
-
     da = data[var] if hasattr(data, "data_vars") else data
     if set(da.dims) != {"omega_min", "omega_max"}:
         raise ValueError(
@@ -42,8 +96,7 @@ def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorb
             "select the other dimensions first, e.g. ds.sel(n_sines=100)"
         )
     da = da.transpose("omega_max", "omega_min")
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
+    ax = _axes(ax)
     x = da["omega_min"].values
     y = da["omega_max"].values
     mesh = ax.pcolormesh(x, y, np.asarray(da.values, float), cmap=cmap, vmin=0.0, vmax=1.0,
@@ -54,3 +107,204 @@ def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorb
     if colorbar:
         cbar = ax.figure.colorbar(mesh, ax=ax, label=LABELS.get(var, var))
     return mesh, cbar
+
+
+def plot_diagrams(ds, axes, *, dim: str, title=None, var: str = "p", cmap: str = "viridis"):
+    """One stability diagram per value of ``dim`` (Figs. 1 and 4), on successive axes.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A scan with dims (omega_min, omega_max, ``dim``).
+    axes : sequence or array of matplotlib Axes
+        At least ``ds.sizes[dim]`` axes, filled in order (``axes.flat`` order for an array);
+        the spare ones are hidden.
+    dim : str
+        The dimension with one panel per value, e.g. ``"n_sines"`` or ``"length"``.
+    title : callable, optional
+        ``title(value) -> str`` for each panel (default e.g. ``"N = 10"``).
+    var, cmap
+        As in :func:`plot_diagram` (the colour scale is [0, 1]).
+
+    Returns
+    -------
+    list of (QuadMesh, Colorbar)
+        One pair per value of ``dim``, in the order of ``ds[dim]``.
+    """
+    axes = list(np.ravel(np.asarray(axes, dtype=object)))
+    values = ds[dim].values
+    if len(axes) < values.size:
+        raise ValueError(f"plot_diagrams needs {values.size} axes for the values of {dim!r}, got {len(axes)}")
+    drawn = []
+    for ax, value in zip(axes, values.tolist(), strict=False):
+        drawn.append(plot_diagram(ds.sel({dim: value}), ax=ax, var=var, cmap=cmap))
+        ax.set_title(title(value) if title else _value_label(dim, value))
+    for ax in axes[values.size:]:
+        ax.set_visible(False)
+    return drawn
+
+
+def plot_vs_ratio(ds, ax=None, *, var: str = "p", dim: str | None = None):
+    r"""``var`` of every cell against omega_min/omega_max, one set of points per value of ``dim``.
+
+    The paper's Fig. 2 (p, one set per N) and Fig. 3 (<tau>/tau_max, one set per epsilon).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A scan over omega_min and/or omega_max (rad/s), and at most one other dimension.
+    ax : matplotlib Axes, optional
+    var : {"p", "mean_tau"}
+    dim : str, optional
+        The dimension with one set of points per value (default: the one dimension of ``var``
+        other than omega_min and omega_max, if any).
+
+    Returns
+    -------
+    dict
+        value of ``dim`` (None for a single set) -> Line2D of the points, x sorted by the ratio.
+    """
+    ax = _axes(ax)
+    band = ("omega_min", "omega_max")
+    if dim is None:
+        others = [d for d in ds[var].dims if d not in band]
+        dim = others[0] if len(others) == 1 else None
+    lines = {}
+    for value, sub in _per_value(ds, dim):
+        da = sub[var]
+        if set(da.dims) - set(band):
+            raise ValueError(f"plot_vs_ratio draws {var} over (omega_min, omega_max) and one more dimension, "
+                             f"got dims {ds[var].dims}; select the others first or pass dim=")
+        ratio = (sub.omega_min / sub.omega_max).broadcast_like(da).transpose(*da.dims).values.ravel()
+        order = np.argsort(ratio, kind="stable")
+        (lines[value],) = ax.plot(ratio[order], da.values.ravel()[order], "o", ms=3,
+                                  label=_value_label(dim, value))
+    ax.set_xlabel(LABELS["ratio"])
+    ax.set_ylabel(LABELS.get(var, var))
+    ax.set_ylim(-0.02, 1.02)
+    return lines
+
+
+def plot_p_vs_amplitude(ds, ax=None, *, fits=None, critical: bool = True):
+    r"""Survival probability against the amplitude A, with 95% Wilson error bars (Fig. 5a).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep with dims (n_sines, amplitude_ratio) or (n_sines, amplitude), as from
+        ``tp.scan(..., n_sines=[10, 40], amplitude="critical", amplitude_ratio=...)``; needs
+        ``p``, ``p_low``, ``p_high``, ``A`` and ``A_c``.  One curve per N.
+    ax : matplotlib Axes, optional
+    fits : mapping, optional
+        N -> :class:`BoltzmannFit` (or any callable of A in 1/s^2, or None to skip that N): drawn
+        as a line over the swept range of A, in the colour of its points.
+    critical : bool
+        Also draw the perturbative A_c of each N (paper's Eq. (Critical_A_c)) as a dashed
+        vertical line: p rises from 0 below A_c to 1 above it.
+
+    Returns
+    -------
+    dict
+        ``"points"``: N -> ErrorbarContainer; ``"fits"``: N -> Line2D of the fitted curve;
+        ``"A_c"``: N -> Line2D of the vertical line at A_c (empty with ``critical=False``).
+    """
+    from ._fits import _amplitude_dim
+
+    ax = _axes(ax)
+    sweep = _amplitude_dim(ds)
+    fits = fits or {}
+    drawn = {"points": {}, "fits": {}, "A_c": {}}
+    for n, sub in _per_value(ds, "n_sines"):
+        sub = _along(sub, sweep, "plot_p_vs_amplitude")
+        A, p = sub.A.values, sub.p.values
+        yerr = np.clip([p - sub.p_low.values, sub.p_high.values - p], 0.0, None)
+        bars = ax.errorbar(A, p, yerr=yerr, fmt="o", ms=4, capsize=2, lw=0.8, label=_value_label("n_sines", n))
+        color = bars.lines[0].get_color()
+        drawn["points"][n] = bars
+        fit = fits.get(n)
+        if fit is not None:
+            grid = np.linspace(A.min(), A.max(), 300)
+            (drawn["fits"][n],) = ax.plot(grid, fit(grid), "-", color=color, lw=1)
+        if critical:
+            drawn["A_c"][n] = ax.axvline(float(sub.A_c.values[0]), color=color, ls="--", lw=0.8,
+                                         label=f"perturbative $A_c$, N = {n:g}")
+    ax.set_xlabel(LABELS["A"])
+    ax.set_ylabel(LABELS["p"])
+    ax.set_ylim(*P_LIMITS)
+    return drawn
+
+
+def plot_collapse(ds, ax=None, *, critical: bool = True):
+    r"""Survival probability against N^{1/2} A: the finite-size collapse of the paper's Fig. 5b.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep as for :func:`plot_p_vs_amplitude` (one frequency band and length).
+    ax : matplotlib Axes, optional
+    critical : bool
+        Also draw the perturbative N^{1/2} A_c = sqrt(2 omega0^2 omega_max omega_min), the same
+        for every N (omega0^2 = g/l), as one dashed vertical line.
+
+    Returns
+    -------
+    dict
+        ``"points"``: N -> Line2D of p against N^{1/2} A (1/s^2); ``"A_c"``: Line2D of the
+        vertical line at N^{1/2} A_c, or None with ``critical=False``.
+
+    Raises
+    ------
+    ValueError
+        If N^{1/2} A_c differs between the N of ``ds`` (several bands or lengths mixed).
+    """
+    from ._fits import _amplitude_dim
+
+    ax = _axes(ax)
+    sweep = _amplitude_dim(ds)
+    drawn = {"points": {}, "A_c": None}
+    scaled_a_c = []
+    for n, sub in _per_value(ds, "n_sines"):
+        sub = _along(sub, sweep, "plot_collapse")
+        (drawn["points"][n],) = ax.plot(np.sqrt(n) * sub.A.values, sub.p.values, "o-", ms=3, lw=0.8,
+                                        label=_value_label("n_sines", n))
+        scaled_a_c.append(np.sqrt(n) * float(sub.A_c.values[0]))
+    if critical and scaled_a_c:
+        if not np.allclose(scaled_a_c, scaled_a_c[0], rtol=1e-9):
+            raise ValueError(f"N^1/2 A_c differs between the N of the dataset ({scaled_a_c}); plot one "
+                             "frequency band and length at a time, or pass critical=False")
+        drawn["A_c"] = ax.axvline(scaled_a_c[0], color="k", ls="--", lw=0.8,
+                                  label="perturbative " + _a_c_formula(ds, times_sqrt_n=True))
+    ax.set_xlabel(LABELS["sqrtN_A"])
+    ax.set_ylabel(LABELS["p"])
+    ax.set_ylim(*P_LIMITS)
+    return drawn
+
+
+def plot_critical_amplitude(ds, ax=None):
+    r"""Numerical against perturbative critical amplitude as a function of N, log-log (Fig. 6).
+
+    The numerical A_c is the smallest swept A with p = 1 (:func:`numerical_critical_amplitude`);
+    the analytic one is A_c = sqrt(2 g omega_max omega_min / (N l)), the paper's
+    Eq. (Critical_A_c), a line of slope -1/2.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep as for :func:`plot_p_vs_amplitude`, over several N.
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    dict
+        ``"numerical"``: Line2D of the points (N, A_c in 1/s^2; NaN where p never reached 1);
+        ``"analytic"``: Line2D of the perturbative A_c at the same N.
+    """
+    from ._fits import critical_amplitude_sweep
+
+    ax = _axes(ax)
+    n, numerical, analytic = critical_amplitude_sweep(ds)
+    (num_line,) = ax.loglog(n, numerical, "o", label="numerical (smallest A with p = 1)")
+    (ana_line,) = ax.loglog(n, analytic, "-", label="analytic " + _a_c_formula(ds, times_sqrt_n=False))
+    ax.set_xlabel(LABELS["n_sines"])
+    ax.set_ylabel(LABELS["A_c"])
+    return {"numerical": num_line, "analytic": ana_line}

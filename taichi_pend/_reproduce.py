@@ -59,18 +59,24 @@ def _diagram_panels(ds, dim, title, suptitle, stem, out_dir, ncols):
     """One stability diagram per value of ``dim``, in a grid of ``ncols`` columns."""
     import matplotlib.pyplot as plt
 
-    from ._plotting import plot_diagram
+    from ._plotting import plot_diagrams
 
-    values = ds[dim].values
-    nrows = -(-len(values) // ncols)
+    nrows = -(-ds.sizes[dim] // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.7 * ncols, 4 * nrows), constrained_layout=True,
                              squeeze=False)
-    for ax, value in zip(axes.flat, values, strict=False):
-        plot_diagram(ds.sel({dim: value}), ax=ax)
-        ax.set_title(title(value))
-    for ax in axes.flat[len(values):]:
-        ax.set_visible(False)
+    plot_diagrams(ds, axes, dim=dim, title=title)
     fig.suptitle(suptitle)
+    return _save(fig, out_dir, stem)
+
+
+def _one_panel(draw, title, stem, out_dir, **legend):
+    """A single-axes figure: ``draw(ax)``, a legend and a title, saved as ``stem``.png/.pdf."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    draw(ax)
+    ax.legend(**legend)
+    ax.set_title(title)
     return _save(fig, out_dir, stem)
 
 
@@ -93,20 +99,10 @@ def _fig1_report(ds, model):
 
 
 def _fig2_plot(ds, out_dir, model):
-    import matplotlib.pyplot as plt
+    from ._plotting import plot_vs_ratio
 
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    ratio = (ds.omega_min / ds.omega_max).transpose("omega_min", "omega_max").values.ravel()
-    for n in ds.n_sines.values:
-        p = ds.p.sel(n_sines=n).transpose("omega_min", "omega_max").values.ravel()
-        order = np.argsort(ratio)
-        ax.plot(ratio[order], p[order], "o", ms=3, label=f"N = {int(n)}")
-    ax.set_xlabel(r"$\omega_{\min}/\omega_{\max}$")
-    ax.set_ylabel("survival probability $p$")
-    ax.set_ylim(-0.02, 1.02)
-    ax.legend()
-    ax.set_title(f"Fig. 2 ({model} model)")
-    return _save(fig, out_dir, f"fig2-{model}")
+    return _one_panel(lambda ax: plot_vs_ratio(ds, ax, var="p", dim="n_sines"),
+                      f"Fig. 2 ({model} model)", f"fig2-{model}", out_dir)
 
 
 def _fig2_report(ds, model):
@@ -134,20 +130,10 @@ def _fig3_config(quick: bool, model: str) -> dict:
 
 
 def _fig3_plot(ds, out_dir, model):
-    import matplotlib.pyplot as plt
+    from ._plotting import plot_vs_ratio
 
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    ratio = (ds.omega_min / ds.omega_max).transpose("omega_min", "omega_max").values.ravel()
-    order = np.argsort(ratio)
-    for eps in ds.epsilon.values:
-        t = ds.mean_tau.sel(epsilon=eps).transpose("omega_min", "omega_max").values.ravel()
-        ax.plot(ratio[order], t[order], "o", ms=3, label=rf"$\varepsilon = {eps:g}$")
-    ax.set_xlabel(r"$\omega_{\min}/\omega_{\max}$")
-    ax.set_ylabel(r"$\langle\tau\rangle/\tau_{\max}$")
-    ax.set_ylim(-0.02, 1.02)
-    ax.legend()
-    ax.set_title(rf"Fig. 3: $A = A_c - \varepsilon$, $N = 100$ ({model} model)")
-    return _save(fig, out_dir, f"fig3-{model}")
+    return _one_panel(lambda ax: plot_vs_ratio(ds, ax, var="mean_tau", dim="epsilon"),
+                      rf"Fig. 3: $A = A_c - \varepsilon$, $N = 100$ ({model} model)", f"fig3-{model}", out_dir)
 
 
 def _fig3_report(ds, model):
@@ -222,21 +208,12 @@ def _fits(ds):
 
 
 def _fig5a_plot(ds, out_dir, model):
-    import matplotlib.pyplot as plt
+    from ._plotting import plot_p_vs_amplitude
 
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    for n, fit in _fits(ds).items():
-        sub = ds.sel(n_sines=n)
-        (pts,) = ax.plot(sub.A, sub.p, "o", ms=4, label=f"N = {n}")
-        if fit is not None:
-            grid = np.linspace(float(sub.A.min()), float(sub.A.max()), 300)
-            ax.plot(grid, fit(grid), "-", color=pts.get_color(), lw=1)
-    ax.set_xlabel(r"amplitude $A$ (s$^{-2}$)")
-    ax.set_ylabel("survival probability $p$")
-    ax.set_ylim(-0.02, 1.05)
-    ax.legend()
-    ax.set_title(rf"Fig. 5a: $\omega \in [300, 600]$, $l = g$, Boltzmann fits ({model} model)")
-    return _save(fig, out_dir, f"fig5a-{model}")
+    fits = _fits(ds)
+    return _one_panel(lambda ax: plot_p_vs_amplitude(ds.sel(n_sines=list(fits)), ax, fits=fits),
+                      rf"Fig. 5a: $\omega \in [300, 600]$, $l = g$, Boltzmann fits ({model} model)",
+                      f"fig5a-{model}", out_dir, fontsize=8)
 
 
 def _fig5a_report(ds, model):
@@ -256,18 +233,11 @@ def _fig5a_report(ds, model):
 
 
 def _fig5b_plot(ds, out_dir, model):
-    import matplotlib.pyplot as plt
+    from ._plotting import plot_collapse
 
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    for n in ds.n_sines.values:
-        sub = ds.sel(n_sines=n)
-        ax.plot(np.sqrt(n) * sub.A, sub.p, "o-", ms=3, lw=0.8, label=f"N = {int(n)}")
-    ax.set_xlabel(r"$N^{1/2} A$ (s$^{-2}$)")
-    ax.set_ylabel("survival probability $p$")
-    ax.set_ylim(-0.02, 1.05)
-    ax.legend(ncol=2, fontsize=8)
-    ax.set_title(f"Fig. 5b: collapse under A -> N^(1/2) A ({model} model)")
-    return _save(fig, out_dir, f"fig5b-{model}")
+    return _one_panel(lambda ax: plot_collapse(ds, ax),
+                      f"Fig. 5b: collapse under A -> N^(1/2) A ({model} model)", f"fig5b-{model}", out_dir,
+                      ncol=2, fontsize=8)
 
 
 def _fig5b_report(ds, model):
@@ -285,25 +255,16 @@ def _fig5b_report(ds, model):
 
 
 def _fig6_values(ds):
-    from ._fits import numerical_critical_amplitude
+    from ._fits import critical_amplitude_sweep
 
-    ratio = numerical_critical_amplitude(ds, dim="amplitude_ratio")
-    a_c = ds.A_c.isel(amplitude_ratio=0)
-    return ds.n_sines.values, (ratio * a_c).values, a_c.values
+    return critical_amplitude_sweep(ds)
 
 
 def _fig6_plot(ds, out_dir, model):
-    import matplotlib.pyplot as plt
+    from ._plotting import plot_critical_amplitude
 
-    n, numerical, analytic = _fig6_values(ds)
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    ax.loglog(n, numerical, "o", label="numerical (smallest A with p = 1)")
-    ax.loglog(n, analytic, "-", label=r"analytic $A_c = \sqrt{2 g\omega_{\max}\omega_{\min}/(N l)}$")
-    ax.set_xlabel("number of sines $N$")
-    ax.set_ylabel(r"$A_c$ (s$^{-2}$)")
-    ax.legend()
-    ax.set_title(f"Fig. 6 ({model} model)")
-    return _save(fig, out_dir, f"fig6-{model}")
+    return _one_panel(lambda ax: plot_critical_amplitude(ds, ax), f"Fig. 6 ({model} model)",
+                      f"fig6-{model}", out_dir)
 
 
 def _fig6_report(ds, model):
