@@ -1,4 +1,5 @@
-"""Command line: ``taichi-pend diagram ...`` (also ``python -m taichi_pend``)."""
+"""Command line: ``taichi-pend diagram|reproduce|scan|info|plot|merge|slurm-template``
+(also ``python -m taichi_pend``)."""
 
 from __future__ import annotations
 
@@ -90,6 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--recompute", action="store_true", help="ignore cached data")
     r.add_argument("--arch", choices=("auto", "cpu", "cuda", "gpu"), default="auto")
     r.set_defaults(func=_reproduce)
+    from ._cli_scan import add_commands
+
+    add_commands(sub)
     return parser
 
 
@@ -97,7 +101,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as exc:
+    except (ValueError, FileNotFoundError) as exc:
         print(f"taichi-pend: error: {exc}", file=sys.stderr)
         return 2
 

@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import shutil
 import time
 from collections.abc import Callable
 
@@ -369,10 +370,15 @@ def compute(name: str, *, quick: bool, model: str, out_dir: str, recompute: bool
         if ds is not None and ds.attrs.get("config_key") == key:
             return ds
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    ds = scan(**cfg, progress=progress)
+    # finished chunks survive a crash or Ctrl-C; the next run resumes from them
+    parts = f"{path}.checkpoint-{key}"
+    if recompute:
+        shutil.rmtree(parts, ignore_errors=True)
+    ds = scan(**cfg, progress=progress, checkpoint=parts)
     ds.attrs["config_key"] = key
     ds.attrs["config"] = json.dumps(cfg, sort_keys=True)
     save(ds, path)
+    shutil.rmtree(parts, ignore_errors=True)
     return ds
 
 

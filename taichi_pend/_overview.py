@@ -1,0 +1,144 @@
+"""Any scan at a glance: a text summary (``taichi-pend info``) and a figure of panels
+(``taichi-pend plot``), whatever its dimensions."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ._plan import UNITS
+from ._plotting import LABELS, VALUE_LABELS, plot_diagram
+
+__all__ = ["describe", "plot_scan"]
+
+MAX_PANELS = 36
+
+
+def _unit(name: str) -> str:
+    unit = UNITS.get(name, "")
+    return "" if unit in ("", "1") else " " + unit
+
+
+def _values(coord) -> str:
+    v = coord.values
+    if v.size <= 6:
+        return "{" + ", ".join(f"{x:g}" for x in v) + "}"
+    step = np.diff(v)
+    regular = np.allclose(step, step[0])
+    return f"[{v[0]:g} … {v[-1]:g}]" + (f" step {step[0]:g}" if regular else "")
+
+
+def describe(ds, name: str = "scan") -> str:
+    """A few lines: grid, fixed parameters, numerics, provenance and the range of p."""
+    a = ds.attrs
+    lines = [f"{name}: {a.get('title', 'dataset')}"]
+    if "shard" in a:
+        done = int(ds["computed"].sum())
+        lines[0] += f" (shard {a['shard']}: {done} of {ds['computed'].size} cells computed; merge the shards)"
+    dims = [d for d in ds.p.dims]
+    if dims:
+        lines.append("dimensions: " + "; ".join(
+            f"{d} {ds.sizes[d]} {_values(ds[d])}{_unit(d)}" for d in dims))
+    fixed = [c for c in ds.coords if ds[c].ndim == 0]
+    if fixed:
+        lines.append("fixed: " + ", ".join(
+            f"{c} = {float(ds[c]):g}{_unit(c)}" for c in fixed))
+    n_cells = int(np.prod([ds.sizes[d] for d in dims], dtype=np.int64))
+    n_runs = int(a.get("n_runs", 0))
+    lines.append(f"members: {n_cells:,} cells x {n_runs:,} runs = {n_cells * n_runs:,}; tau_max = "
+                 f"{a.get('n_steps')} steps of dt = {a.get('dt')} s")
+    lines.append(f"model {a.get('model')}, problem {a.get('problem')}, g = {a.get('g')} m/s^2, method "
+                 f"{a.get('method')}, {a.get('precision')}, amplitude {a.get('amplitude_mode')}")
+    lines.append(f"seed entropy {a.get('seed_entropy')}; arch {a.get('arch')}; created {a.get('created')}; "
+                 f"taichi-pend {a.get('taichi_pend_version')}, taichi {a.get('taichi_version')}")
+    if "config_fingerprint" in a:
+        lines.append(f"config fingerprint {a['config_fingerprint'][:16]}…")
+    p = ds.p.values
+    if np.any(np.isfinite(p)):
+        best = np.unravel_index(np.nanargmax(p), p.shape) if p.ndim else ()
+        where = ", ".join(f"{d} = {ds[d].values[i]:g}" for d, i in zip(dims, best, strict=True))
+        lines.append(f"p: min {np.nanmin(p):.3f}, mean {np.nanmean(p):.3f}, max {np.nanmax(p):.3f}"
+                     + (f" at {where}" if where else "")
+                     + f"; cells with p = 1: {np.mean(p[np.isfinite(p)] == 1):.1%}")
+        lines.append(f"<tau>/tau_max: mean {np.nanmean(ds.mean_tau.values):.3f}")
+    return "\n".join(lines)
+
+
+def _panel_title(ds, sel: dict) -> str:
+    parts = [VALUE_LABELS.get(d, d + " = {:g}").format(float(v)) for d, v in sel.items()]
+    return ", ".join(parts)
+
+
+def _line(da, ax, dim, var, ds_sel):
+    x = da[dim].values
+    (line,) = ax.plot(x, da.values, "o-", ms=3)
+    if var == "p" and "p_low" in ds_sel:
+        ax.fill_between(x, ds_sel.p_low.values, ds_sel.p_high.values, alpha=0.25, color=line.get_color(),
+                        label="95% Wilson band")
+    ax.set_xlabel(LABELS.get(dim, f"{dim} ({UNITS.get(dim, '')})"))
+    ax.set_ylabel(LABELS.get(var, var))
+    if var in ("p", "mean_tau"):
+        ax.set_ylim(-0.02, 1.02)
+    return line
+
+
+def _image(da, ax, x, y, var):
+    da = da.transpose(y, x)
+    mesh = ax.pcolormesh(da[x].values, da[y].values, np.asarray(da.values, float), cmap="viridis",
+                         vmin=0.0, vmax=1.0, shading="nearest")
+    ax.set_xlabel(LABELS.get(x, f"{x} ({UNITS.get(x, '')})"))
+    ax.set_ylabel(LABELS.get(y, f"{y} ({UNITS.get(y, '')})"))
+    ax.figure.colorbar(mesh, ax=ax, label=LABELS.get(var, var))
+    return mesh
+
+
+def plot_scan(ds, *, var: str = "p", max_panels: int = MAX_PANELS):
+    """A figure of ``var`` for any scan: stability diagrams when omega_min and omega_max are
+    dimensions (one panel per value of the others), else an image over the last two dimensions,
+    else p against the only dimension with its Wilson band.
+
+    Returns
+    -------
+    fig : matplotlib Figure
+    artists : list
+        One QuadMesh or Line2D per panel.
+    """
+    import matplotlib.pyplot as plt
+
+    if var not in ds:
+        raise ValueError(f"var={var!r} is not in the dataset; choose one of {', '.join(ds.data_vars)}")
+    da = ds[var]
+    dims = list(da.dims)
+    if not dims:
+        raise ValueError(f"a single cell has nothing to draw: {var} = {float(da):g}")
+    if {"omega_min", "omega_max"} <= set(dims):
+        plane = ["omega_min", "omega_max"]
+    else:
+        plane = dims[-2:] if len(dims) >= 2 else dims
+    rest = [d for d in dims if d not in plane]
+    combos = list(itertools.product(*(ds[d].values for d in rest)))
+    if len(combos) > max_panels:
+        raise ValueError(f"{len(combos)} panels (one per value of {', '.join(rest)}) is too many to draw; "
+                         "select fewer values first, e.g. --sel n_sines=100")
+    ncols = min(3, len(combos))
+    nrows = -(-len(combos) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.8 * ncols, 3.9 * nrows), squeeze=False,
+                             constrained_layout=True)
+    artists = []
+    for ax, combo in zip(axes.flat, combos, strict=False):
+        sel = dict(zip(rest, combo, strict=True))
+        sub = ds.sel(sel) if sel else ds
+        if plane == ["omega_min", "omega_max"]:
+            artists.append(plot_diagram(sub, ax=ax, var=var)[0])
+        elif len(plane) == 2:
+            artists.append(_image(sub[var], ax, plane[0], plane[1], var))
+        else:
+            artists.append(_line(sub[var], ax, plane[0], var, sub))
+        if sel:
+            ax.set_title(_panel_title(ds, sel))
+    for ax in axes.flat[len(combos):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{ds.attrs.get('model', '')} model, N_run = {ds.attrs.get('n_runs')}, "
+                 f"tau_max = {ds.attrs.get('n_steps')} steps")
+    return fig, artists

@@ -1,0 +1,89 @@
+"""Scan descriptions in TOML, and progress reporting."""
+
+import io
+
+import pytest
+
+from taichi_pend._progress import Progress
+from taichi_pend._scanfile import load_scan_file, parse_bytes
+
+GOOD = """# Fig. 1 at N = 100, larger ensemble
+omega_min = {start = 100, stop = 300, step = 50}
+omega_max = [400.0, 600]
+n_sines = {start = 10, stop = 40, step = 10}
+length = 9.8
+epsilon = {start = 0, stop = 10, num = 3}
+n_runs = 1000
+seed = 2026
+keep_tau = false
+max_memory = "512 MiB"
+"""
+
+
+def write(tmp_path, text):
+    path = tmp_path / "scan.toml"
+    path.write_text(text)
+    return path
+
+
+def test_good_file_gives_scan_arguments(tmp_path):
+    kw = load_scan_file(write(tmp_path, GOOD))
+    assert kw["omega_min"] == [100, 150, 200, 250, 300]  # stop included
+    assert kw["omega_max"] == [400.0, 600]
+    assert kw["n_sines"] == [10, 20, 30, 40] and all(isinstance(n, int) for n in kw["n_sines"])
+    assert kw["epsilon"] == [0.0, 5.0, 10.0]
+    assert kw["length"] == 9.8 and kw["n_runs"] == 1000 and kw["seed"] == 2026
+    assert kw["max_memory"] == 512 * 2**20 and kw["keep_tau"] is False
+
+
+@pytest.mark.parametrize("text, message", [
+    ("omega_min = 100\nn_runs = = 3\n", r"scan.toml: not valid TOML: .*line 2"),
+    (GOOD + "omega_mn = 5\n", r"scan.toml, line 11: unknown key 'omega_mn'; did you mean 'omega_min'\?"),
+    (GOOD.replace("n_runs = 1000", 'n_runs = "1000"'), r"line 7: n_runs must be an integer, got a string '1000'"),
+    (GOOD.replace("n_runs = 1000", "n_runs = 1000.0"), r"line 7: n_runs must be an integer, got a float"),
+    (GOOD.replace("length = 9.8", "length = true"), r"line 5: length must be a number.*got a boolean"),
+    (GOOD.replace("n_sines = {start = 10, stop = 40, step = 10}", "n_sines = [10, 2.5]"),
+     r"line 4: n_sines must be an integer.*2\.5"),
+    (GOOD.replace("step = 50}", "stride = 50}"), r"line 2: omega_min = \{...\} needs exactly the keys start, stop"),
+    (GOOD.replace("stop = 300", "stop = 50"), r"line 2: omega_min: stop=50 is below start=100"),
+    (GOOD.replace('"512 MiB"', '"lots"'), r"line 10: max_memory: 'lots' is not a size"),
+    (GOOD + 'checkpoint = "ck"\n', r"line 11: checkpoint belongs on the command line \(--checkpoint DIR\)"),
+    (GOOD.replace("seed = 2026\n", ""), r"add `seed = <integer>`"),
+    (GOOD.replace("n_sines = {start = 10, stop = 40, step = 10}\n", ""), r"the key n_sines is missing"),
+])
+def test_bad_files_name_the_key_and_line(tmp_path, text, message):
+    with pytest.raises(ValueError, match=message):
+        load_scan_file(write(tmp_path, text))
+
+
+def test_missing_file_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="cannot read the scan file"):
+        load_scan_file(tmp_path / "nope.toml")
+
+
+def test_values_are_checked_by_scan_before_any_kernel(tmp_path, monkeypatch):
+    import taichi_pend as tp
+
+    def fail(*a, **k):
+        raise AssertionError("a kernel ran for invalid input")
+
+    monkeypatch.setattr("taichi_pend._chunks.integrate", fail)
+    kw = load_scan_file(write(tmp_path, GOOD.replace("omega_max = [400.0, 600]", "omega_max = [250, 600]")))
+    with pytest.raises(ValueError, match="omega_min=250 >= omega_max=250 in a grid cell"):
+        tp.scan(**kw)
+
+
+@pytest.mark.parametrize("text, expected", [(4096, 4096), ("2k", 2000), ("1.5 GiB", 3 * 2**29), ("7B", 7)])
+def test_parse_bytes(text, expected):
+    assert parse_bytes(text) == expected
+
+
+def test_progress_log_lines_count_members_rate_and_eta():
+    stream = io.StringIO()
+    prog = Progress(1000, 100, mode="log", done=200, interval=0.0, stream=stream)
+    prog.update(100 * 300)  # 300 members' worth of member-steps
+    prog.close()
+    lines = stream.getvalue().splitlines()
+    assert lines[0] == "[scan] resuming with 200 of 1,000 members already done"
+    assert lines[1].startswith("[scan] 500/1,000 members (50.0%)") and "members/s" in lines[1]
+    assert "ETA" in lines[1] and len(lines) == 3
