@@ -22,8 +22,10 @@ from ._validation import check_positive_int
 
 __all__ = ["scan", "default_max_memory", "GRID_PARAMS", "UNITS"]
 
-#: Members per chunk when chunks are checkpointed or sent to workers (a few s to ~1 min each).
-BOUNDED_CHUNK_MEMBERS = 32768
+#: Default members per chunk on the CPU and on a GPU: large enough to fill the machine, small
+#: enough that memory stays flat however large the scan, and that a chunk (the unit that is
+#: checkpointed, sent to a worker and counted by the progress bar) takes seconds to a minute.
+CHUNK_MEMBERS = {"cpu": 1 << 16, "cuda": 1 << 20}
 
 
 def _free_gpu_memory() -> int | None:
@@ -137,9 +139,9 @@ def scan(
         ``Client.get_executor()``, an MPI pool); each worker process initialises Taichi once,
         on the arch this process uses (or "auto").  Results equal the in-process ones bit for bit.
     chunk_members : int, optional
-        Upper bound on the members of one chunk (whole cells; at least one cell).  Default: as
-        many as ``max_memory`` allows, and at most 32768 with a checkpoint or an executor so
-        that chunks finish, and are saved, every few seconds to a minute.
+        Upper bound on the members of one chunk (whole cells, at least one).  Default 65536 on
+        the CPU, 2**20 on a GPU, fewer where ``max_memory`` demands: memory stays flat however
+        large the scan, and chunks finish (and are checkpointed) every few seconds to a minute.
 
     Returns
     -------
@@ -159,8 +161,13 @@ def scan(
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor={executor!r} has no submit(); pass a concurrent.futures.Executor")
     per_cell = n_runs * member_bytes(plan.n_max, 1, precision)
-    cells_per_chunk = _cells_per_chunk(plan, per_cell, max_memory, allow_chunking, chunk_members,
-                                       bounded=checkpoint is not None or executor is not None)
+    if executor is None:
+        arch, threads = _runtime.ensure_init(), None
+    else:
+        arch, threads = _runtime.requested()
+    cells_per_chunk = _cells_per_chunk(plan, per_cell, max_memory, allow_chunking,
+                                       chunk_members if chunk_members is not None
+                                       else CHUNK_MEMBERS.get(arch, CHUNK_MEMBERS["cpu"]))
 
     n_cells = plan.n_cells
     out = _Results(plan)
@@ -172,10 +179,6 @@ def scan(
         for res in ckpt.load(n_cells):
             out.store(res, only=owned)
     todo = mine[~out.computed[mine]]
-    if executor is None:
-        arch, threads = _runtime.ensure_init(), None
-    else:
-        arch, threads = _runtime.requested()
     tasks = [ChunkTask.from_plan(plan, cells, arch=arch, threads=threads)
              for cells in split_cells(todo, cells_per_chunk)]
     bar = make_progress(progress, mine.size * n_runs, plan.numerics.n_steps,
@@ -202,7 +205,7 @@ def scan(
     return out.dataset(shard=shard, arch=arch if executor is None else f"{arch} (executor workers)")
 
 
-def _cells_per_chunk(plan, per_cell, max_memory, allow_chunking, chunk_members, *, bounded) -> int:
+def _cells_per_chunk(plan, per_cell, max_memory, allow_chunking, chunk_members) -> int:
     budget = default_max_memory() if max_memory is None else check_positive_int("max_memory", max_memory)
     need = plan.n_cells * per_cell
     if need > budget and not allow_chunking:
@@ -217,11 +220,7 @@ def _cells_per_chunk(plan, per_cell, max_memory, allow_chunking, chunk_members, 
             f"max_memory={budget / 2**20:.1f} MiB; raise max_memory or lower n_runs"
         )
     cells = max(1, min(plan.n_cells, budget // per_cell))
-    if chunk_members is not None:
-        cells = min(cells, max(1, check_positive_int("chunk_members", chunk_members) // plan.n_runs))
-    elif bounded:
-        cells = min(cells, max(1, BOUNDED_CHUNK_MEMBERS // plan.n_runs))
-    return cells
+    return min(cells, max(1, check_positive_int("chunk_members", chunk_members) // plan.n_runs))
 
 
 def _run_on(executor, tasks, finished, bar) -> None:
