@@ -73,8 +73,10 @@ def merge_shards(parts):
     parts = list(parts)
     if not parts:
         raise ValueError("merge needs at least one shard file")
-    named = [(p if isinstance(p, (str, os.PathLike)) else f"part {k}", load(p) if isinstance(p, (str, os.PathLike))
-              else p) for k, p in enumerate(parts)]
+    named = []
+    for k, part in enumerate(parts):
+        is_path = isinstance(part, (str, os.PathLike))
+        named.append((os.fspath(part) if is_path else f"part {k}", load(part) if is_path else part))
     shards = {}
     for name, ds in named:
         if "shard" not in ds.attrs or "computed" not in ds:

@@ -125,7 +125,9 @@ def test_dask_local_cluster_equals_in_process(reference):
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         ds = tp.scan(**SMALL, executor=client.get_executor(), chunk_members=40)
         pids = client.run(os.getpid)
+        epochs = client.run(lambda: tp._runtime.runtime_info()["epoch"])
     assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
+    assert set(epochs.values()) == {1}, f"each worker must initialise Taichi exactly once: {epochs}"
     same_data(ds, reference)
 
 
@@ -198,6 +200,10 @@ def test_cli_shards_merge_and_slurm_template(tmp_path, capsys, monkeypatch):
     assert "omega_min 8 [100 … 240] step 20 rad/s" in text and "n_runs" not in text.split("members:")[0]
     assert "shard 0/3: 16 of 48 cells computed" in text and "p: min" in text
 
+    bad = tmp_path / "bad.toml"
+    bad.write_text("omega_min = 100\nomega_max = 400\nn_sines = 10\nseed = 1\nn_rns = 5\n")
+    assert main(["scan", str(bad), "--out", str(tmp_path / "x.nc")]) == 2
+    assert "bad.toml, line 5: unknown key 'n_rns'; did you mean 'n_runs'?" in capsys.readouterr().err
     assert main(["slurm-template", str(config), "--shards", "16", "--partition", "gpu"]) == 0
     script = capsys.readouterr().out
     assert "#SBATCH --array=0-15" in script and "#SBATCH --partition=gpu" in script
