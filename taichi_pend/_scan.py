@@ -196,9 +196,10 @@ def scan(
         else:
             _run_on(executor, tasks, finished, bar)
     except BaseException as exc:
-        if ckpt is not None and hasattr(exc, "add_note"):
+        if hasattr(exc, "add_note"):  # Python >= 3.11
             exc.add_note(f"taichi-pend: {int(out.computed[mine].sum())} of {mine.size} cells are saved in "
-                         f"{ckpt.path}; call scan again with the same checkpoint to resume")
+                         f"{ckpt.path}; call scan again with the same checkpoint to resume" if ckpt is not None
+                         else "taichi-pend: pass checkpoint=DIR to keep the finished chunks of a long scan")
         raise
     finally:
         bar.close()
