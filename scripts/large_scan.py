@@ -5,7 +5,7 @@ Dask path against the plain in-process path (ratios first).
     python scripts/large_scan.py [--quick] [--sizes 1e5,1e6,3e6] [--json large_scan.json]
 
 The scan: omega_min in {100, ..., 290}, omega_max in {400, ..., 590} (400 cells), N = 10,
-l = g = 9.8 m, A = A_c, dt = 1e-4 s, tau_max = 1e4 steps; n_runs sets the size.
+l = g = 9.8 m, A = A_c, dt = 1e-4 s, tau_max = 1e4 steps (--n-steps); n_runs sets the size.
 """
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ import time
 CELLS = 400
 
 
-def config(members: int, quick: bool) -> dict:
+def config(members: int, quick: bool, n_steps: int | None = None) -> dict:
     cells = 16 if quick else CELLS
     side = int(round(cells ** 0.5))
     return dict(omega_min=list(range(100, 100 + 10 * side, 10)), omega_max=list(range(400, 400 + 10 * side, 10)),
                 n_sines=10, length=9.8, n_runs=max(1, members // cells), seed=7,
-                n_steps=2000 if quick else 10_000)
+                n_steps=n_steps or (2000 if quick else 10_000))
 
 
 CHILD = r"""
@@ -45,10 +45,10 @@ print(json.dumps({"wall_s": wall, "peak_rss_mib": resource.getrusage(resource.RU
 """
 
 
-def growth(sizes, quick):
+def growth(sizes, quick, n_steps):
     rows = []
     for m in sizes:
-        cfg = config(m, quick)
+        cfg = config(m, quick, n_steps)
         out = subprocess.run([sys.executable, "-c", CHILD, json.dumps(cfg)], capture_output=True, text=True,
                              check=True, env={**os.environ, "TI_LOG_LEVEL": "error"})
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
@@ -61,13 +61,13 @@ def _warm(cfg):
     tp.scan(**{**cfg, "n_runs": 1}, progress=False)
 
 
-def overhead(members, quick, repeats):
+def overhead(members, quick, repeats, n_steps):
     """Plain, checkpointed and Dask (2 worker processes x 1 thread) on the same scan, ABC ABC..."""
     import xarray as xr
 
     import taichi_pend as tp
 
-    cfg = config(members, quick)
+    cfg = config(members, quick, n_steps)
     tp.init("cpu")
     tp.scan(**{**cfg, "n_runs": 1})  # compile
     times = {"in-process": [], "checkpoint": [], "dask": []}
@@ -115,6 +115,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default=None, help="members per scan, e.g. 1e5,1e6,3e6")
     ap.add_argument("--overhead-members", type=float, default=None)
     ap.add_argument("--repeats", type=int, default=None)
+    ap.add_argument("--n-steps", type=int, default=None, help="tau_max in steps (default 1e4)")
     ap.add_argument("--json", default="large_scan.json")
     args = ap.parse_args(argv)
     sizes = [int(float(s)) for s in args.sizes.split(",")] if args.sizes else (
@@ -122,15 +123,16 @@ def main(argv=None) -> int:
     ov_members = int(args.overhead_members or (640 if args.quick else 1_000_000))
     repeats = args.repeats or (1 if args.quick else 2)
 
-    rows = growth(sizes, args.quick)
-    ov = overhead(ov_members, args.quick, repeats)
+    rows = growth(sizes, args.quick, args.n_steps)
+    ov = overhead(ov_members, args.quick, repeats, args.n_steps)
     base = min(ov["times_s"]["in-process"])
     print(f"## overhead on one scan of {ov['members']:,} members (best of {repeats}, ratios first)")
     print(f"{'path':<12} {'time/in-process':>16} {'best s':>8}  all s")
     for name, ts in ov["times_s"].items():
         print(f"{name:<12} {min(ts) / base:>16.3f} {min(ts):>8.2f}  {', '.join(f'{t:.2f}' for t in ts)}")
     if ov["dask_cluster_start_s"] is not None:
-        print(f"(Dask LocalCluster start with 2 workers, their first chunk included: {ov['dask_cluster_start_s']:.1f} s)")
+        print(f"(Dask LocalCluster start, 2 workers initialising Taichi and compiling: "
+              f"{ov['dask_cluster_start_s']:.1f} s, not in the times above)")
     print("\n## growth: each size in a fresh process")
     print(f"{'members':>10} {'wall s':>8} {'members/s':>11} {'peak RSS MiB':>13} {'mean p':>7}")
     for r in rows:
@@ -138,7 +140,7 @@ def main(argv=None) -> int:
               f"{r['peak_rss_mib']:>13.0f} {r['p_mean']:>7.3f}")
     report = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                           "cpus": os.cpu_count(), "python": platform.python_version()},
-              "config": config(ov_members, args.quick), "growth": rows, "overhead": ov}
+              "config": config(ov_members, args.quick, args.n_steps), "growth": rows, "overhead": ov}
     with open(args.json, "w") as fh:
         json.dump(report, fh, indent=1)
     print(f"\nwrote {args.json}")
