@@ -109,6 +109,12 @@ def test_shards_merge_to_the_unsharded_scan(reference):
         tp.merge_shards(parts[:2] + [other])
     with pytest.raises(ValueError, match="not a shard"):
         tp.merge_shards([reference])
+    partial = parts[1].copy(deep=True)
+    partial["computed"].values[np.unravel_index(np.argmax(partial.computed.values), partial.computed.shape)] = False
+    with pytest.raises(ValueError, match=r"shard 1/3\) is incomplete"):
+        tp.merge_shards([parts[0], partial, parts[2]])
+    with pytest.raises(ValueError, match="split the scan the same way"):
+        tp.merge_shards(parts[:2] + [tp.scan(**SMALL, shard="1/2")])
     with pytest.raises(ValueError, match="0 <= i < n"):
         tp.scan(**SMALL, shard="3/3")
 
