@@ -52,6 +52,9 @@ class ScanPlan:
     cells: dict
     a_c: np.ndarray
     amp: np.ndarray
+    #: where the kernels run ("cpu", "cuda"; "auto" when executor workers decide): part of the
+    #: fingerprint, since CPU and GPU agree only statistically, not bit for bit
+    arch: str = "auto"
 
     @property
     def n_cells(self) -> int:
@@ -88,6 +91,7 @@ class ScanPlan:
             "seed_spawn_key": [int(k) for k in self.root.spawn_key],
             "numerics": numerics,
             "keep_tau": self.keep_tau,
+            "arch": self.arch,
             "taichi_pend_version": __version__,
         }
 

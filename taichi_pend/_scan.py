@@ -3,6 +3,7 @@ chunk in this process or on an executor, optionally checkpointed and sharded."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import math
 import os
@@ -165,6 +166,7 @@ def scan(
         arch, threads = _runtime.ensure_init(), None
     else:
         arch, threads = _runtime.requested()
+    plan = dataclasses.replace(plan, arch=arch)
     cells_per_chunk = _cells_per_chunk(plan, per_cell, max_memory, allow_chunking,
                                        chunk_members if chunk_members is not None
                                        else CHUNK_MEMBERS.get(arch, CHUNK_MEMBERS["cpu"]))
