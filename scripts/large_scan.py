@@ -80,7 +80,8 @@ def overhead(members, quick, repeats, n_steps):
         t = time.perf_counter()
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
-        client.run(_warm, cfg)  # every worker initialises Taichi and compiles once
+        for addr in client.scheduler_info()["workers"]:  # each worker initialises Taichi and compiles
+            client.submit(_warm, cfg, workers=[addr], pure=False).result()
         dask_start = time.perf_counter() - t
     except ImportError:
         times.pop("dask")

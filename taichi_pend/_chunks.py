@@ -86,8 +86,13 @@ def members_of(task: ChunkTask) -> Members:
 def run_chunk(task: ChunkTask, progress=None) -> ChunkResult:
     """Integrate a chunk (initialising Taichi in this process first if nobody has).
 
-    ``progress`` receives ``update(member_steps)`` after every kernel segment.
+    ``progress`` receives ``update(member_steps)`` after every kernel segment.  Safe to call
+    from any thread (see :func:`._runtime.on_taichi_thread`).
     """
+    return _runtime.on_taichi_thread(_run_chunk, task, progress)
+
+
+def _run_chunk(task: ChunkTask, progress) -> ChunkResult:
     _runtime.ensure_init(task.arch, threads=task.threads)
     res = integrate(members_of(task), task.numerics, n_values=task.n_values, progress=progress)
     k = task.cells.size

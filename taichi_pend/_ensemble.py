@@ -116,6 +116,13 @@ LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers 
 
 def integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
               layout: str | None = None) -> MemberResult:
+    """See :func:`_integrate`; runs on the thread Taichi may be used from."""
+    return _runtime.on_taichi_thread(_integrate, members, numerics, n_values=n_values, progress=progress,
+                                     layout=layout)
+
+
+def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
+               layout: str | None = None) -> MemberResult:
     """Run the segment kernel until every member has fallen or n_steps are done.
 
     Parameters

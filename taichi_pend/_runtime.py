@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import threading
 import warnings
 
 from ._validation import check_choice, check_positive_int
@@ -11,7 +12,8 @@ __all__ = ["init", "ensure_init", "runtime_info", "ARCHS"]
 
 ARCHS = ("auto", "cpu", "cuda", "gpu")
 
-_state = {"arch": None, "threads": None, "epoch": 0, "workspaces": {}}
+_state = {"arch": None, "asked": "auto", "threads": None, "epoch": 0, "workspaces": {}, "thread": None}
+_pool = {"executor": None, "ident": None}
 
 
 def _ti():
@@ -43,6 +45,8 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
     check_choice("arch", arch, ARCHS)
     if threads is not None:
         check_positive_int("threads", threads)
+    if not _usable_here():
+        return _pool_call(init, arch, threads=threads, offline_cache=offline_cache)
     ti = _ti()
     for ws in _state["workspaces"].values():
         ws.kernels.clear()  # their SNode trees die with the old runtime
@@ -65,8 +69,39 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
     if used is None:
         ti.init(arch=ti.cpu, **kwargs)
         used = "cpu"
-    _state.update(arch=used, threads=threads, epoch=_state["epoch"] + 1, workspaces={})
+    _state.update(arch=used, asked=arch, threads=threads, epoch=_state["epoch"] + 1, workspaces={},
+                  thread=threading.get_ident())
     return used
+
+
+def _usable_here() -> bool:
+    """Taichi may be driven from this thread: the main thread, or this process's Taichi thread."""
+    return threading.current_thread() is threading.main_thread() or threading.get_ident() == _pool["ident"]
+
+
+def _pool_call(fn, *args, **kwargs):
+    if _pool["executor"] is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _pool["executor"] = ThreadPoolExecutor(1, thread_name_prefix="taichi-pend")
+        _pool["ident"] = _pool["executor"].submit(threading.get_ident).result()
+    return _pool["executor"].submit(fn, *args, **kwargs).result()
+
+
+def on_taichi_thread(fn, *args, **kwargs):
+    """Call ``fn`` where Taichi can run it.
+
+    Taichi's LLVM runtime must be used from the thread that initialised it.  Calls from the main
+    thread run directly; calls from other threads (a Dask worker's task threads, a thread pool)
+    are handed to one dedicated thread of this process, which also serialises them.  If the
+    runtime was initialised on a different thread than the one that runs the call, it is
+    initialised again there with the same settings.
+    """
+    if not _usable_here():
+        return _pool_call(on_taichi_thread, fn, *args, **kwargs)
+    if _state["arch"] is not None and _state["thread"] != threading.get_ident():
+        init(_state["asked"], threads=_state["threads"])
+    return fn(*args, **kwargs)
 
 
 def ensure_init(arch: str = "auto", *, threads: int | None = None) -> str:

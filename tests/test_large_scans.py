@@ -127,7 +127,8 @@ def test_spawned_process_pool_equals_in_process(reference):
 
 def test_dask_local_cluster_equals_in_process(reference):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    # two task threads per worker: Taichi must still be driven from one thread per process
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=2, processes=True,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         ds = tp.scan(**SMALL, executor=client.get_executor(), chunk_members=40)
         pids = client.run(os.getpid)
@@ -236,3 +237,17 @@ def test_cli_plot_draws_each_diagram(tmp_path, capsys):
     tp.save(ds, tmp_path / "s.nc")
     assert main(["plot", str(tmp_path / "s.nc"), "--sel", "n_sines=5", "--out", str(tmp_path / "s.png")]) == 0
     assert (tmp_path / "s.png").stat().st_size > 1000 and "1 panel" in capsys.readouterr().out
+
+
+def test_scans_from_other_threads_run_on_one_taichi_thread(reference):
+    # Taichi's runtime belongs to the thread that initialised it; calls from task threads (a Dask
+    # worker's, a thread pool's) are handed to one Taichi thread, here with a bigger scan than
+    # any before so that new fields must be allocated there.
+    from concurrent.futures import ThreadPoolExecutor
+
+    big = {**SMALL, "n_runs": 300}
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.submit(tp.scan, **big), pool.submit(tp.scan, **SMALL)
+        a, b = a.result(), b.result()
+    same_data(b, reference)
+    same_data(a, tp.scan(**big))  # back on the main thread (initialised again there)
