@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 __all__ = ["load", "save"]
 
 
@@ -22,4 +24,10 @@ def load(path):
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"no scan result at {path!r}")
-    return xr.load_dataset(path)
+    ds = xr.load_dataset(path)
+    # NetCDF3 (scipy's writer, used when netCDF4/h5netcdf are absent) stores int64 as int32:
+    # counts and survival times come back as the int64 a scan returns
+    for name, var in ds.data_vars.items():
+        if var.dtype.kind in "iu" and var.dtype != np.int64:
+            ds[name] = var.astype(np.int64)
+    return ds

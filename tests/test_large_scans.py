@@ -251,3 +251,10 @@ def test_scans_from_other_threads_run_on_one_taichi_thread(reference):
         a, b = a.result(), b.result()
     same_data(b, reference)
     same_data(a, tp.scan(**big))  # back on the main thread (initialised again there)
+
+
+def test_netcdf3_round_trip_keeps_int64(tmp_path):
+    # without netCDF4/h5netcdf xarray writes NetCDF3 (scipy), which has no int64
+    ds = tp.scan(**SMALL, shard="1/2")
+    ds.to_netcdf(tmp_path / "s.nc", engine="scipy")
+    same_data(tp.load(tmp_path / "s.nc"), ds)
