@@ -90,13 +90,14 @@ class Checkpoint:
                     + "\nuse another checkpoint directory for this scan, or delete that one to start afresh"
                 )
         else:
-            self._write_bytes(manifest, json.dumps({"fingerprint": self.fingerprint, "config": config},
-                                                   indent=1, sort_keys=True).encode())
+            text = json.dumps({"fingerprint": self.fingerprint, "config": config}, indent=1, sort_keys=True)
+            self._write_atomically(manifest, lambda fh: fh.write(text.encode()))
 
-    def _write_bytes(self, target: str, data: bytes) -> None:
+    def _write_atomically(self, target: str, write) -> None:
+        """``write(fh)`` into a temporary file, flush it to disk, rename it to ``target``."""
         tmp = f"{target}.tmp-{os.getpid()}"
         with open(tmp, "wb") as fh:
-            fh.write(data)
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
@@ -110,14 +111,9 @@ class Checkpoint:
         cells = arrays["cells"]
         tag = hashlib.sha256(cells.tobytes()).hexdigest()[:10]
         target = os.path.join(self.path, f"chunk-{int(cells[0]):010d}-{tag}.npz")
-        tmp = f"{target}.tmp-{os.getpid()}"
-        with open(tmp, "wb") as fh:
-            np.savez(fh, fingerprint=np.array(self.fingerprint),
-                     digest=np.array(_digest(self.fingerprint, arrays)), **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-        _fsync_dir(self.path)
+        digest = _digest(self.fingerprint, arrays)
+        self._write_atomically(target, lambda fh: np.savez(fh, fingerprint=np.array(self.fingerprint),
+                                                           digest=np.array(digest), **arrays))
         return target
 
     def _read(self, path: str) -> ChunkResult:

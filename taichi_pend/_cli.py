@@ -9,6 +9,8 @@ import time
 
 import numpy as np
 
+from ._progress import command_line_mode
+
 __all__ = ["main"]
 
 
@@ -30,7 +32,7 @@ def _diagram(args) -> int:
     t0 = time.perf_counter()
     ds = tp.scan(omega_min=wmin, omega_max=wmax, n_sines=args.n_sines, length=args.length,
                  n_runs=n_runs, seed=args.seed, n_steps=args.n_steps, model=args.model,
-                 progress="bar" if sys.stderr.isatty() else "log")
+                 progress=command_line_mode())
     elapsed = time.perf_counter() - t0
     fig, ax = plt.subplots(figsize=(5.5, 4.5), constrained_layout=True)
     tp.plot_diagram(ds, ax=ax)
@@ -59,7 +61,7 @@ def _reproduce(args) -> int:
           f"into {args.out}/", flush=True)
     t0 = time.perf_counter()
     report = reproduce(only=only, out_dir=args.out, quick=args.quick, model=args.model,
-                       recompute=args.recompute, progress="bar" if sys.stderr.isatty() else "log")
+                       recompute=args.recompute, progress=command_line_mode())
     print(f"done in {time.perf_counter() - t0:.1f} s; wrote {report}")
     return 0
 

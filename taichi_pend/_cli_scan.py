@@ -27,6 +27,7 @@ def _raise_terminated(signum, frame):
 def _scan(args) -> int:
     import taichi_pend as tp
 
+    from ._progress import command_line_mode
     from ._scanfile import load_scan_file, parse_bytes
     from ._shards import parse_shard, shard_from_env
 
@@ -45,7 +46,7 @@ def _scan(args) -> int:
         from concurrent.futures import ProcessPoolExecutor
 
         executor = ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn"))
-    progress = "off" if args.quiet else ("bar" if sys.stderr.isatty() else "log")
+    progress = "off" if args.quiet else command_line_mode()
     where = f"{args.workers} worker processes" if args.workers else arch
     print(f"taichi-pend {tp.__version__}: {args.config} on {where}"
           f"{f', shard {shard[0]}/{shard[1]}' if shard else ''}; checkpoint {checkpoint}/ -> {args.out}",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress", "make_progress"]
+__all__ = ["Progress", "command_line_mode", "make_progress"]
 
 
 def _clock(seconds: float) -> str:
@@ -66,6 +66,11 @@ class Progress:
             self.bar.close()
         elif self.mode == "log":
             self._line(self.status())
+
+
+def command_line_mode() -> str:
+    """What the commands show: a bar on a terminal, log lines in a job's log file."""
+    return "bar" if sys.stderr.isatty() else "log"
 
 
 def make_progress(progress, total_members: int, n_steps: int, *, done: int = 0) -> Progress:

@@ -105,10 +105,8 @@ def _range(key: str, table: dict, where: _Where, integer: bool):
     if step <= 0:
         raise where.error(key, f"{key}.step must be > 0, got {step}")
     count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    if integer:
-        if not all(isinstance(v, int) for v in (start, stop, step)):
-            raise where.error(key, f"{key}: start, stop and step must be integers for {key}")
-        return [start + i * step for i in range(count)]
+    if integer and not all(isinstance(v, int) for v in (start, stop, step)):
+        raise where.error(key, f"{key}: start, stop and step must be integers for {key}")
     return [start + i * step for i in range(count)]
 
 

@@ -1,4 +1,6 @@
+import importlib.util
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,3 +37,14 @@ def ragged_amp(amplitude, n_sines, n_max):
     """(M, Nmax) amplitudes with the unused columns of a ragged ensemble zeroed."""
     cols = np.arange(n_max)[None, :] < np.asarray(n_sines)[:, None]
     return np.where(cols, np.asarray(amplitude)[:, None], 0.0)
+
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def load_script(name: str):
+    """``scripts/<name>.py`` loaded as a module (its ``main(argv)`` is what the tests call)."""
+    spec = importlib.util.spec_from_file_location(f"script_{name}", SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -1,16 +1,12 @@
 """scripts/large_scan.py runs at a tiny size and reports what it measured (no timing asserts)."""
 
-import importlib.util
 import json
-from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "large_scan.py"
+from conftest import load_script
 
 
 def test_large_scan_quick(tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("large_scan", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("large_scan")
     out = tmp_path / "large.json"
     mod.main(["--quick", "--json", str(out)])
     report = json.loads(out.read_text())

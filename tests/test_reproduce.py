@@ -1,6 +1,5 @@
 """The reproduction pipeline at --quick size: data cached with its config, figures, report."""
 
-import importlib.util
 from pathlib import Path
 
 import matplotlib
@@ -9,12 +8,11 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from conftest import load_script  # noqa: E402
 
 import taichi_pend as tp  # noqa: E402
 from taichi_pend import _reproduce  # noqa: E402
 from taichi_pend._cli import main  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_quick_fig1_fig2_cli(tmp_path, capsys, monkeypatch):
@@ -61,10 +59,7 @@ def test_unknown_experiment_is_refused(tmp_path):
 
 @pytest.mark.parametrize("n", ["1", "2", "3", "4", "5a", "5b", "6"])
 def test_figure_scripts_quick(tmp_path, n):
-    spec = importlib.util.spec_from_file_location(f"fig{n}", ROOT / "scripts" / f"fig{n}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    report = mod.main(["--quick", "--out", str(tmp_path)])
+    report = load_script(f"fig{n}").main(["--quick", "--out", str(tmp_path)])
     assert Path(report).exists() and (tmp_path / f"fig{n}-linear.png").exists()
 
 
@@ -114,8 +109,5 @@ def test_model_both_states_which_equation(tmp_path):
 
 
 def test_table1_script_quick(tmp_path):
-    spec = importlib.util.spec_from_file_location("table1", ROOT / "scripts" / "table1.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    report = Path(mod.main(["--quick", "--out", str(tmp_path)])).read_text()
+    report = Path(load_script("table1").main(["--quick", "--out", str(tmp_path)])).read_text()
     assert "paper p_max" in report

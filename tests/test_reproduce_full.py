@@ -1,18 +1,17 @@
 """The full-size reproduction (about ten minutes here): every script at the paper's resolution,
 and what the paper says of each result.  Marked slow: ``pytest -m slow tests/test_reproduce_full.py``."""
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 import taichi_pend as tp
 from taichi_pend import _reproduce
 from taichi_pend._fits import critical_amplitude_sweep
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -21,10 +20,7 @@ def out(tmp_path_factory):
 
 
 def run_script(name, out):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    report = Path(mod.main(["--out", str(out)])).read_text()
+    report = Path(load_script(name).main(["--out", str(out)])).read_text()
     if name != "table1":
         assert (out / f"{name}-linear.png").exists() and (out / f"{name}-linear.pdf").exists()
     return report

@@ -1,16 +1,12 @@
 """scripts/scaling.py runs at a tiny size and reports the work it measured (no timing asserts)."""
 
-import importlib.util
 import json
-from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "scaling.py"
+from conftest import load_script
 
 
 def test_scaling_quick(tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("scaling", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("scaling")
     out = tmp_path / "scaling.json"
     mod.main(["--quick", "--json", str(out)])
     report = json.loads(out.read_text())
