@@ -27,11 +27,6 @@ from . import _runtime
 __all__ = ["KernelSpec", "get_advance_kernel", "get_lanes_kernel"]
 
 HALF_PI = math.pi / 2
-#: Taylor coefficients of sin x = sum_k c_k x^(2k+1), k = 0..10 (degree 21).  On |x| <= SIN_POLY_RANGE
-#: the truncation error is below |x|^23 / 23! < 2e-17, so in float64 the polynomial is as good as
-#: libm's sin, and unlike it LLVM vectorises it across the lanes.
-SIN_TAYLOR = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(11))
-SIN_POLY_RANGE = 1.75
 #: Taichi 1.7's CPU backend hands each thread runs of >= 512 consecutive iterations of a
 #: parallel loop (block_dim does not change it), so a loop over a few hundred batches would run
 #: on one core.  For few batches the lanes kernel therefore loops over n_batches * grain slots
@@ -84,7 +79,7 @@ def _build_lanes(spec: KernelSpec, ws):
     L = ws.lanes
     U, V, C = ws.u, ws.v, ws.c2
     vec = ti.types.vector(L, real)
-    rk4, _ = _step_funcs(ti, spec.model == "linear", lanes=True)
+    rk4, _ = _step_funcs(ti, spec.model == "linear")
     block_dim = spec.block_dim
 
     @ti.func
@@ -179,31 +174,15 @@ def _build_lanes(spec: KernelSpec, ws):
     return advance_lanes
 
 
-def _step_funcs(ti, linear: bool, lanes: bool = False):
-    """The RK4 step and the survival test as Taichi functions (scalars, or lane vectors with
-    ``lanes``)."""
-
-    @ti.func
-    def sin_taylor(x):
-        z = x * x
-        s = z * SIN_TAYLOR[10] + SIN_TAYLOR[9]  # same type as x from the start
-        for k in ti.static(range(8, -1, -1)):
-            s = s * z + SIN_TAYLOR[k]
-        return x * s
+def _step_funcs(ti, linear: bool):
+    """The RK4 step and the survival test as Taichi functions (scalars or lane vectors)."""
 
     @ti.func
     def restoring(th):
-        # sin(theta) for the nonlinear model, theta for the paper's linearised Eq. (General).
-        # Standing members have |theta| <= pi/2 at step ends (they fall beyond), so the stages
-        # stay inside the polynomial's range; anything else takes libm's sin.
+        # sin(theta) for the nonlinear model, theta for the paper's linearised Eq. (General)
         r = th
         if ti.static(not linear):
-            if ti.static(lanes):
-                r = sin_taylor(th)
-                if (ti.abs(th) > SIN_POLY_RANGE).any():
-                    r = ti.sin(th)
-            else:
-                r = ti.sin(th)
+            r = ti.sin(th)
         return r
 
     @ti.func

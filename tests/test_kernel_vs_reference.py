@@ -81,10 +81,10 @@ def test_thread_count_does_not_matter():
 
 
 @pytest.mark.parametrize("theta0, dtheta0", [(1.2, 0.0), (1.55, 0.0), (1.2, 3000.0)])
-def test_nonlinear_lanes_sine_near_and_beyond_its_polynomial_range(theta0, dtheta0):
-    # The lanes kernel evaluates sin(theta) by a degree-21 polynomial for |theta| <= 1.75 and by
-    # libm beyond: starting near pi/2 (stages near the edge of the range), and spinning so fast
-    # (3000 rad/s, 0.3 rad per step) that RK4's stages overshoot it, both match the reference.
+def test_nonlinear_lanes_near_and_beyond_the_fall(theta0, dtheta0):
+    # The nonlinear lanes kernel near the fall: starting close to pi/2, and spinning so fast
+    # (3000 rad/s, 0.3 rad per step) that RK4's stages overshoot pi/2 by far, both match the
+    # reference.
     omega, phi, amp, w0, n_sines = random_ensemble(7, M=40)
     numerics = tp.Numerics(n_steps=1500, model="nonlinear", theta0=theta0, dtheta0=dtheta0, resync_every=500)
     res = integrate(prepare_members(omega, phi, amp, w0, n_sines), numerics, layout="lanes")
@@ -92,4 +92,4 @@ def test_nonlinear_lanes_sine_near_and_beyond_its_polynomial_range(theta0, dthet
     np.testing.assert_array_equal(res.tau, np.where(fallen > 0, fallen, 1500))
     np.testing.assert_allclose(res.theta, theta, rtol=1e-9, atol=1e-12)
     if dtheta0:
-        assert np.all(res.tau <= 3) and np.all(np.abs(res.theta) > 1.75), "the fast case must leave the range"
+        assert np.all(res.tau <= 3) and np.all(np.abs(res.theta) > 1.75), "the fast case must overshoot"
