@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-__all__ = ["naive_direct", "best_recurrence", "require_numba"]
+__all__ = ["naive_direct", "best_recurrence", "best_interpolated", "require_numba"]
 
 HALF_PI = math.pi / 2
 
@@ -65,8 +65,8 @@ def _kernels():
         return th_new, p_new
 
     @njit(inline="always", fastmath=True)
-    def rk4_propagator(th, p, w0, f0, f1, f2, dt):
-        # the same step expanded: y_{n+1} = P y_n, P built from a_j = omega0^2 - f_j alone
+    def propagator(w0, f0, f1, f2, dt):
+        # the RK4 step expanded: y_{n+1} = P y_n, P built from a_j = omega0^2 - f_j alone
         a0 = w0 - f0
         a1 = w0 - f1
         a2 = w0 - f2
@@ -76,7 +76,26 @@ def _kernels():
         p12 = dt * (1.0 + q * a1)
         p21 = dt / 6.0 * (a0 + 4.0 * a1 + a2 + 0.5 * d2 * a1 * (a0 + a2))
         p22 = 1.0 + q * (2.0 * a1 + a2 + 0.25 * d2 * a1 * a2)
+        return p11, p12, p21, p22
+
+    @njit(inline="always", fastmath=True)
+    def rk4_propagator(th, p, w0, f0, f1, f2, dt):
+        p11, p12, p21, p22 = propagator(w0, f0, f1, f2, dt)
         return p11 * th + p12 * p, p21 * th + p22 * p
+
+    @njit(inline="always", fastmath=True)
+    def two_points(u, v, c, N):
+        # every term two recurrence steps on (u the latest, v the one before); both sums
+        s1 = 0.0
+        s2 = 0.0
+        for i in range(N):
+            vi = c[i] * u[i] - v[i]
+            ui = c[i] * vi - u[i]
+            v[i] = vi
+            u[i] = ui
+            s1 += vi
+            s2 += ui
+        return s1, s2
 
     @njit(inline="always", fastmath=True)
     def has_fallen(th):
@@ -150,15 +169,7 @@ def _kernels():
                     v[i] = a * math.sin(omega[m, i] * t_prev + phi[m, i])
                     f0 += u[i]
                 for j in range(min(resync_every, n_steps - k_start)):
-                    f1 = 0.0
-                    f2 = 0.0
-                    for i in range(N):  # two half steps at once
-                        vi = c2[i] * u[i] - v[i]
-                        ui = c2[i] * vi - u[i]
-                        v[i] = vi
-                        u[i] = ui
-                        f1 += vi
-                        f2 += ui
+                    f1, f2 = two_points(u, v, c2, N)  # two half steps at once
                     th, p = rk4_propagator(th, p, w0[m], f0, f1, f2, dt)
                     f0 = f2
                     if has_fallen(th):
@@ -168,7 +179,81 @@ def _kernels():
                 if fell:
                     break
 
-    return {"naive_direct": naive, "best_recurrence": recurrence}
+    # The interpolated scheme of taichi_pend (see taichi_pend._interp): f summed only at every
+    # K-th step (the recurrence on the coarse grid, two points per pass over the terms), the
+    # half steps in between interpolated through the P coarse points around each interval, and
+    # the K propagators of an interval built before it is stepped.
+    @njit(parallel=True, fastmath=True)
+    def interpolated(omega, phi, amp, w0, theta0, dtheta0, dt, n_steps, resync_every, ks,
+                     weights, tau):
+        M, N = omega.shape
+        P = weights.shape[2]
+        half = P // 2
+        for m in prange(M):
+            K = ks[m]
+            u = np.empty(N)
+            v = np.empty(N)
+            c = np.empty(N)
+            ring = np.empty(2 * P)  # f at the window's P coarse points, stored twice
+            prop = np.empty((K, 4))
+            a = amp[m]
+            for i in range(N):
+                c[i] = 2.0 * math.cos(omega[m, i] * (K * dt))
+            th = theta0
+            p = dtheta0
+            tau[m] = n_steps
+            fell = False
+            for k_start in range(0, n_steps, resync_every):
+                k_u = k_start - half * K
+                for i in range(N):
+                    u[i] = a * math.sin(omega[m, i] * (k_u * dt) + phi[m, i])
+                    v[i] = a * math.sin(omega[m, i] * ((k_u - K) * dt) + phi[m, i])
+                pos = 0
+                need = P
+                pending = 0.0
+                have = False
+                r = K
+                for j in range(min(resync_every, n_steps - k_start)):
+                    if r == K:
+                        while need > 0:
+                            if have:
+                                s = pending
+                                have = False
+                            else:
+                                s, pending = two_points(u, v, c, N)
+                                have = True
+                            ring[pos] = s
+                            ring[pos + P] = s
+                            pos = (pos + 1) % P
+                            need -= 1
+                        need = 1
+                        r = 0
+                        f0 = ring[pos + half - 1]
+                        f1 = 0.0
+                        for mm in range(1, 2 * K + 1):
+                            f = 0.0
+                            for q in range(P):
+                                f += weights[K, mm, q] * ring[pos + q]
+                            if mm % 2 == 1:
+                                f1 = f
+                            else:
+                                st = mm // 2 - 1
+                                p11, p12, p21, p22 = propagator(w0[m], f0, f1, f, dt)
+                                prop[st, 0] = p11
+                                prop[st, 1] = p12
+                                prop[st, 2] = p21
+                                prop[st, 3] = p22
+                                f0 = f
+                    th, p = (prop[r, 0] * th + prop[r, 1] * p, prop[r, 2] * th + prop[r, 3] * p)
+                    r += 1
+                    if has_fallen(th):
+                        tau[m] = k_start + j + 1
+                        fell = True
+                        break
+                if fell:
+                    break
+
+    return {"naive_direct": naive, "best_recurrence": recurrence, "interpolated": interpolated}
 
 
 def _prepare(omega, phi, amp, omega0_sq):
@@ -240,4 +325,44 @@ def best_recurrence(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, re
     omega, phi, amp, w0, tau = _prepare(omega, phi, amp, omega0_sq)
     _kernels()["best_recurrence"](omega, phi, amp, w0, float(theta0), float(dtheta0), float(dt),
                                   int(n_steps), int(resync_every), tau)
+    return tau
+
+
+def best_interpolated(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every,
+                      excitation_tol=1e-10):
+    """Survival times with taichi_pend's interpolated excitation (Numba, parallel).
+
+    The same algorithm as the Taichi lanes kernel's interpolated scheme (``taichi_pend._interp``):
+    per member the K of ``taichi_pend._interp.member_steps``; members with K = 0 (where summing
+    every half step is cheaper) run :func:`best_recurrence`.
+
+    Parameters
+    ----------
+    omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every
+        As for :func:`best_recurrence`.
+    excitation_tol : float
+        As in ``taichi_pend.Numerics``.
+
+    Returns
+    -------
+    tau : ndarray of int64, shape (M,)
+    """
+    from taichi_pend import Numerics, _interp
+
+    omega, phi, amp, w0, tau = _prepare(omega, phi, amp, omega0_sq)
+    numerics = Numerics(dt=dt, n_steps=n_steps, resync_every=resync_every, excitation_tol=excitation_tol)
+    ks = _interp.member_steps(omega, np.full(omega.shape[0], omega.shape[1]), numerics).astype(np.int64)
+    interp = ks > 0
+    if np.any(~interp):
+        rows = np.flatnonzero(~interp)
+        tau[rows] = best_recurrence(omega[rows], phi[rows], amp[rows], w0[rows], theta0, dtheta0, dt,
+                                    n_steps, resync_every)
+    if np.any(interp):
+        rows = np.flatnonzero(interp)
+        sub = np.empty(rows.size, dtype=np.int64)
+        table = _interp.weight_table(_interp.K_MAX)
+        _kernels()["interpolated"](np.ascontiguousarray(omega[rows]), np.ascontiguousarray(phi[rows]),
+                                   amp[rows], w0[rows], float(theta0), float(dtheta0), float(dt),
+                                   int(n_steps), int(resync_every), ks[rows], table, sub)
+        tau[rows] = sub
     return tau

@@ -1,12 +1,17 @@
 """Throughput of taichi_pend on the CPU against Numba peers, side by side on the same inputs.
 
-Five implementations of the same float64 RK4 ensemble integration (linear model) run in one
+Seven implementations of the same float64 RK4 ensemble integration (linear model) run in one
 process on one random ensemble per N:
 
-* ``taichi-recurrence``: :func:`taichi_pend.simulate` with ``method="recurrence"`` (the lanes
-  layout on the CPU: 16 members per SIMD batch);
-* ``taichi-member-recurrence``: the same algorithm in the per-member register layout;
-* ``taichi-direct``: the same with ``method="direct"`` (a sine per term per half step);
+* ``taichi-interpolated``: :func:`taichi_pend.simulate` with its defaults, the shipped fast
+  path: the lanes layout on the CPU (16 members per SIMD batch), f(t) summed by the sine
+  recurrence every K steps and interpolated in between (``excitation_tol=1e-10``; members with
+  few terms are summed at every half step, see ``taichi_pend._interp``);
+* ``taichi-recurrence``: the same with ``excitation_tol=0``: f summed at every half step;
+* ``taichi-member-recurrence``: that algorithm in the per-member register layout;
+* ``taichi-direct``: ``method="direct"`` (a sine per term per half step);
+* ``numba-best-interpolated``: :func:`benchmarks.numba_peers.best_interpolated`, the
+  interpolated scheme in Numba (the same algorithm as ``taichi-interpolated``);
 * ``numba-best-recurrence``: :func:`benchmarks.numba_peers.best_recurrence`;
 * ``numba-naive-direct``: :func:`benchmarks.numba_peers.naive_direct`.
 
@@ -77,6 +82,8 @@ FULL = dict(members=4096, steps=20000, n_sines=[1, 10, 100], repeat=3)
 QUICK = dict(members=64, steps=2000, n_sines=[1, 10], direct_members=16, direct_steps=500,
              repeat=1)
 
+SHIPPED = "taichi-interpolated"
+INTERPOLATED_PAIR = (SHIPPED, "numba-best-interpolated")
 RECURRENCE_PAIR = ("taichi-recurrence", "numba-best-recurrence")
 DIRECT_PAIR = ("taichi-direct", "numba-naive-direct")
 
@@ -91,7 +98,7 @@ class Implementation:
     run: Callable
 
 
-def _taichi(method, layout=None):
+def _taichi(method, layout=None, excitation_tol=0.0):
     import taichi as ti
 
     from taichi_pend._ensemble import integrate, prepare_members
@@ -100,7 +107,7 @@ def _taichi(method, layout=None):
         if layout is None:
             tau = taichi_pend.simulate(omega, phi, amp, w0, dt=DT, n_steps=n_steps, theta0=THETA0,
                                        dtheta0=DTHETA0, model="linear", method=method,
-                                       resync_every=resync_every)
+                                       resync_every=resync_every, excitation_tol=excitation_tol)
         else:  # the per-member register kernel, kept as an internal peer
             numerics = taichi_pend.Numerics(dt=DT, n_steps=n_steps, theta0=THETA0,
                                             dtheta0=DTHETA0, method=method,
@@ -113,6 +120,7 @@ def _taichi(method, layout=None):
 
 
 def _numba(peer):
+    """A Numba peer with the common signature."""
     def run(omega, phi, amp, w0, n_steps, resync_every):
         return peer(omega, phi, amp, w0, THETA0, DTHETA0, DT, n_steps, resync_every)
 
@@ -120,11 +128,13 @@ def _numba(peer):
 
 
 def implementations():
-    """The four implementations, in the order they are run and printed."""
+    """The implementations, in the order they are run and printed."""
     return (
+        Implementation(SHIPPED, False, _taichi("recurrence", excitation_tol=taichi_pend.Numerics().excitation_tol)),
         Implementation("taichi-recurrence", False, _taichi("recurrence")),
         Implementation("taichi-member-recurrence", False, _taichi("recurrence", "member")),
         Implementation("taichi-direct", True, _taichi("direct")),
+        Implementation("numba-best-interpolated", False, _numba(numba_peers.best_interpolated)),
         Implementation("numba-best-recurrence", False, _numba(numba_peers.best_recurrence)),
         Implementation("numba-naive-direct", True, _numba(numba_peers.naive_direct)),
     )
@@ -231,12 +241,12 @@ def bench_n(n, cfg, rng, impls):
             "term_halfsteps_per_s": 2 * n * rate,
             "fell_fraction": float(np.mean(tau < steps)),
         })
-    clipped = np.minimum(taus["taichi-recurrence"][: cfg["direct_members"]], cfg["direct_steps"])
+    clipped = np.minimum(taus[SHIPPED][: cfg["direct_members"]], cfg["direct_steps"])
     agreement = {
-        " vs ".join(RECURRENCE_PAIR): _agree(taus[RECURRENCE_PAIR[0]], taus[RECURRENCE_PAIR[1]]),
-        " vs ".join(DIRECT_PAIR): _agree(taus[DIRECT_PAIR[0]], taus[DIRECT_PAIR[1]]),
-        "taichi-recurrence (clipped) vs taichi-direct": _agree(clipped, taus["taichi-direct"]),
+        " vs ".join(pair): _agree(taus[pair[0]], taus[pair[1]])
+        for pair in (INTERPOLATED_PAIR, RECURRENCE_PAIR, DIRECT_PAIR, (SHIPPED, "taichi-recurrence"))
     }
+    agreement[f"{SHIPPED} (clipped) vs taichi-direct"] = _agree(clipped, taus["taichi-direct"])
     return results, agreement
 
 
@@ -300,17 +310,22 @@ def config(args) -> dict:
     return cfg
 
 
+#: (key, numerator, denominator, column title) of the printed ratios
+RATIOS = (
+    ("shipped_over_numba_same_algorithm", SHIPPED, "numba-best-interpolated", "interp / numba-interp"),
+    ("shipped_over_numba_best_recurrence", SHIPPED, "numba-best-recurrence", "interp / numba-recur"),
+    ("shipped_over_numba_naive", SHIPPED, "numba-naive-direct", "interp / numba-naive"),
+    ("recurrence_over_numba_best_recurrence", "taichi-recurrence", "numba-best-recurrence",
+     "recur / numba-recur"),
+)
+
+
 def ratios(results) -> list:
-    """taichi-recurrence rate over the numba-best and numba-naive rates, per N."""
+    """Rates of the Taichi paths over their Numba peers, per N (see ``RATIOS``)."""
     out = []
     for n in sorted({r["n_sines"] for r in results}):
         rate = {r["implementation"]: r["member_steps_per_s"] for r in results if r["n_sines"] == n}
-        taichi = rate["taichi-recurrence"]
-        out.append({
-            "n_sines": n,
-            "taichi_recurrence_over_numba_best": taichi / rate["numba-best-recurrence"],
-            "taichi_recurrence_over_numba_naive": taichi / rate["numba-naive-direct"],
-        })
+        out.append({"n_sines": n, **{key: rate[a] / rate[b] for key, a, b, _ in RATIOS}})
     return out
 
 
@@ -330,22 +345,21 @@ def format_report(report) -> str:
         f"best of {c['repeat']}; load average (1, 5, 15 min) before "
         f"{_loads(m['loadavg_before'])}, after {_loads(m['loadavg_after'])}",
         "",
-        "Ratios of member-steps/s (> 1: taichi_pend faster)",
-        f"{'N':>5}  {'taichi-recurrence / numba-best':>31}  "
-        f"{'taichi-recurrence / numba-naive':>32}",
+        "Ratios of member-steps/s (> 1: taichi_pend faster; interp = taichi-interpolated, the "
+        "shipped default)",
+        f"{'N':>5}  " + "  ".join(f"{title:>22}" for *_, title in RATIOS),
     ]
     for r in report["ratios"]:
-        lines.append(f"{r['n_sines']:>5}  {r['taichi_recurrence_over_numba_best']:>31.2f}  "
-                     f"{r['taichi_recurrence_over_numba_naive']:>32.1f}")
+        lines.append(f"{r['n_sines']:>5}  " + "  ".join(f"{r[key]:>22.2f}" for key, *_ in RATIOS))
     lines += [
         "",
-        f"{'N':>5}  {'implementation':<23} {'members':>8} {'steps':>7} {'member-steps/s':>15} "
+        f"{'N':>5}  {'implementation':<25} {'members':>8} {'steps':>7} {'member-steps/s':>15} "
         f"{'term-halfsteps/s':>17} {'warm-up s':>10} {'best s':>8} {'cores':>6} {'fell':>6}",
     ]
     for r in report["results"]:
         name = r["implementation"] + ("*" if r["reduced_size"] else "")
         lines.append(
-            f"{r['n_sines']:>5}  {name:<23} {r['members']:>8} {r['steps']:>7} "
+            f"{r['n_sines']:>5}  {name:<25} {r['members']:>8} {r['steps']:>7} "
             f"{r['member_steps_per_s']:>15.3e} {r['term_halfsteps_per_s']:>17.3e} "
             f"{r['warmup_s']:>10.2f} {r['best_s']:>8.3f} {r['cores_used']:>6.2f} "
             f"{r['fell_fraction']:>6.3f}")

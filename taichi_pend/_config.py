@@ -12,7 +12,8 @@ import math
 
 from ._validation import check_choice, check_positive, check_positive_int
 
-__all__ = ["Numerics", "MODELS", "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT"]
+__all__ = ["Numerics", "MODELS", "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT",
+           "MAX_EXCITATION_TOL"]
 
 MODELS = ("linear", "nonlinear")
 METHODS = ("recurrence", "direct")
@@ -31,6 +32,8 @@ MAX_STIFFNESS_DT = 0.5
 #: the excitation within ~1e-10 of sum|a_i| of the direct sum for omega <= 1000 rad/s (tested);
 #: float32 needs far more frequent resyncs.
 DEFAULT_RESYNC = {"float64": 10000, "float32": 50}
+#: Loosest accepted ``excitation_tol`` (relative error of f(t)).
+MAX_EXCITATION_TOL = 1e-6
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -61,6 +64,14 @@ class Numerics:
         Steps between exact resynchronisations of the recurrence (and between kernel launches,
         which is also the granularity of progress reports).  None picks 10000 (float64) or
         50 (float32).
+    excitation_tol : float
+        Recurrence on the CPU (lanes layout) only.  f(t) is band-limited (no frequency above
+        omega_max), so it is summed only every K steps and interpolated through 12 of those
+        coarse points at the half steps in between; K is the largest step count whose bound on
+        the interpolation error, (omega_max K dt)^12 / 12! times a node factor, stays below
+        ``excitation_tol`` relative to sum_i |a_i| (see ``taichi_pend._interp``).  Default
+        1e-10: K = 5 at omega_max dt = 0.06, ~4x less work at N = 100.  0 sums f at every half
+        step.  Members with few terms (where summing is cheaper) are always summed.
     """
 
     dt: float = 1e-4
@@ -71,6 +82,7 @@ class Numerics:
     method: str = "recurrence"
     precision: str = "float64"
     resync_every: int | None = None
+    excitation_tol: float = 1e-10
 
     def __post_init__(self):
         check_positive("dt", self.dt)
@@ -90,6 +102,14 @@ class Numerics:
         if self.resync_every is None:
             object.__setattr__(self, "resync_every", DEFAULT_RESYNC[self.precision])
         check_positive_int("resync_every", self.resync_every)
+        tol = check_positive("excitation_tol", self.excitation_tol, allow_zero=True)
+        if tol > MAX_EXCITATION_TOL:
+            raise ValueError(
+                f"excitation_tol={tol:g} is too loose: the interpolation error of f(t) relative to "
+                f"sum|a_i| must stay <= {MAX_EXCITATION_TOL:g}; use e.g. 1e-10 (default), or 0 to "
+                "sum f(t) at every half step"
+            )
+        object.__setattr__(self, "excitation_tol", tol)
         object.__setattr__(self, "dt", float(self.dt))
         object.__setattr__(self, "n_steps", int(self.n_steps))
         object.__setattr__(self, "theta0", float(self.theta0))

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from . import _runtime
+from . import _interp, _runtime
 from ._config import Numerics
 from ._kernels import CPU_GRAIN, KernelSpec, get_advance_kernel, get_lanes_kernel
 from ._validation import as_finite_array
@@ -210,17 +210,22 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
 
 
 def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberResult:
-    """Recurrence in the lanes layout: each segment packs the standing members, grouped by N,
-    into batches of LANES lanes, resynchronises their sines on the host and launches once."""
+    """Recurrence in the lanes layout: each segment packs the standing members into batches of
+    LANES lanes that share N (and K, for the interpolated scheme), resynchronises their sines
+    on the host and launches once per scheme."""
     M, n_max = members.omega.shape
     np_real = np.float64 if numerics.precision == "float64" else np.float32
-    h = numerics.dt * 0.5
-    c2_all = (2.0 * np.cos(members.omega * h)).astype(np_real)
+    dt = numerics.dt
+    h = dt * 0.5
+    P = _interp.POINTS
+    k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
+    step = np.where(k_of > 0, k_of * dt, h)  # the recurrence's step per member, s
+    c2_all = (2.0 * np.cos(members.omega * step[:, None])).astype(np_real)
     theta = np.full(M, numerics.theta0, dtype=np_real)
     dtheta = np.full(M, numerics.dtheta0, dtype=np_real)
     fallen = np.zeros(M, dtype=np.int32)
-    spec = KernelSpec(model=numerics.model, method="recurrence", precision=numerics.precision,
-                      layout="lanes", block_dim=64)
+    spec = dict(model=numerics.model, method="recurrence", precision=numerics.precision,
+                layout="lanes", block_dim=64)
     R = numerics.resync_every
     done = 0
     for k_start in range(0, numerics.n_steps, R):
@@ -228,44 +233,18 @@ def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberRe
         live = np.flatnonzero(fallen == 0)
         if live.size == 0:
             break
-        order = live[np.argsort(members.n_sines[live], kind="stable")]
-        n_of = members.n_sines[order]
-        values, counts = np.unique(n_of, return_counts=True)
-        per_group = -(-counts // LANES)  # batches per distinct N
-        B = int(per_group.sum())
-        slot = np.empty(order.size, dtype=np.int64)  # flat lane index of each standing member
-        start_member, start_slot = 0, 0
-        for count, nb in zip(counts, per_group, strict=True):
-            slot[start_member:start_member + count] = start_slot + np.arange(count)
-            start_member += count
-            start_slot += nb * LANES
-        bi, li = slot // LANES, slot % LANES
-        ws = get_workspace(numerics.precision, LANES, B, n_max)
-        kernel = get_lanes_kernel(spec, ws)
-        U, V, C = ws.host_buffers()
-        u, v = _resync(members, order, 2 * k_start, h, np_real)
-        U[bi, :n_max, li] = u
-        V[bi, :n_max, li] = v
-        C[bi, :n_max, li] = c2_all[order]
-        empty = np.ones((B, LANES), dtype=bool)
-        empty[bi, li] = False
-        eb, el = np.nonzero(empty)  # lanes that pad a batch: keep them finite and quiet
-        U[eb, :, el] = V[eb, :, el] = C[eb, :, el] = 0.0
-        ws.load(U, V, C)
-        n_terms = np.repeat(values, per_group).astype(np.int32)
-        w0 = np.zeros((B, LANES))
-        th = np.zeros((B, LANES), dtype=np_real)
-        pv = np.zeros((B, LANES), dtype=np_real)
-        state = np.full((B, LANES), -1, dtype=np.int32)
-        w0[bi, li] = members.omega0_sq[order]
-        th[bi, li] = theta[order]
-        pv[bi, li] = dtheta[order]
-        state[bi, li] = 0
-        grain = CPU_GRAIN if B < 4 * CPU_GRAIN else 1  # enough batches: plain loop (see CPU_GRAIN)
-        kernel(B, grain, n_terms, w0, th, pv, state, k_start, n_seg, numerics.dt)
-        theta[order] = th[bi, li]
-        dtheta[order] = pv[bi, li]
-        fallen[order] = state[bi, li]
+        for interpolated in (False, True):
+            rows = live[(k_of[live] > 0) == interpolated]
+            if rows.size == 0:
+                continue
+            if interpolated:
+                # U, V start P/2 and P/2 + 1 coarse points before the segment (see the kernel)
+                k_u = k_start - (P // 2) * k_of[rows]
+                t_u, t_v = k_u * dt, (k_u - k_of[rows]) * dt
+            else:
+                t_u, t_v = (2 * k_start) * h, (2 * k_start - 1) * h
+            _launch_lanes(KernelSpec(points=P if interpolated else 0, **spec), members, rows,
+                          k_of, (t_u, t_v), c2_all, (theta, dtheta, fallen), k_start, n_seg, dt)
         done = k_start + n_seg
         if progress is not None:
             progress.update(M * n_seg)
@@ -277,19 +256,71 @@ def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberRe
                         dtheta=dtheta.astype(np.float64))
 
 
+def _launch_lanes(spec, members, rows, k_of, times, c2_all, states, k_start, n_seg, dt):
+    """One launch of the lanes kernel ``spec`` for the standing members ``rows``; updates the
+    (theta, dtheta, fallen) arrays of ``states`` in place.  ``times``: the two resync times
+    (scalars or one per row) of U and V."""
+    theta, dtheta, fallen = states
+    n_max = members.omega.shape[1]
+    np_real = theta.dtype.type
+    key = members.n_sines[rows].astype(np.int64) * (_interp.K_MAX + 1) + k_of[rows]
+    sort = np.argsort(key, kind="stable")
+    order = rows[sort]
+    values, counts = np.unique(key[sort], return_counts=True)
+    per_group = -(-counts // LANES)  # batches per distinct (N, K)
+    B = int(per_group.sum())
+    slot = np.empty(order.size, dtype=np.int64)  # flat lane index of each standing member
+    start_member, start_slot = 0, 0
+    for count, nb in zip(counts, per_group, strict=True):
+        slot[start_member:start_member + count] = start_slot + np.arange(count)
+        start_member += count
+        start_slot += nb * LANES
+    bi, li = slot // LANES, slot % LANES
+    ws = get_workspace(spec.precision, LANES, B, n_max)
+    kernel = get_lanes_kernel(spec, ws)
+    U, V, C = ws.host_buffers()
+    t_u, t_v = (t if np.ndim(t) == 0 else np.asarray(t)[sort] for t in times)
+    U[bi, :n_max, li] = _exact(members, order, t_u, np_real)
+    V[bi, :n_max, li] = _exact(members, order, t_v, np_real)
+    C[bi, :n_max, li] = c2_all[order]
+    empty = np.ones((B, LANES), dtype=bool)
+    empty[bi, li] = False
+    eb, el = np.nonzero(empty)  # lanes that pad a batch: keep them finite and quiet
+    U[eb, :, el] = V[eb, :, el] = C[eb, :, el] = 0.0
+    ws.load(U, V, C)
+    n_terms = (values // (_interp.K_MAX + 1)).astype(np.int32)
+    n_terms = np.repeat(n_terms, per_group)
+    coarse = (np.repeat(values % (_interp.K_MAX + 1), per_group).astype(np.int32),) if spec.points else ()
+    w0 = np.zeros((B, LANES))
+    th = np.zeros((B, LANES), dtype=np_real)
+    pv = np.zeros((B, LANES), dtype=np_real)
+    state = np.full((B, LANES), -1, dtype=np.int32)
+    w0[bi, li] = members.omega0_sq[order]
+    th[bi, li] = theta[order]
+    pv[bi, li] = dtheta[order]
+    state[bi, li] = 0
+    grain = CPU_GRAIN if B < 4 * CPU_GRAIN else 1  # enough batches: plain loop (see CPU_GRAIN)
+    kernel(B, grain, n_terms, *coarse, w0, th, pv, state, k_start, n_seg, dt)
+    theta[order] = th[bi, li]
+    dtheta[order] = pv[bi, li]
+    fallen[order] = state[bi, li]
+
+
+def _exact(members: Members, rows, t, dtype):
+    """a sin(omega t + phi) for ``rows`` (in that order) as a (len(rows), Nmax) array; ``t``
+    is a scalar or one time per row (s).  The same formula as _reference."""
+    om, ph, a = members.omega[rows], members.phi[rows], members.amp[rows]
+    x = om * (t if np.ndim(t) == 0 else np.asarray(t)[:, None])
+    x += ph
+    np.sin(x, out=x)
+    x *= a
+    return x.astype(dtype, copy=False)
+
+
 def _resync(members: Members, rows, k, h, dtype):
     """u = a sin(omega t_k + phi), v = a sin(omega t_{k-1} + phi), t_k = k h, for ``rows``
     (in that order), as two (len(rows), Nmax) arrays; the same formula as _reference."""
-    om, ph, a = members.omega[rows], members.phi[rows], members.amp[rows]
-
-    def exact(t):
-        x = om * t
-        x += ph
-        np.sin(x, out=x)
-        x *= a
-        return x.astype(dtype, copy=False)
-
-    return exact(k * h), exact((k - 1) * h)
+    return _exact(members, rows, k * h, dtype), _exact(members, rows, (k - 1) * h, dtype)
 
 
 def simulate(
@@ -307,6 +338,7 @@ def simulate(
     method: str = "recurrence",
     precision: str = "float64",
     resync_every: int | None = None,
+    excitation_tol: float = 1e-10,
     return_state: bool = False,
 ):
     r"""Integrate an ensemble of driven inverted pendulums, one Taichi thread per member.
@@ -329,7 +361,7 @@ def simulate(
         has a_i = A for every term).
     omega0_sq : float or array_like, shape (M,)
         omega0^2 in 1/s^2: g/l for the pendulum, 1 for the cosmological problem.
-    dt, n_steps, theta0, dtheta0, model, method, precision, resync_every
+    dt, n_steps, theta0, dtheta0, model, method, precision, resync_every, excitation_tol
         See :class:`taichi_pend.Numerics`.
     n_sines : array_like of int, shape (M,), optional
         Ragged ensembles: member m uses only its first ``n_sines[m]`` columns.
@@ -343,7 +375,8 @@ def simulate(
         exactly the last step also has tau = n_steps; ``return_state`` tells them apart).
     """
     numerics = Numerics(dt=dt, n_steps=n_steps, theta0=theta0, dtheta0=dtheta0, model=model,
-                        method=method, precision=precision, resync_every=resync_every)
+                        method=method, precision=precision, resync_every=resync_every,
+                        excitation_tol=excitation_tol)
     members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines)
     numerics.check_resolution(members.max_omega(), members.max_rate_sq())
     result = integrate(members, numerics)

@@ -49,6 +49,10 @@ class KernelSpec:
         Recurrence only.  ``"member"``: one thread per member, its per-term state in registers
         (one compiled body per N).  ``"lanes"`` (default, fastest on CPUs): one thread per batch
         of members that share N, each member one SIMD lane, the state in a field workspace.
+    points : int
+        Lanes layout only.  0: the recurrence runs on the half-step grid and f is summed at
+        every half step.  P > 0: the recurrence runs on a coarse grid of K steps and f at the
+        half steps in between is interpolated through P coarse points (see ``_interp``).
     """
 
     model: str
@@ -58,6 +62,7 @@ class KernelSpec:
     amp_per_term: bool = False
     block_dim: int = 8
     layout: str = "lanes"
+    points: int = 0
 
 
 def get_advance_kernel(spec: KernelSpec):
@@ -69,31 +74,100 @@ def get_lanes_kernel(spec: KernelSpec, workspace):
     """The compiled lanes-layout recurrence kernel for ``spec``, bound to ``workspace``."""
     kernel = workspace.kernels.get(spec)
     if kernel is None:
-        kernel = workspace.kernels[spec] = _build_lanes(spec, workspace)
+        build = _build_lanes_interp if spec.points else _build_lanes
+        kernel = workspace.kernels[spec] = build(spec, workspace)
     return kernel
+
+
+def _lanes_funcs(ti, ws, real):
+    """Taichi functions shared by the two lanes kernels (batch b, L = ws.lanes lanes)."""
+    L = ws.lanes
+    U, V, C = ws.u, ws.v, ws.c2
+    vec = ti.types.vector(L, real)
+
+    @ti.func
+    def term(b, i, s1: ti.template(), s2: ti.template()):
+        # term i of every lane of batch b through two recurrence steps (half steps, or coarse
+        # points), added to the partial sums; U holds the latest value, V the one before
+        u = U[b, i]
+        v = V[b, i]
+        c = C[b, i]
+        v = c * u - v  # step k+1
+        u = c * v - u  # step k+2
+        s1 += v
+        s2 += u
+        U[b, i] = u
+        V[b, i] = v
+
+    @ti.func
+    def two_sums(b, n):
+        # every term of batch b two recurrence steps on; the sums of f at both, with four
+        # independent accumulators each so that consecutive terms do not wait on each other
+        a1 = vec(0.0)
+        a2 = vec(0.0)
+        b1 = vec(0.0)
+        b2 = vec(0.0)
+        c1 = vec(0.0)
+        c2 = vec(0.0)
+        d1 = vec(0.0)
+        d2 = vec(0.0)
+        for block in range(n // 4):
+            i = 4 * block
+            term(b, i, a1, a2)
+            term(b, i + 1, b1, b2)
+            term(b, i + 2, c1, c2)
+            term(b, i + 3, d1, d2)
+        for i in range(4 * (n // 4), n):
+            term(b, i, a1, a2)
+        return (a1 + b1) + (c1 + d1), (a2 + b2) + (c2 + d2)
+
+    @ti.func
+    def load(b, omega0_sq: ti.template(), theta: ti.template(), dtheta: ti.template(),
+             state: ti.template()):
+        # a batch's lanes: omega0^2, theta, theta', and 1 where a member stands
+        w0 = vec(0.0)
+        th = vec(0.0)
+        p = vec(0.0)
+        alive = ti.Vector.zero(ti.i32, L)
+        for lane in ti.static(range(L)):
+            w0[lane] = ti.cast(omega0_sq[b, lane], real)
+            th[lane] = theta[b, lane]
+            p[lane] = dtheta[b, lane]
+            alive[lane] = 1 if state[b, lane] == 0 else 0
+        return w0, th, p, alive
+
+    @ti.func
+    def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):
+        # lanes whose theta has cos < 0 (pre-tested by |theta| > pi/2) fall at ``step``;
+        # n_alive counts those still standing
+        if ((ti.abs(th) > HALF_PI) & (alive != 0)).any():
+            for lane in ti.static(range(L)):
+                if alive[lane] != 0 and ti.abs(th[lane]) > HALF_PI:
+                    if ti.cos(th[lane]) < 0:
+                        alive[lane] = 0
+                        fell_at[lane] = step
+                        n_alive -= 1
+
+    @ti.func
+    def store(b, th, p, fell_at, theta: ti.template(), dtheta: ti.template(), state: ti.template()):
+        for lane in ti.static(range(L)):
+            theta[b, lane] = th[lane]
+            dtheta[b, lane] = p[lane]
+            if fell_at[lane] > 0:
+                state[b, lane] = fell_at[lane]
+
+    return two_sums, load, check_falls, store
 
 
 def _build_lanes(spec: KernelSpec, ws):
     ti = _runtime._ti()
     real = ti.f64 if spec.precision == "float64" else ti.f32
     L = ws.lanes
-    U, V, C = ws.u, ws.v, ws.c2
+    U = ws.u
     vec = ti.types.vector(L, real)
     rk4, _ = _step_funcs(ti, spec.model == "linear")
+    two_sums, load, check_falls, store = _lanes_funcs(ti, ws, real)
     block_dim = spec.block_dim
-
-    @ti.func
-    def term(b, i, s1: ti.template(), s2: ti.template()):
-        # term i of every lane of batch b through two half steps, added to the partial sums
-        u = U[b, i]
-        v = V[b, i]
-        c = C[b, i]
-        v = c * u - v  # half step k+1
-        u = c * v - u  # half step k+2
-        s1 += v
-        s2 += u
-        U[b, i] = u
-        V[b, i] = v
 
     @ti.kernel
     def advance_lanes(
@@ -115,16 +189,8 @@ def _build_lanes(spec: KernelSpec, ws):
             if slot % grain != 0:
                 continue
             n = n_terms[b]
-            w0 = vec(0.0)
-            th = vec(0.0)
-            p = vec(0.0)
-            alive = ti.Vector.zero(ti.i32, L)
+            w0, th, p, alive = load(b, omega0_sq, theta, dtheta, state)
             fell_at = ti.Vector.zero(ti.i32, L)
-            for lane in ti.static(range(L)):
-                w0[lane] = ti.cast(omega0_sq[b, lane], real)
-                th[lane] = theta[b, lane]
-                p[lane] = dtheta[b, lane]
-                alive[lane] = 1 if state[b, lane] == 0 else 0
             f0 = vec(0.0)
             for i in range(n):
                 f0 += U[b, i]
@@ -132,50 +198,173 @@ def _build_lanes(spec: KernelSpec, ws):
             dtr = ti.cast(dt, real)
             j = 0
             while j < n_seg and n_alive > 0:
-                # four independent accumulators per half step, so that the adds of
-                # consecutive terms do not wait on each other
-                a1 = vec(0.0)
-                a2 = vec(0.0)
-                b1 = vec(0.0)
-                b2 = vec(0.0)
-                c1 = vec(0.0)
-                c2 = vec(0.0)
-                d1 = vec(0.0)
-                d2 = vec(0.0)
-                for block in range(n // 4):
-                    i = 4 * block
-                    term(b, i, a1, a2)
-                    term(b, i + 1, b1, b2)
-                    term(b, i + 2, c1, c2)
-                    term(b, i + 3, d1, d2)
-                for i in range(4 * (n // 4), n):
-                    term(b, i, a1, a2)
-                f1 = (a1 + b1) + (c1 + d1)
-                f2 = (a2 + b2) + (c2 + d2)
+                f1, f2 = two_sums(b, n)  # the half steps k+1, k+2
                 th_new, p_new = rk4(th, p, w0, f0, f1, f2, dtr)
                 f0 = f2
                 j += 1
                 # a fallen lane keeps the state of its fall
                 th = ti.select(alive != 0, th_new, th)
                 p = ti.select(alive != 0, p_new, p)
-                if ((ti.abs(th) > HALF_PI) & (alive != 0)).any():
-                    for lane in ti.static(range(L)):
-                        if alive[lane] != 0 and ti.abs(th[lane]) > HALF_PI:
-                            if ti.cos(th[lane]) < 0:
-                                alive[lane] = 0
-                                fell_at[lane] = k_start + j
-                    n_alive = alive.sum()
-            for lane in ti.static(range(L)):
-                theta[b, lane] = th[lane]
-                dtheta[b, lane] = p[lane]
-                if fell_at[lane] > 0:
-                    state[b, lane] = fell_at[lane]
+                check_falls(th, alive, fell_at, n_alive, k_start + j)
+            store(b, th, p, fell_at, theta, dtheta, state)
 
     return advance_lanes
 
 
+def _build_lanes_interp(spec: KernelSpec, ws):
+    """Lanes kernel of the interpolated scheme (see ``_interp``).
+
+    Per batch the recurrence state (U, V, C) holds, per term and lane, a_i sin(omega_i T + phi_i)
+    at the two latest coarse points and 2 cos(omega_i H), H = K dt; the terms are advanced two
+    coarse points per pass.  The window W holds f at
+    the P coarse points around the current interval (a field ring, see ``push``); f at each half
+    step inside it is the weighted sum of W with the weights of ``_interp.weights(K)``.
+    """
+    ti = _runtime._ti()
+    real = ti.f64 if spec.precision == "float64" else ti.f32
+    L = ws.lanes
+    P = spec.points
+    left = P // 2 - 1  # window index of the interval's first node
+    Wf, Fb, Pm, Wt = ws.window(P)
+    vec = ti.types.vector(L, real)
+    linear = spec.model == "linear"
+    rk4, _ = _step_funcs(ti, linear)
+    propagator = _propagator(ti)
+    two_sums, load, check_falls, store = _lanes_funcs(ti, ws, real)
+    block_dim = spec.block_dim
+
+    @ti.func
+    def push(b, pos, s):
+        # the window is a ring of P points stored twice (slots x and x + P), so that its
+        # points in time order are the contiguous slots pos .. pos + P - 1: overwrite the
+        # oldest (slot pos) with s and return the new start
+        Wf[b, pos] = s
+        Wf[b, pos + P] = s
+        return (pos + 1) % P
+
+    @ti.func
+    def interpolate(b, pos, k, m):
+        f = vec(0.0)
+        for q in range(P):
+            f += Wt[k, m, q] * Wf[b, pos + q]
+        return f
+
+    @ti.func
+    def fill(b, pos, k, w0, dtr):
+        # for the K RK4 steps of the current interval: the linear model's propagators
+        # P11, P12, P21, P22, else f at the half steps m = 0 .. 2K (rows 0 and 2K of the
+        # weights are exact: the nodes)
+        f0 = Wf[b, pos + left]
+        if ti.static(linear):
+            f1 = vec(0.0)
+            for m in range(1, 2 * k + 1):
+                f = interpolate(b, pos, k, m)
+                if m % 2 == 1:
+                    f1 = f
+                else:
+                    p11, p12, p21, p22 = propagator(w0, f0, f1, f, dtr)
+                    r = m // 2 - 1
+                    Pm[b, 4 * r] = p11
+                    Pm[b, 4 * r + 1] = p12
+                    Pm[b, 4 * r + 2] = p21
+                    Pm[b, 4 * r + 3] = p22
+                    f0 = f
+        else:
+            Fb[b, 0] = f0
+            for m in range(1, 2 * k + 1):
+                Fb[b, m] = interpolate(b, pos, k, m)
+
+    @ti.kernel
+    def advance_lanes_interp(
+        n_batches: ti.i32,  # batches in this launch (<= workspace batches)
+        grain: ti.i32,  # loop slots per batch (see CPU_GRAIN)
+        n_terms: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) N shared by a batch's lanes
+        n_coarse: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) K shared by a batch's lanes
+        omega0_sq: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (B, L) omega0^2, 1/s^2
+        theta: ti.types.ndarray(dtype=real, ndim=2),  # (B, L) angle, rad (in/out)
+        dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (B, L) angular velocity (in/out)
+        state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (B, L) as in advance_lanes
+        k_start: ti.i32,  # steps already done
+        n_seg: ti.i32,  # steps in this launch
+        dt: ti.f64,  # step, s
+    ):
+        ti.loop_config(block_dim=block_dim)
+        for slot in range(n_batches * grain):
+            b = slot // grain
+            if slot % grain != 0:
+                continue
+            n = n_terms[b]
+            k = n_coarse[b]
+            w0, th, p, alive = load(b, omega0_sq, theta, dtheta, state)
+            fell_at = ti.Vector.zero(ti.i32, L)
+            dtr = ti.cast(dt, real)
+            # The host starts U (latest) and V at coarse points -P/2 and -P/2-1.  Before the
+            # first interval P points fill the window (f at -P/2+1 .. P/2 around [0, 1]), before
+            # each later one a single point slides it on; the coarse points are computed in
+            # pairs (see term), the second kept in ``pending``.  (One call site each for
+            # next_two and fill keeps the kernel small to compile.)
+            pos = 0
+            need = P
+            pending = vec(0.0)
+            have = 0
+            n_alive = alive.sum()
+            j = 0
+            r = k  # RK4 steps done in the current interval: start with a new one
+            while j < n_seg and n_alive > 0:
+                if r == k:
+                    while need > 0:
+                        s = pending
+                        if have:
+                            have = 0
+                        else:
+                            s1, s2 = two_sums(b, n)
+                            s = s1
+                            pending = s2
+                            have = 1
+                        pos = push(b, pos, s)
+                        need -= 1
+                    fill(b, pos, k, w0, dtr)
+                    need = 1
+                    r = 0
+                th_new = th
+                p_new = p
+                if ti.static(linear):
+                    th_new = Pm[b, 4 * r] * th + Pm[b, 4 * r + 1] * p
+                    p_new = Pm[b, 4 * r + 2] * th + Pm[b, 4 * r + 3] * p
+                else:
+                    th_new, p_new = rk4(th, p, w0, Fb[b, 2 * r], Fb[b, 2 * r + 1], Fb[b, 2 * r + 2], dtr)
+                r += 1
+                j += 1
+                th = ti.select(alive != 0, th_new, th)
+                p = ti.select(alive != 0, p_new, p)
+                check_falls(th, alive, fell_at, n_alive, k_start + j)
+            store(b, th, p, fell_at, theta, dtheta, state)
+
+    return advance_lanes_interp
+
+
+def _propagator(ti):
+    @ti.func
+    def propagator(w0, f0, f1, f2, dt):
+        # For g(theta) = theta the RK4 step is exactly y_{n+1} = P y_n with a 2x2 matrix P
+        # built from a_j = omega0^2 - f_j alone (expand the four stages; see _reference).
+        a0 = w0 - f0
+        a1 = w0 - f1
+        a2 = w0 - f2
+        d2 = dt * dt
+        q = d2 / 6.0
+        p11 = 1.0 + q * (a0 + 2.0 * a1 + 0.25 * d2 * a0 * a1)
+        p12 = dt * (1.0 + q * a1)
+        p21 = dt / 6.0 * (a0 + 4.0 * a1 + a2 + 0.5 * d2 * a1 * (a0 + a2))
+        p22 = 1.0 + q * (2.0 * a1 + a2 + 0.25 * d2 * a1 * a2)
+        return p11, p12, p21, p22
+
+    return propagator
+
+
 def _step_funcs(ti, linear: bool):
     """The RK4 step and the survival test as Taichi functions (scalars or lane vectors)."""
+    propagator = _propagator(ti)
 
     @ti.func
     def restoring(th):
@@ -191,19 +380,9 @@ def _step_funcs(ti, linear: bool):
         th_new = th
         p_new = p
         if ti.static(linear):
-            # For g(theta) = theta the RK4 step is exactly y_{n+1} = P y_n with a 2x2 matrix P
-            # built from a_j = omega0^2 - f_j alone (expand the four stages; see _reference).
-            # P does not depend on the state, so the loop-carried chain is one mul + one FMA
-            # instead of the ~8 dependent operations of the stage form.
-            a0 = w0 - f0
-            a1 = w0 - f1
-            a2 = w0 - f2
-            d2 = dt * dt
-            q = d2 / 6.0
-            p11 = 1.0 + q * (a0 + 2.0 * a1 + 0.25 * d2 * a0 * a1)
-            p12 = dt * (1.0 + q * a1)
-            p21 = dt / 6.0 * (a0 + 4.0 * a1 + a2 + 0.5 * d2 * a1 * (a0 + a2))
-            p22 = 1.0 + q * (2.0 * a1 + a2 + 0.25 * d2 * a1 * a2)
+            # P (see _propagator) does not depend on the state, so the loop-carried chain is
+            # one mul + one FMA instead of the ~8 dependent operations of the stage form.
+            p11, p12, p21, p22 = propagator(w0, f0, f1, f2, dt)
             th_new = p11 * th + p12 * p
             p_new = p21 * th + p22 * p
         else:

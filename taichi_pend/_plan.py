@@ -129,7 +129,7 @@ def _axis(name: str, value, *, integer: bool = False):
 #: The arguments of :func:`taichi_pend.scan` that determine the physics and numerics.
 PLAN_ARGS = ("omega_min", "omega_max", "n_sines", "length", "amplitude", "amplitude_ratio", "epsilon",
              "problem", "g", "n_runs", "seed", "dt", "n_steps", "theta0", "dtheta0", "model", "method",
-             "precision", "resync_every", "keep_tau")
+             "precision", "resync_every", "excitation_tol", "keep_tau")
 
 
 def plan_scan(args: dict) -> ScanPlan:
@@ -139,9 +139,11 @@ def plan_scan(args: dict) -> ScanPlan:
     if missing:
         raise TypeError(f"plan_scan needs {missing}")
     (omega_min, omega_max, n_sines, length, amplitude, amplitude_ratio, epsilon, problem, g, n_runs, seed,
-     dt, n_steps, theta0, dtheta0, model, method, precision, resync_every, keep_tau) = (args[n] for n in PLAN_ARGS)
+     dt, n_steps, theta0, dtheta0, model, method, precision, resync_every, excitation_tol,
+     keep_tau) = (args[n] for n in PLAN_ARGS)
     numerics = Numerics(dt=dt, n_steps=n_steps, theta0=theta0, dtheta0=dtheta0, model=model,
-                        method=method, precision=precision, resync_every=resync_every)
+                        method=method, precision=precision, resync_every=resync_every,
+                        excitation_tol=excitation_tol)
     check_choice("problem", problem, PROBLEMS)
     g = check_positive("g", g)
     n_runs = check_positive_int("n_runs", n_runs)

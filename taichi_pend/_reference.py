@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _interp
 from ._config import Numerics
 
-__all__ = ["simulate_reference", "excitation_direct"]
+__all__ = ["simulate_reference", "excitation_direct", "interpolated_excitation"]
 
 
 def excitation_direct(omega, phi, amp, t):
@@ -24,7 +25,42 @@ def _restoring(theta, model):
     return theta if model == "linear" else np.sin(theta)
 
 
-def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics):
+def interpolated_excitation(omega, phi, amp, k, k_start, n_seg, dt, points=_interp.POINTS):
+    """f at the half steps t_start + m dt/2, m = 0 .. 2 n_seg, as the interpolated scheme forms
+    it (see ``_interp``) for members sharing one K: the recurrence on the coarse grid
+    T_j = (k_start + j K) dt started from exact sines at j = -P/2 - 1 and -P/2, then Lagrange
+    interpolation through the P coarse points around each interval.
+
+    Parameters
+    ----------
+    omega, phi, amp : ndarray, shape (M, N)
+    k : int
+        RK4 steps per coarse interval (>= 1).
+    k_start, n_seg : int
+        First step of the segment and its number of steps.
+
+    Returns
+    -------
+    f : ndarray, shape (M, 2 n_seg + 1)
+    """
+    half = points // 2
+    n_int = -(-n_seg // k)
+    k_u = k_start - half * k
+    u = amp * np.sin(omega * (k_u * dt) + phi)
+    v = amp * np.sin(omega * ((k_u - k) * dt) + phi)
+    c = 2.0 * np.cos(omega * (k * dt))
+    coarse = np.empty((omega.shape[0], n_int + points))  # points -P/2+1 .. n_int + P/2
+    for j in range(coarse.shape[1]):
+        u, v = c * u - v, u
+        coarse[:, j] = u.sum(axis=1)
+    w = _interp.weights(k, points)  # (2K+1, P)
+    f = np.empty((omega.shape[0], 2 * n_int * k + 1))
+    for i in range(n_int):
+        f[:, 2 * k * i:2 * k * (i + 1) + 1] = coarse[:, i:i + points] @ w.T
+    return f[:, :2 * n_seg + 1]
+
+
+def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None):
     """Integrate every member with float64 NumPy.
 
     Parameters
@@ -34,6 +70,9 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics):
         term off (that is how a ragged ensemble is represented here).
     omega0_sq : ndarray, shape (M,)
     numerics : Numerics
+    n_sines : ndarray of int, shape (M,), optional
+        N of each member (default: every column), which with its frequencies decides whether
+        the recurrence of a member is interpolated (``_interp.member_steps``).
 
     Returns
     -------
@@ -53,6 +92,9 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics):
     p = np.full(M, numerics.dtheta0)
     fallen = np.zeros(M, dtype=np.int64)
     c2 = 2.0 * np.cos(omega * h)
+    if n_sines is None:
+        n_sines = np.full(M, omega.shape[1])
+    coarse_k = _interp.member_steps(omega, n_sines, numerics)
 
     def g(x):
         return _restoring(x, numerics.model)
@@ -64,16 +106,20 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics):
             if numerics.method == "recurrence":
                 u = amp * np.sin(omega * (k * h) + phi)
                 v = amp * np.sin(omega * ((k - 1) * h) + phi)
-                f0 = u.sum(axis=1)
-            else:
-                f0 = excitation_direct(omega, phi, amp, k * h)
+                f_half = np.empty((M, 2 * n_seg + 1))
+                f_half[:, 0] = u.sum(axis=1)
+                for i in range(1, 2 * n_seg + 1):  # the recurrence on the half-step grid
+                    u, v = c2 * u - v, u
+                    f_half[:, i] = u.sum(axis=1)
+                for kk in np.unique(coarse_k[coarse_k > 0]):
+                    rows = coarse_k == kk
+                    f_half[rows] = interpolated_excitation(omega[rows], phi[rows], amp[rows], int(kk),
+                                                           k_start, n_seg, dt)
             for j in range(1, n_seg + 1):
                 if numerics.method == "recurrence":
-                    v = c2 * u - v
-                    f1 = v.sum(axis=1)
-                    u = c2 * v - u
-                    f2 = u.sum(axis=1)
+                    f0, f1, f2 = f_half[:, 2 * j - 2], f_half[:, 2 * j - 1], f_half[:, 2 * j]
                 else:
+                    f0 = excitation_direct(omega, phi, amp, k * h)
                     f1 = excitation_direct(omega, phi, amp, (k + 1) * h)
                     f2 = excitation_direct(omega, phi, amp, (k + 2) * h)
                 k1t = p
@@ -90,7 +136,6 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics):
                 th = np.where(alive, th_new, th)
                 p = np.where(alive, p_new, p)
                 fallen = np.where(alive & (np.cos(th) < 0), k_start + j, fallen)
-                f0 = f2
                 k += 2
             if np.all(fallen > 0):
                 break

@@ -74,6 +74,7 @@ def scan(
     method: str = "recurrence",
     precision: str = "float64",
     resync_every: int | None = None,
+    excitation_tol: float = 1e-10,
     keep_tau: bool = False,
     max_memory: int | None = None,
     allow_chunking: bool = True,
@@ -113,7 +114,7 @@ def scan(
     seed : int, numpy.random.SeedSequence or None
         Root of all draws.  Run r of a cell depends only on (seed, omega_min, omega_max, N, r),
         not on A, epsilon, l or the grid, so a cell alone equals the cell in any scan.
-    dt, n_steps, theta0, dtheta0, model, method, precision, resync_every
+    dt, n_steps, theta0, dtheta0, model, method, precision, resync_every, excitation_tol
         See :class:`Numerics` (defaults: dt = 1e-4 s, n_steps = tau_max = 1e5).
     keep_tau : bool
         Also return every member's survival time as ``tau`` (dims ... x run).
@@ -311,6 +312,7 @@ class _Results:
             "method": numerics.method,
             "precision": numerics.precision,
             "resync_every": numerics.resync_every,
+            "excitation_tol": numerics.excitation_tol,
             "amplitude_mode": "critical" if plan.critical else "given",
             "config_fingerprint": plan.fingerprint(),
             "taichi_pend_version": __version__,

@@ -32,7 +32,7 @@ _KINDS = {
     "amplitude": "amplitude",
     "n_sines": "int_grid",
     "problem": "str", "model": "str", "method": "str", "precision": "str",
-    "g": "number", "dt": "number", "theta0": "number", "dtheta0": "number",
+    "g": "number", "dt": "number", "excitation_tol": "number", "theta0": "number", "dtheta0": "number",
     "n_runs": "int", "n_steps": "int", "seed": "int", "resync_every": "int", "chunk_members": "int",
     "keep_tau": "bool", "allow_chunking": "bool",
     "max_memory": "bytes",

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _runtime
+from ._interp import K_MAX, weight_table
 
 __all__ = ["Workspace", "get_workspace"]
 
@@ -47,6 +48,29 @@ class Workspace:
         self._tree = builder.finalize()
         self.kernels = {}
         self._host = None
+        self._windows = {}  # points -> (field, tree)
+
+    def window(self, points: int):
+        """The interpolated scheme's scratch, three fields of lane vectors: the window of f at
+        the coarse points, (batches, 2 * points), f at the half steps of the current
+        interval, (batches, 2 * K_MAX + 1), and its K RK4 propagators P11, P12, P21, P22 of the
+        linear model, (batches, 4 * K_MAX); and the interpolation weights of every K,
+        (K_MAX + 1, 2 * K_MAX + 1, points) (see ``_interp.weight_table``)."""
+        if points not in self._windows:
+            ti = _runtime._ti()
+            builder = ti.FieldsBuilder()
+            window = ti.Vector.field(self.lanes, self.u.dtype)
+            halves = ti.Vector.field(self.lanes, self.u.dtype)
+            steps = ti.Vector.field(self.lanes, self.u.dtype)
+            weights = ti.field(self.u.dtype)
+            builder.dense(ti.ij, (self.shape[0], 2 * points)).place(window)
+            builder.dense(ti.ij, (self.shape[0], 2 * K_MAX + 1)).place(halves)
+            builder.dense(ti.ij, (self.shape[0], 4 * K_MAX)).place(steps)
+            builder.dense(ti.ijk, (K_MAX + 1, 2 * K_MAX + 1, points)).place(weights)
+            tree = builder.finalize()
+            weights.from_numpy(weight_table(K_MAX, points).astype(self.dtype))
+            self._windows[points] = (window, halves, steps, weights, tree)
+        return self._windows[points][:4]
 
     def fits(self, batches: int, n_terms: int) -> bool:
         return batches <= self.shape[0] and n_terms <= self.shape[1]
@@ -66,6 +90,9 @@ class Workspace:
 
     def destroy(self) -> None:
         self.kernels.clear()
+        for *_, tree in self._windows.values():
+            tree.destroy()
+        self._windows.clear()
         self._tree.destroy()
 
 

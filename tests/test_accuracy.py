@@ -5,24 +5,30 @@ import pytest
 
 import taichi_pend as tp
 from taichi_pend._ensemble import integrate, prepare_members
+from taichi_pend._interp import member_steps
 
 
-def _agreement(seed, N, M, n_steps, *, w0=9.8, theta0=np.pi / 180, wmax=1000.0):
+def _agreement(seed, N, M, n_steps, *, w0=9.8, theta0=np.pi / 180, wmax=1000.0, tol=1e-10):
     rng = np.random.default_rng(seed)
     omega = rng.uniform(50.0, wmax, (M, N))
     phi = rng.uniform(-np.pi, np.pi, (M, N))
     a_c = np.sqrt(2 * w0 * 50.0 * wmax / N)
     amp = rng.uniform(0.3, 1.5, M) * a_c
     members = prepare_members(omega, phi, amp, np.full(M, w0))
-    fast = integrate(members, tp.Numerics(n_steps=n_steps, theta0=theta0))
+    numerics = tp.Numerics(n_steps=n_steps, theta0=theta0, excitation_tol=tol)
+    k = member_steps(omega, members.n_sines, numerics)
+    # the default fast path interpolates f wherever that is cheaper: here for N >= 10
+    assert np.all(k > 0) if (N >= 10 and tol) else np.all(k == 0), f"N={N}: unexpected K {np.unique(k)}"
+    fast = integrate(members, numerics)
     direct = integrate(members, tp.Numerics(n_steps=n_steps, theta0=theta0, method="direct"))
     return np.mean(fast.tau == direct.tau), fast, direct
 
 
+@pytest.mark.parametrize("tol", [1e-10, 0.0], ids=["interpolated", "summed"])
 @pytest.mark.parametrize("N", [1, 10, 100])
-def test_fast_path_matches_direct_sum(N):
+def test_fast_path_matches_direct_sum(N, tol):
     # omega0^2 = 200 and theta0 = 0.3 make a good share fall within 3000 steps
-    same, fast, _ = _agreement(N, N, M=96, n_steps=3000, w0=200.0, theta0=0.3)
+    same, fast, _ = _agreement(N, N, M=96, n_steps=3000, w0=200.0, theta0=0.3, tol=tol)
     assert 0.05 < np.mean(fast.fell) < 0.95, f"N={N}: uninformative, fell {fast.fell.mean()}"
     assert same >= 0.999, f"N={N}: only {same:.4f} of survival times equal the direct method's"
 

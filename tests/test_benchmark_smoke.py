@@ -17,8 +17,8 @@ from taichi_pend._reference import simulate_reference
 pytest.importorskip("numba")
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "benchmark.py"
-IMPLEMENTATIONS = {"taichi-recurrence", "taichi-member-recurrence", "taichi-direct", "numba-best-recurrence",
-                   "numba-naive-direct"}
+IMPLEMENTATIONS = {"taichi-interpolated", "taichi-recurrence", "taichi-member-recurrence", "taichi-direct",
+                   "numba-best-interpolated", "numba-best-recurrence", "numba-naive-direct"}
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def bench():
 
 
 @pytest.mark.parametrize("n", [1, 7, 33])
-@pytest.mark.parametrize("peer", ["best_recurrence", "naive_direct"])
+@pytest.mark.parametrize("peer", ["best_interpolated", "best_recurrence", "naive_direct"])
 def test_numba_peers_match_reference(bench, peer, n):
     # half the members have omega0^2 = 100 and fall around step 5000, half survive; 6500 steps
     # with a resync every 1000 also cover a partial last segment
@@ -46,7 +46,8 @@ def test_numba_peers_match_reference(bench, peer, n):
     amp = np.full(M, 0.3 * math.sqrt(2 * 9.8 * 100.0 * 600.0 / n))
     w0 = np.where(np.arange(M) % 2 == 0, 1.0, 100.0)
     numerics = Numerics(dt=1e-4, n_steps=n_steps, resync_every=resync,
-                        method="recurrence" if peer == "best_recurrence" else "direct")
+                        method="direct" if peer == "naive_direct" else "recurrence",
+                        excitation_tol=1e-10 if peer == "best_interpolated" else 0.0)
     fallen, _, _ = simulate_reference(omega, phi, amp[:, None], w0, numerics)
     expected = np.where(fallen > 0, fallen, n_steps)
     assert 0.3 < np.mean(expected < n_steps) < 0.7
@@ -67,7 +68,9 @@ def test_benchmark_quick(bench, tmp_path):
     for r in report["results"]:
         assert r["member_steps_per_s"] > 0 and r["term_halfsteps_per_s"] > 0
     for a in report["agreement"]:
+        assert a["taichi-interpolated vs numba-best-interpolated"] >= 0.999
         assert a["taichi-recurrence vs numba-best-recurrence"] >= 0.999
         assert a["taichi-direct vs numba-naive-direct"] >= 0.999
+        assert a["taichi-interpolated vs taichi-recurrence"] >= 0.999
     for r in report["ratios"]:
-        assert r["taichi_recurrence_over_numba_best"] > 0
+        assert r["shipped_over_numba_same_algorithm"] > 0 and r["shipped_over_numba_naive"] > 0

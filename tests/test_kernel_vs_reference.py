@@ -12,7 +12,7 @@ CASES = [
     (seed, model, method, n_values)
     for seed in (0, 1, 2)
     for model in ("linear", "nonlinear")
-    for method in ("recurrence-lanes", "recurrence-member", "direct")
+    for method in ("recurrence-lanes", "recurrence-lanes-exact", "recurrence-member", "direct")
     for n_values in ((9,), (1, 4, 9))
 ]
 
@@ -21,12 +21,16 @@ CASES = [
                          ids=[f"seed{s}-{m}-{me}-N{'_'.join(map(str, n))}" for s, m, me, n in CASES])
 def test_kernel_equals_reference(seed, model, method, n_values):
     omega, phi, amp, w0, n_sines = random_ensemble(seed, n_values=n_values)
+    # "recurrence-lanes": the default, where the N = 9 members interpolate f (K = 5 at
+    # omega_max dt = 0.06) and N = 1, 4 sum it; "-exact": every half step summed
     method, _, layout = method.partition("-")
-    numerics = tp.Numerics(n_steps=3000, model=model, method=method, resync_every=700, theta0=0.3)
+    layout, _, exact = layout.partition("-")
+    numerics = tp.Numerics(n_steps=3000, model=model, method=method, resync_every=700, theta0=0.3,
+                           excitation_tol=0.0 if exact else 1e-10)
     members = prepare_members(omega, phi, amp, w0, n_sines)
     res = integrate(members, numerics, layout=layout or "lanes")
     fallen, theta, _ = simulate_reference(omega, phi, ragged_amp(amp, n_sines, omega.shape[1]),
-                                          w0, numerics)
+                                          w0, numerics, n_sines=n_sines)
     ref_tau = np.where(fallen > 0, fallen, 3000)
     assert 0.15 < res.fell.mean() < 0.95, f"seed {seed}: fell fraction {res.fell.mean()} is uninformative"
     bad = np.flatnonzero(res.tau != ref_tau)
@@ -88,7 +92,8 @@ def test_nonlinear_lanes_near_and_beyond_the_fall(theta0, dtheta0):
     omega, phi, amp, w0, n_sines = random_ensemble(7, M=40)
     numerics = tp.Numerics(n_steps=1500, model="nonlinear", theta0=theta0, dtheta0=dtheta0, resync_every=500)
     res = integrate(prepare_members(omega, phi, amp, w0, n_sines), numerics, layout="lanes")
-    fallen, theta, _ = simulate_reference(omega, phi, ragged_amp(amp, n_sines, omega.shape[1]), w0, numerics)
+    fallen, theta, _ = simulate_reference(omega, phi, ragged_amp(amp, n_sines, omega.shape[1]), w0, numerics,
+                                          n_sines=n_sines)
     np.testing.assert_array_equal(res.tau, np.where(fallen > 0, fallen, 1500))
     np.testing.assert_allclose(res.theta, theta, rtol=1e-9, atol=1e-12)
     if dtheta0:
