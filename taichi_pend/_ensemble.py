@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _interp, _runtime
 from ._config import Numerics
-from ._kernels import CPU_GRAIN, KernelSpec, get_advance_kernel, get_lanes_kernel
+from ._kernels import CPU_GRAIN, KernelSpec, get_advance_kernel, get_lanes_kernel, get_resync_kernel
 from ._validation import as_finite_array
 from ._workspace import get_workspace
 
@@ -103,11 +103,11 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None) -> Members:
 
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     """Memory one member needs while integrated, in bytes: its omega, phi, amplitude and
-    omega0^2 (float64), the recurrence's c2 and resync temporaries, the lanes workspace fields
-    and their host staging buffers (3 x n_max each), and the per-member state."""
+    omega0^2 (float64) on the host and the Taichi side, the recurrence's c2 (both sides), the
+    lanes workspace fields (3 x n_max) and the per-member state."""
     real = 8 if precision == "float64" else 4
-    inputs = 8 * (2 * n_max + amp_cols + 1) + 4
-    recurrence = real * n_max * (1 + 2 + 3 + 3) + 8 * 2 * n_max  # c2, u/v, fields, staging, temps
+    inputs = 2 * 8 * (2 * n_max + amp_cols + 1) + 4
+    recurrence = real * n_max * (2 + 3)  # c2 (host and device), the fields U, V, C
     return inputs + recurrence + 4 * real + 16
 
 
@@ -158,9 +158,7 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     np_real = np.float64 if numerics.precision == "float64" else np.float32
 
     def to_device(arr, dtype):
-        nd = ti.ndarray(dtype, arr.shape)
-        nd.from_numpy(arr)
-        return nd
+        return _to_device(ti, arr, dtype)
 
     d_w0 = to_device(members.omega0_sq, ti.f64)
     d_n = to_device(members.n_sines, ti.i32)
@@ -226,6 +224,12 @@ def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberRe
     fallen = np.zeros(M, dtype=np.int32)
     spec = dict(model=numerics.model, method="recurrence", precision=numerics.precision,
                 layout="lanes", block_dim=64)
+    # the member arrays on the Taichi side, once: each segment packs and resynchronises the
+    # standing members there (see _kernels.get_resync_kernel)
+    ti = _runtime._ti()
+    real = ti.f64 if numerics.precision == "float64" else ti.f32
+    device = tuple(_to_device(ti, arr, dtype) for arr, dtype in (
+        (members.omega, ti.f64), (members.phi, ti.f64), (members.amp, ti.f64), (c2_all, real)))
     R = numerics.resync_every
     done = 0
     for k_start in range(0, numerics.n_steps, R):
@@ -242,9 +246,10 @@ def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberRe
                 k_u = k_start - (P // 2) * k_of[rows]
                 t_u, t_v = k_u * dt, (k_u - k_of[rows]) * dt
             else:
-                t_u, t_v = (2 * k_start) * h, (2 * k_start - 1) * h
-            _launch_lanes(KernelSpec(points=P if interpolated else 0, **spec), members, rows,
-                          k_of, (t_u, t_v), c2_all, (theta, dtheta, fallen), k_start, n_seg, dt)
+                t_u = np.full(rows.size, (2 * k_start) * h)
+                t_v = np.full(rows.size, (2 * k_start - 1) * h)
+            _launch_lanes(KernelSpec(points=P if interpolated else 0, **spec), members, device, rows,
+                          k_of, (t_u, t_v), (theta, dtheta, fallen), k_start, n_seg, dt)
         done = k_start + n_seg
         if progress is not None:
             progress.update(M * n_seg)
@@ -256,10 +261,16 @@ def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberRe
                         dtheta=dtheta.astype(np.float64))
 
 
-def _launch_lanes(spec, members, rows, k_of, times, c2_all, states, k_start, n_seg, dt):
+def _to_device(ti, arr, dtype):
+    nd = ti.ndarray(dtype, arr.shape)
+    nd.from_numpy(np.ascontiguousarray(arr))
+    return nd
+
+
+def _launch_lanes(spec, members, device, rows, k_of, times, states, k_start, n_seg, dt):
     """One launch of the lanes kernel ``spec`` for the standing members ``rows``; updates the
-    (theta, dtheta, fallen) arrays of ``states`` in place.  ``times``: the two resync times
-    (scalars or one per row) of U and V."""
+    (theta, dtheta, fallen) arrays of ``states`` in place.  ``device``: omega, phi, amp and c2
+    as Taichi ndarrays; ``times``: the resync times of U and V, one per row (s)."""
     theta, dtheta, fallen = states
     n_max = members.omega.shape[1]
     np_real = theta.dtype.type
@@ -278,16 +289,11 @@ def _launch_lanes(spec, members, rows, k_of, times, c2_all, states, k_start, n_s
     bi, li = slot // LANES, slot % LANES
     ws = get_workspace(spec.precision, LANES, B, n_max)
     kernel = get_lanes_kernel(spec, ws)
-    U, V, C = ws.host_buffers()
-    t_u, t_v = (t if np.ndim(t) == 0 else np.asarray(t)[sort] for t in times)
-    U[bi, :n_max, li] = _exact(members, order, t_u, np_real)
-    V[bi, :n_max, li] = _exact(members, order, t_v, np_real)
-    C[bi, :n_max, li] = c2_all[order]
-    empty = np.ones((B, LANES), dtype=bool)
-    empty[bi, li] = False
-    eb, el = np.nonzero(empty)  # lanes that pad a batch: keep them finite and quiet
-    U[eb, :, el] = V[eb, :, el] = C[eb, :, el] = 0.0
-    ws.load(U, V, C)
+    member = np.full(B * LANES, -1, dtype=np.int32)  # member of each lane, -1: padding
+    member[slot] = order
+    t_u, t_v = (np.zeros(B * LANES) for _ in range(2))
+    t_u[slot], t_v[slot] = (np.asarray(t, dtype=np.float64)[sort] for t in times)
+    get_resync_kernel(ws, members.amp.shape[1] > 1)(*device, member, t_u, t_v, B, n_max)
     n_terms = (values // (_interp.K_MAX + 1)).astype(np.int32)
     n_terms = np.repeat(n_terms, per_group)
     coarse = (np.repeat(values % (_interp.K_MAX + 1), per_group).astype(np.int32),) if spec.points else ()

@@ -24,7 +24,7 @@ import math
 
 from . import _runtime
 
-__all__ = ["KernelSpec", "get_advance_kernel", "get_lanes_kernel"]
+__all__ = ["KernelSpec", "get_advance_kernel", "get_lanes_kernel", "get_resync_kernel"]
 
 HALF_PI = math.pi / 2
 #: Taichi 1.7's CPU backend hands each thread runs of >= 512 consecutive iterations of a
@@ -77,6 +77,57 @@ def get_lanes_kernel(spec: KernelSpec, workspace):
         build = _build_lanes_interp if spec.points else _build_lanes
         kernel = workspace.kernels[spec] = build(spec, workspace)
     return kernel
+
+
+def get_resync_kernel(workspace, amp_per_term: bool):
+    """The kernel that packs members into the lanes workspace and resynchronises their sines."""
+    key = ("resync", amp_per_term)
+    kernel = workspace.kernels.get(key)
+    if kernel is None:
+        kernel = workspace.kernels[key] = _build_resync(workspace, amp_per_term)
+    return kernel
+
+
+def _build_resync(ws, amp_per_term: bool):
+    ti = _runtime._ti()
+    real = ti.f64 if ws.precision == "float64" else ti.f32
+    L = ws.lanes
+    U, V, C = ws.u, ws.v, ws.c2
+    pt = 1 if amp_per_term else 0  # amplitude column stride
+    nd_f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
+    nd_f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+    nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+
+    @ti.kernel
+    def resync_lanes(
+        omega: nd_f64_2,  # (M, Nmax) omega_i, rad/s
+        phi: nd_f64_2,  # (M, Nmax) phi_i, rad
+        amp: nd_f64_2,  # (M, 1) or (M, Nmax) a_i, 1/s^2
+        c2: ti.types.ndarray(dtype=real, ndim=2),  # (M, Nmax) 2 cos(omega_i * recurrence step)
+        member: nd_i32_1,  # (B * L,) member in each lane of the packed batches, -1: empty
+        t_u: nd_f64_1,  # (B * L,) time of U (the latest recurrence value) per lane, s
+        t_v: nd_f64_1,  # (B * L,) time of V (the one before), s
+        n_batches: ti.i32,
+        n_cols: ti.i32,
+    ):
+        # U = a sin(omega t_u + phi), V = a sin(omega t_v + phi), C = c2 in every lane that
+        # holds a member (the same formula as _reference), zero in the lanes that pad a batch
+        for b, i in ti.ndrange(n_batches, n_cols):
+            u = ti.Vector.zero(real, L)
+            v = ti.Vector.zero(real, L)
+            c = ti.Vector.zero(real, L)
+            for q in ti.static(range(L)):
+                m = member[b * L + q]
+                if m >= 0:
+                    a = amp[m, i * pt]
+                    u[q] = ti.cast(a * ti.sin(omega[m, i] * t_u[b * L + q] + phi[m, i]), real)
+                    v[q] = ti.cast(a * ti.sin(omega[m, i] * t_v[b * L + q] + phi[m, i]), real)
+                    c[q] = c2[m, i]
+            U[b, i] = u
+            V[b, i] = v
+            C[b, i] = c
+
+    return resync_lanes
 
 
 def _lanes_funcs(ti, ws, real):

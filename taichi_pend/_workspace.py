@@ -47,7 +47,6 @@ class Workspace:
         builder.dense(ti.ij, self.shape).place(self.u, self.v, self.c2)
         self._tree = builder.finalize()
         self.kernels = {}
-        self._host = None
         self._windows = {}  # points -> (field, tree)
 
     def window(self, points: int):
@@ -74,19 +73,6 @@ class Workspace:
 
     def fits(self, batches: int, n_terms: int) -> bool:
         return batches <= self.shape[0] and n_terms <= self.shape[1]
-
-    def host_buffers(self):
-        """Three host arrays of the fields' full shape (batches, n_terms, lanes), allocated once
-        and reused (callers overwrite what a launch reads)."""
-        if self._host is None:
-            shape = self.shape + (self.lanes,)
-            self._host = tuple(np.zeros(shape, dtype=self.dtype) for _ in range(3))
-        return self._host
-
-    def load(self, u, v, c2) -> None:
-        self.u.from_numpy(u)
-        self.v.from_numpy(v)
-        self.c2.from_numpy(c2)
 
     def destroy(self) -> None:
         self.kernels.clear()
