@@ -124,19 +124,29 @@ def steps_per_point(omega_dt, tol: float, points: int = POINTS) -> np.ndarray:
     return np.searchsorted(-limits, -w, side="right").astype(np.int32)
 
 
-def uses_interpolation(k, n_sines, resync_every: int, points: int = POINTS) -> np.ndarray:
-    """Whether the interpolated scheme is cheaper than summing every half step, per member.
+#: Cost per member-step in ns of the two lanes kernels, a + b N (summed every half step) and
+#: a + b N / K (interpolated), fitted to N = 12 and 100 on the development machine (BENCHMARKS.md).
+#: Only the ratio matters: it decides which members are interpolated.
+COST_SUMMED = (1.1, 0.17)
+COST_INTERPOLATED = (3.1, 0.12)
 
-    Per RK4 step the direct recurrence costs ~4N floating-point operations (two half steps of
-    one FMA and one add per term); the interpolated one ~2N/K for the coarse sums, ~2P for the
-    two interpolated half steps, and 2NP/R for the P coarse points recomputed at each
-    resynchronisation (every R steps).  Small N (a few terms) is cheaper summed directly.
+
+def uses_interpolation(k, n_sines, resync_every: int, points: int = POINTS) -> np.ndarray:
+    """Whether the interpolated scheme is the cheaper one, per member.
+
+    Summing f at every half step costs about ``COST_SUMMED`` per RK4 step; the interpolated
+    scheme about ``COST_INTERPOLATED`` plus the P coarse points it recomputes after every
+    resynchronisation (every R steps), P/2 passes over the N terms.  Members with few terms
+    (below ~15 at K = 5) are cheaper summed.
     """
     k = np.asarray(k)
     n = np.asarray(n_sines, dtype=np.float64)
     kk = np.maximum(k, 1)
-    interp = 2 * n / kk + 2 * points + 2 * n * points / resync_every
-    return (k >= 1) & (interp < 4 * n)
+    a_s, b_s = COST_SUMMED
+    a_i, b_i = COST_INTERPOLATED
+    summed = a_s + b_s * n
+    interp = a_i + b_i * n / kk + b_s * n * (points / 2) / resync_every
+    return (k >= 1) & (interp < summed)
 
 
 def member_steps(omega, n_sines, numerics) -> np.ndarray:

@@ -17,15 +17,16 @@ def _agreement(seed, N, M, n_steps, *, w0=9.8, theta0=np.pi / 180, wmax=1000.0, 
     members = prepare_members(omega, phi, amp, np.full(M, w0))
     numerics = tp.Numerics(n_steps=n_steps, theta0=theta0, excitation_tol=tol)
     k = member_steps(omega, members.n_sines, numerics)
-    # the default fast path interpolates f wherever that is cheaper: here for N >= 10
-    assert np.all(k > 0) if (N >= 10 and tol) else np.all(k == 0), f"N={N}: unexpected K {np.unique(k)}"
+    # the default fast path interpolates f wherever that is cheaper: here for N >= 30 (K = 3 at
+    # omega_max dt = 0.1); N = 1 and 10 are summed at every half step
+    assert np.all(k > 0) if (N >= 30 and tol) else np.all(k == 0), f"N={N}: unexpected K {np.unique(k)}"
     fast = integrate(members, numerics)
     direct = integrate(members, tp.Numerics(n_steps=n_steps, theta0=theta0, method="direct"))
     return np.mean(fast.tau == direct.tau), fast, direct
 
 
-@pytest.mark.parametrize("tol", [1e-10, 0.0], ids=["interpolated", "summed"])
-@pytest.mark.parametrize("N", [1, 10, 100])
+@pytest.mark.parametrize("tol", [1e-10, 0.0], ids=["default", "summed"])
+@pytest.mark.parametrize("N", [1, 10, 30, 100])
 def test_fast_path_matches_direct_sum(N, tol):
     # omega0^2 = 200 and theta0 = 0.3 make a good share fall within 3000 steps
     same, fast, _ = _agreement(N, N, M=96, n_steps=3000, w0=200.0, theta0=0.3, tol=tol)

@@ -81,7 +81,8 @@ def test_interpolated_excitation_tracks_direct_sum_over_full_horizon(N, seed):
     phi = rng.uniform(-np.pi, np.pi, (1, N))
     a = rng.uniform(0.1, 2.0, (1, N))
     numerics = tp.Numerics()
-    k = int(_interp.member_steps(omega, [N], numerics)[0])
+    # (at N = 10 the package sums f instead, being cheaper; the scheme's accuracy is tested here)
+    k = int(_interp.steps_per_point([omega.max() * numerics.dt], numerics.excitation_tol)[0])
     assert k == 3, f"omega_max dt = 0.1 should give K = 3, got {k}"
     h, R = numerics.dt / 2, numerics.resync_every
     worst = 0.0

@@ -1,11 +1,14 @@
 """The Taichi kernels against the float64 NumPy reference, member by member."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import ragged_amp, random_ensemble
 
 import taichi_pend as tp
 from taichi_pend._ensemble import integrate, prepare_members
+from taichi_pend._interp import member_steps
 from taichi_pend._reference import simulate_reference
 
 CASES = [
@@ -13,7 +16,7 @@ CASES = [
     for seed in (0, 1, 2)
     for model in ("linear", "nonlinear")
     for method in ("recurrence-lanes", "recurrence-lanes-exact", "recurrence-member", "direct")
-    for n_values in ((9,), (1, 4, 9))
+    for n_values in ((20,), (1, 4, 20))
 ]
 
 
@@ -21,16 +24,21 @@ CASES = [
                          ids=[f"seed{s}-{m}-{me}-N{'_'.join(map(str, n))}" for s, m, me, n in CASES])
 def test_kernel_equals_reference(seed, model, method, n_values):
     omega, phi, amp, w0, n_sines = random_ensemble(seed, n_values=n_values)
-    # "recurrence-lanes": the default, where the N = 9 members interpolate f (K = 5 at
+    # "recurrence-lanes": the default, where the N = 20 members interpolate f (K = 5 at
     # omega_max dt = 0.06) and N = 1, 4 sum it; "-exact": every half step summed
     method, _, layout = method.partition("-")
     layout, _, exact = layout.partition("-")
     numerics = tp.Numerics(n_steps=3000, model=model, method=method, resync_every=700, theta0=0.3,
                            excitation_tol=0.0 if exact else 1e-10)
     members = prepare_members(omega, phi, amp, w0, n_sines)
+    k = member_steps(omega, n_sines, numerics)
+    if method == "recurrence" and layout == "lanes":
+        assert np.all((k > 0) == (not exact and n_sines == 20)), f"unexpected K {np.unique(k)}"
     res = integrate(members, numerics, layout=layout or "lanes")
+    # the member layout (the GPU default) always sums f at every half step
+    ref_numerics = dataclasses.replace(numerics, excitation_tol=0.0) if layout == "member" else numerics
     fallen, theta, _ = simulate_reference(omega, phi, ragged_amp(amp, n_sines, omega.shape[1]),
-                                          w0, numerics, n_sines=n_sines)
+                                          w0, ref_numerics, n_sines=n_sines)
     ref_tau = np.where(fallen > 0, fallen, 3000)
     assert 0.15 < res.fell.mean() < 0.95, f"seed {seed}: fell fraction {res.fell.mean()} is uninformative"
     bad = np.flatnonzero(res.tau != ref_tau)
@@ -72,7 +80,7 @@ def test_recurrence_excitation_tracks_direct_sum_over_full_horizon(seed):
 
 
 def test_thread_count_does_not_matter():
-    omega, phi, amp, w0, n_sines = random_ensemble(11, M=64, n_values=(2, 6))
+    omega, phi, amp, w0, n_sines = random_ensemble(11, M=64, n_values=(2, 40))
     kw = dict(n_sines=n_sines, n_steps=2000, theta0=0.3, resync_every=500)
     try:
         tp.init("cpu", threads=1)

@@ -75,9 +75,10 @@ def test_common_random_numbers_across_amplitude():
 
 
 def test_chunked_equals_unchunked():
-    kw = dict(omega_min=[100, 150, 200], omega_max=[400, 500], n_sines=[3, 5], keep_tau=True)
+    # N = 30 members interpolate f, N = 3 ones sum it at every half step
+    kw = dict(omega_min=[100, 150, 200], omega_max=[400, 500], n_sines=[3, 30], keep_tau=True)
     whole = small_scan(**kw)
-    per_cell = 16 * tp._ensemble.member_bytes(5, 1, "float64")
+    per_cell = 16 * tp._ensemble.member_bytes(30, 1, "float64")
     chunked = small_scan(max_memory=int(2.5 * per_cell), **kw)  # two cells per chunk
     xr.testing.assert_identical(whole.drop_attrs(), chunked.drop_attrs())
 
