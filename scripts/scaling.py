@@ -1,7 +1,9 @@
 """Scaling of the fast path: cost against members, N and steps, and what early exit saves.
 
 Prints one table per sweep (wall time, member-steps actually integrated, the rate, and the
-ratio of time to the sweep's first row next to the ratio of work) and writes JSON.
+ratio of time to the sweep's first row next to the ratio of work, counted in term-steps = N x
+member-steps) and writes JSON.  The N sweep shows the affine cost a + b N per member-step: the
+RK4 step, the interpolation and the survival test are paid once per step, the terms N times.
 
     python scripts/scaling.py [--quick] [--json scaling.json]
 """
@@ -43,7 +45,7 @@ def sweeps(quick: bool):
     M, N, S = (1024, 32, 5000) if quick else (4096, 100, 20000)
     return {
         "members": [dict(M=m, N=N, steps=S) for m in (M, 2 * M, 4 * M)],
-        "n_sines": [dict(M=M, N=n, steps=S) for n in ((8, 16, 32) if quick else (25, 50, 100))],
+        "n_sines": [dict(M=M, N=n, steps=S) for n in ((8, 16, 32) if quick else (25, 50, 100, 200, 400))],
         "steps": [dict(M=M, N=N, steps=s) for s in (S, 2 * S, 4 * S)],
         # at 0.3 A_c all members fall (about 5.5 s at l = g, 1.2 s at l = 0.5 m): the cost
         # must follow the work actually done
@@ -57,11 +59,12 @@ def format_table(name, rows) -> str:
     lines = [f"## {name}",
              f"{'members':>8} {'N':>4} {'steps':>7} {'A/A_c':>5} {'l':>4} {'wall s':>8} {'member-steps':>13} "
              f"{'rate /s':>10} {'time ratio':>10} {'work ratio':>10}"]
+    work0 = first["member_steps"] * first["n_sines"]
     for r in rows:
         lines.append(
             f"{r['members']:>8} {r['n_sines']:>4} {r['steps']:>7} {r['amplitude_factor']:>5.2f} {r['length']:>4g} "
             f"{r['wall_s']:>8.3f} {r['member_steps']:>13.3e} {r['rate']:>10.3e} "
-            f"{r['wall_s'] / first['wall_s']:>10.2f} {r['member_steps'] / first['member_steps']:>10.2f}")
+            f"{r['wall_s'] / first['wall_s']:>10.2f} {r['member_steps'] * r['n_sines'] / work0:>10.2f}")
     return "\n".join(lines)
 
 

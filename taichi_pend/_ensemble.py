@@ -104,11 +104,13 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None) -> Members:
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     """Memory one member needs while integrated, in bytes: its omega, phi, amplitude and
     omega0^2 (float64) on the host and the Taichi side, the recurrence's c2 (both sides), the
-    lanes workspace fields (3 x n_max) and the per-member state."""
+    lanes workspace fields (3 x n_max), its share of the interpolation scratch and the
+    per-member state."""
     real = 8 if precision == "float64" else 4
     inputs = 2 * 8 * (2 * n_max + amp_cols + 1) + 4
     recurrence = real * n_max * (2 + 3)  # c2 (host and device), the fields U, V, C
-    return inputs + recurrence + 4 * real + 16
+    window = real * (2 * _interp.POINTS + 6 * _interp.K_MAX + 1) // LANES  # see Workspace.window
+    return inputs + recurrence + window + 4 * real + 16
 
 
 LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers of float64)

@@ -42,18 +42,23 @@ def test_fast_path_matches_direct_sum_large(N, M, n_steps):
     assert same >= 0.999, f"N={N}, M={M}: only {same:.4f} of survival times equal the direct method's"
 
 
-def test_float32_agrees_statistically_with_float64():
+@pytest.mark.parametrize("N", [10, 30])
+def test_float32_agrees_statistically_with_float64(N):
     # float32 state (phases still formed in float64, resync every 50 steps): the survival
     # probability stays within a 4-sigma band of float64's and most members share their fate.
+    # N = 10 sums f at every half step, N = 30 interpolates it (K = 8 at omega_max dt = 0.04).
     rng = np.random.default_rng(21)
-    M, N = 400, 10
+    M = 400
     omega = rng.uniform(100.0, 400.0, (M, N))
     phi = rng.uniform(-np.pi, np.pi, (M, N))
     a_c = np.sqrt(2 * 200.0 * 100.0 * 400.0 / N)
     members = prepare_members(omega, phi, a_c, np.full(M, 200.0))
     kw = dict(n_steps=3000, theta0=0.3)
     f64 = integrate(members, tp.Numerics(**kw))
-    f32 = integrate(members, tp.Numerics(precision="float32", **kw))
+    f32_numerics = tp.Numerics(precision="float32", **kw)
+    k = member_steps(omega, members.n_sines, f32_numerics)
+    assert np.all((k > 0) == (N == 30)), f"N={N}: unexpected K {np.unique(k)}"
+    f32 = integrate(members, f32_numerics)
     p64, p32 = 1 - f64.fell.mean(), 1 - f32.fell.mean()
     assert 0.1 < p64 < 0.9, f"uninformative case p={p64}"
     band = 4 * np.sqrt(p64 * (1 - p64) * 2 / M)
