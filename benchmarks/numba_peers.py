@@ -46,6 +46,7 @@ def _kernels():
     """Compile-on-first-call Numba kernels (dispatchers), keyed by peer name."""
     numba = require_numba()
     njit, prange = numba.njit, numba.prange
+    from taichi_pend._interp import POINTS
 
     @njit(inline="always", fastmath=True)
     def rk4(th, p, w0, f0, f1, f2, dt):
@@ -182,12 +183,15 @@ def _kernels():
     # The interpolated scheme of taichi_pend (see taichi_pend._interp): f summed only at every
     # K-th step (the recurrence on the coarse grid, two points per pass over the terms), the
     # half steps in between interpolated through the P coarse points around each interval, and
-    # the K propagators of an interval built before it is stepped.
+    # the K propagators of an interval built before it is stepped.  Variants (4096 members x
+    # 2e4 steps, N = 100 / 30, member-steps/s): f and the propagators built together in one loop
+    # over the half steps, P read from the weights' shape, 3.5e7 / 3.9e7; this one (P a
+    # compile-time constant, weights transposed, two dependency-free loops) 4.3e7 / 4.5e7.
     @njit(parallel=True, fastmath=True)
     def interpolated(omega, phi, amp, w0, theta0, dtheta0, dt, n_steps, resync_every, ks,
                      weights, tau):
         M, N = omega.shape
-        P = weights.shape[2]
+        P = POINTS  # a compile-time constant: the q loops unroll
         half = P // 2
         for m in prange(M):
             K = ks[m]
@@ -195,7 +199,8 @@ def _kernels():
             v = np.empty(N)
             c = np.empty(N)
             ring = np.empty(2 * P)  # f at the window's P coarse points, stored twice
-            prop = np.empty((K, 4))
+            prop = np.empty((4, K))
+            fv = np.empty(2 * K + 1)
             a = amp[m]
             for i in range(N):
                 c[i] = 2.0 * math.cos(omega[m, i] * (K * dt))
@@ -228,23 +233,22 @@ def _kernels():
                             need -= 1
                         need = 1
                         r = 0
-                        f0 = ring[pos + half - 1]
-                        f1 = 0.0
-                        for mm in range(1, 2 * K + 1):
-                            f = 0.0
-                            for q in range(P):
-                                f += weights[K, mm, q] * ring[pos + q]
-                            if mm % 2 == 1:
-                                f1 = f
-                            else:
-                                st = mm // 2 - 1
-                                p11, p12, p21, p22 = propagator(w0[m], f0, f1, f, dt)
-                                prop[st, 0] = p11
-                                prop[st, 1] = p12
-                                prop[st, 2] = p21
-                                prop[st, 3] = p22
-                                f0 = f
-                    th, p = (prop[r, 0] * th + prop[r, 1] * p, prop[r, 2] * th + prop[r, 3] * p)
+                        # f at the interval's half steps (weights transposed: (K, P, 2K+1)),
+                        # then its K propagators: two loops without dependencies between
+                        # iterations, which LLVM vectorises
+                        for mm in range(2 * K + 1):
+                            fv[mm] = 0.0
+                        for q in range(P):
+                            rq = ring[pos + q]
+                            for mm in range(2 * K + 1):
+                                fv[mm] += weights[K, q, mm] * rq
+                        for st in range(K):
+                            p11, p12, p21, p22 = propagator(w0[m], fv[2 * st], fv[2 * st + 1], fv[2 * st + 2], dt)
+                            prop[0, st] = p11
+                            prop[1, st] = p12
+                            prop[2, st] = p21
+                            prop[3, st] = p22
+                    th, p = (prop[0, r] * th + prop[1, r] * p, prop[2, r] * th + prop[3, r] * p)
                     r += 1
                     if has_fallen(th):
                         tau[m] = k_start + j + 1
@@ -360,7 +364,7 @@ def best_interpolated(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, 
     if np.any(interp):
         rows = np.flatnonzero(interp)
         sub = np.empty(rows.size, dtype=np.int64)
-        table = _interp.weight_table(_interp.K_MAX)
+        table = np.ascontiguousarray(_interp.weight_table(_interp.K_MAX).transpose(0, 2, 1))
         _kernels()["interpolated"](np.ascontiguousarray(omega[rows]), np.ascontiguousarray(phi[rows]),
                                    amp[rows], w0[rows], float(theta0), float(dtheta0), float(dt),
                                    int(n_steps), int(resync_every), ks[rows], table, sub)
