@@ -8,7 +8,7 @@ layout), so options are ``ti.static`` branches:
 
 * ``lanes`` (the recurrence's default): one thread per batch of 16 members that share N, each
   member one SIMD lane; the per-term state lives in a field workspace (see ``_workspace``)
-  and the term loop keeps four independent accumulators.  The host groups members by N, so a
+  and the term loop keeps four independent add chains.  The host groups members by N, so a
   ragged ensemble is still one launch.
 * ``member``: one thread per member, its per-term state in kernel-local vectors of static size
   N (kept in registers); one compiled body per distinct N, chosen per member at run time.
@@ -152,25 +152,23 @@ def _lanes_funcs(ti, ws, real):
 
     @ti.func
     def two_sums(b, n):
-        # every term of batch b two recurrence steps on; the sums of f at both, with four
-        # independent accumulators each so that consecutive terms do not wait on each other
+        # every term of batch b two recurrence steps on; the sums of f at both.  Two terms per
+        # iteration with their own accumulators: four independent add chains, so consecutive
+        # terms do not wait on each other.  (Four terms per iteration ran no faster and took
+        # ~1.3 s longer to compile.)
         a1 = vec(0.0)
         a2 = vec(0.0)
         b1 = vec(0.0)
         b2 = vec(0.0)
         c1 = vec(0.0)
         c2 = vec(0.0)
-        d1 = vec(0.0)
-        d2 = vec(0.0)
-        for block in range(n // 4):
-            i = 4 * block
+        for block in range(n // 2):
+            i = 2 * block
             term(b, i, a1, a2)
             term(b, i + 1, b1, b2)
-            term(b, i + 2, c1, c2)
-            term(b, i + 3, d1, d2)
-        for i in range(4 * (n // 4), n):
-            term(b, i, a1, a2)
-        return (a1 + b1) + (c1 + d1), (a2 + b2) + (c2 + d2)
+        for i in range(2 * (n // 2), n):
+            term(b, i, c1, c2)
+        return (a1 + b1) + c1, (a2 + b2) + c2
 
     @ti.func
     def load(b, omega0_sq: ti.template(), theta: ti.template(), dtheta: ti.template(),
