@@ -70,8 +70,9 @@ class Numerics:
         coarse points at the half steps in between; K is the largest step count whose bound on
         the interpolation error, (omega_max K dt)^12 / 12! times a node factor, stays below
         ``excitation_tol`` relative to sum_i |a_i| (see ``taichi_pend._interp``).  Default
-        1e-10: K = 5 at omega_max dt = 0.06, ~4x less work at N = 100.  0 sums f at every half
-        step.  Members with few terms (where summing is cheaper) are always summed.
+        1e-10: K = 5 at omega_max dt = 0.06, about a third of the cost per step at N = 100.
+        0 sums f at every half step.  Members with few terms (where summing is cheaper) are
+        always summed.
     """
 
     dt: float = 1e-4

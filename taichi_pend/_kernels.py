@@ -9,7 +9,10 @@ layout), so options are ``ti.static`` branches:
 * ``lanes`` (the recurrence's default): one thread per batch of 16 members that share N, each
   member one SIMD lane; the per-term state lives in a field workspace (see ``_workspace``)
   and the term loop keeps four independent add chains.  The host groups members by N, so a
-  ragged ensemble is still one launch.
+  ragged ensemble is still one launch.  With ``points`` > 0 (the default, see ``_interp``) the
+  recurrence runs on a coarse grid of K steps and f at the half steps is interpolated; the
+  members with K = 0 (few terms) go to the kernel that sums every half step, in a second
+  launch per segment.  A third small kernel packs and resynchronises the members.
 * ``member``: one thread per member, its per-term state in kernel-local vectors of static size
   N (kept in registers); one compiled body per distinct N, chosen per member at run time.
 * ``direct``: one thread per member, f(t) summed with a sine per term per half step.
