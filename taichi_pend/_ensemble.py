@@ -212,7 +212,7 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
 def _integrate_lanes(members: Members, numerics: Numerics, progress) -> MemberResult:
     """Recurrence in the lanes layout: each segment packs the standing members into batches of
     LANES lanes that share N (and K, for the interpolated scheme), resynchronises their sines
-    on the host and launches once per scheme."""
+    (in a Taichi kernel) and launches once per scheme."""
     M, n_max = members.omega.shape
     np_real = np.float64 if numerics.precision == "float64" else np.float32
     dt = numerics.dt
@@ -296,8 +296,7 @@ def _launch_lanes(spec, members, device, rows, k_of, times, states, k_start, n_s
     t_u, t_v = (np.zeros(B * LANES) for _ in range(2))
     t_u[slot], t_v[slot] = (np.asarray(t, dtype=np.float64)[sort] for t in times)
     get_resync_kernel(ws, members.amp.shape[1] > 1)(*device, member, t_u, t_v, B, n_max)
-    n_terms = (values // (_interp.K_MAX + 1)).astype(np.int32)
-    n_terms = np.repeat(n_terms, per_group)
+    n_terms = np.repeat(values // (_interp.K_MAX + 1), per_group).astype(np.int32)
     coarse = (np.repeat(values % (_interp.K_MAX + 1), per_group).astype(np.int32),) if spec.points else ()
     w0 = np.zeros((B, LANES))
     th = np.zeros((B, LANES), dtype=np_real)
@@ -314,21 +313,19 @@ def _launch_lanes(spec, members, device, rows, k_of, times, states, k_start, n_s
     fallen[order] = state[bi, li]
 
 
-def _exact(members: Members, rows, t, dtype):
-    """a sin(omega t + phi) for ``rows`` (in that order) as a (len(rows), Nmax) array; ``t``
-    is a scalar or one time per row (s).  The same formula as _reference."""
-    om, ph, a = members.omega[rows], members.phi[rows], members.amp[rows]
-    x = om * (t if np.ndim(t) == 0 else np.asarray(t)[:, None])
-    x += ph
-    np.sin(x, out=x)
-    x *= a
-    return x.astype(dtype, copy=False)
-
-
 def _resync(members: Members, rows, k, h, dtype):
     """u = a sin(omega t_k + phi), v = a sin(omega t_{k-1} + phi), t_k = k h, for ``rows``
     (in that order), as two (len(rows), Nmax) arrays; the same formula as _reference."""
-    return _exact(members, rows, k * h, dtype), _exact(members, rows, (k - 1) * h, dtype)
+    om, ph, a = members.omega[rows], members.phi[rows], members.amp[rows]
+
+    def exact(t):
+        x = om * t
+        x += ph
+        np.sin(x, out=x)
+        x *= a
+        return x.astype(dtype, copy=False)
+
+    return exact(k * h), exact((k - 1) * h)
 
 
 def simulate(

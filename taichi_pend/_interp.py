@@ -137,7 +137,7 @@ def uses_interpolation(k, n_sines, resync_every: int, points: int = POINTS) -> n
     Summing f at every half step costs about ``COST_SUMMED`` per RK4 step; the interpolated
     scheme about ``COST_INTERPOLATED`` plus the P coarse points it recomputes after every
     resynchronisation (every R steps), P/2 passes over the N terms.  Members with few terms
-    (below ~15 at K = 5) are cheaper summed.
+    (below 14 at K = 5) are cheaper summed.
     """
     k = np.asarray(k)
     n = np.asarray(n_sines, dtype=np.float64)

@@ -268,9 +268,9 @@ def _build_lanes_interp(spec: KernelSpec, ws):
 
     Per batch the recurrence state (U, V, C) holds, per term and lane, a_i sin(omega_i T + phi_i)
     at the two latest coarse points and 2 cos(omega_i H), H = K dt; the terms are advanced two
-    coarse points per pass.  The window W holds f at
-    the P coarse points around the current interval (a field ring, see ``push``); f at each half
-    step inside it is the weighted sum of W with the weights of ``_interp.weights(K)``.
+    coarse points per pass.  The window W holds f at the P coarse points around the current
+    interval (a field ring, see ``push``); f at each half step inside it is the weighted sum of
+    W with the weights of ``_interp.weights(K)``.
     """
     ti = _runtime._ti()
     real = ti.f64 if spec.precision == "float64" else ti.f32
@@ -353,8 +353,8 @@ def _build_lanes_interp(spec: KernelSpec, ws):
             # The host starts U (latest) and V at coarse points -P/2 and -P/2-1.  Before the
             # first interval P points fill the window (f at -P/2+1 .. P/2 around [0, 1]), before
             # each later one a single point slides it on; the coarse points are computed in
-            # pairs (see term), the second kept in ``pending``.  (One call site each for
-            # next_two and fill keeps the kernel small to compile.)
+            # pairs (see two_sums), the second kept in ``pending``.  (One call site each for
+            # two_sums and fill keeps the kernel small to compile.)
             pos = 0
             need = P
             pending = vec(0.0)

@@ -104,13 +104,15 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
             n_seg = min(numerics.resync_every, numerics.n_steps - k_start)
             k = 2 * k_start
             if numerics.method == "recurrence":
-                u = amp * np.sin(omega * (k * h) + phi)
-                v = amp * np.sin(omega * ((k - 1) * h) + phi)
                 f_half = np.empty((M, 2 * n_seg + 1))
-                f_half[:, 0] = u.sum(axis=1)
-                for i in range(1, 2 * n_seg + 1):  # the recurrence on the half-step grid
-                    u, v = c2 * u - v, u
-                    f_half[:, i] = u.sum(axis=1)
+                summed = coarse_k == 0  # the recurrence on the half-step grid
+                u = amp[summed] * np.sin(omega[summed] * (k * h) + phi[summed])
+                v = amp[summed] * np.sin(omega[summed] * ((k - 1) * h) + phi[summed])
+                f_half[summed, 0] = u.sum(axis=1)
+                c2s = c2[summed]
+                for i in range(1, 2 * n_seg + 1):
+                    u, v = c2s * u - v, u
+                    f_half[summed, i] = u.sum(axis=1)
                 for kk in np.unique(coarse_k[coarse_k > 0]):
                     rows = coarse_k == kk
                     f_half[rows] = interpolated_excitation(omega[rows], phi[rows], amp[rows], int(kk),

@@ -47,10 +47,10 @@ class Workspace:
         builder.dense(ti.ij, self.shape).place(self.u, self.v, self.c2)
         self._tree = builder.finalize()
         self.kernels = {}
-        self._windows = {}  # points -> (field, tree)
+        self._windows = {}  # points -> (window, halves, steps, weights, tree), see window()
 
     def window(self, points: int):
-        """The interpolated scheme's scratch, three fields of lane vectors: the window of f at
+        """The interpolated scheme's scratch: three fields of lane vectors, the window of f at
         the coarse points, (batches, 2 * points), f at the half steps of the current
         interval, (batches, 2 * K_MAX + 1), and its K RK4 propagators P11, P12, P21, P22 of the
         linear model, (batches, 4 * K_MAX); and the interpolation weights of every K,
