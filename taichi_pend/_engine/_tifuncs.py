@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from . import _runtime
+from ._sin import restoring_func
 
 __all__ = ["HALF_PI", "real_type", "numpy_real", "propagator", "step_funcs", "term_sums", "lane_funcs"]
 
@@ -55,13 +56,7 @@ def step_funcs(linear: bool):
     ti = _runtime._ti()
     prop = propagator()
 
-    @ti.func
-    def restoring(th):
-        # sin(theta) for the nonlinear model, theta for the paper's linearised Eq. (General)
-        r = th
-        if ti.static(not linear):
-            r = ti.sin(th)
-        return r
+    restoring = restoring_func(linear)
 
     @ti.func
     def rk4(th, p, w0, f0, f1, f2, dt):
