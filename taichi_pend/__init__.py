@@ -15,6 +15,7 @@ from ._analysis._plotting import (
     plot_diagram,
     plot_diagrams,
     plot_p_vs_amplitude,
+    plot_threshold_map,
     plot_vs_ratio,
 )
 from ._analysis._stats import wilson_interval
@@ -50,6 +51,7 @@ __all__ = [
     "plot_diagram",
     "plot_diagrams",
     "plot_p_vs_amplitude",
+    "plot_threshold_map",
     "plot_vs_ratio",
     "runtime_info",
     "save",

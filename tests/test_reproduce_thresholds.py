@@ -139,3 +139,69 @@ def test_a_member_above_the_bracket_is_reported_not_a_nan():
             if r.startswith("| 10 |") or r.startswith("| 40 |")}
     assert "> 3 A_c (1 members fall at the bracket's top)" in rows["10"], rows["10"]
     assert "nan" not in rows["10"] and "bracket's top" not in rows["40"], rows
+
+
+# ---- beyond the paper: maps of A0 / A_c and A_numerical / A_c over the Fig. 1 plane ----
+
+def test_maps_members_are_those_of_fig1():
+    from taichi_pend._paper import _maps
+
+    for quick in (True, False):
+        maps, fig1 = _maps.maps_config(quick, "linear"), _reproduce.EXPERIMENTS["fig1"].config(quick, "linear")
+        assert maps["seed"] == fig1["seed"] and maps["n_runs"] == fig1["n_runs"] and maps["length"] == fig1["length"]
+        for key in ("omega_min", "omega_max", "n_sines"):
+            assert set(maps[key]) <= set(fig1[key]), f"{key}: {maps[key]} not among Fig. 1's {fig1[key]}"
+    assert _maps.maps_config(False, "linear")["n_sines"] == [10, 100]
+
+
+def test_quick_maps_figure_report_and_agreement_with_fig1(tmp_path):
+    report = Path(_reproduce.reproduce(only=["fig1", "maps"], out_dir=str(tmp_path), quick=True,
+                                       log=lambda s: None)).read_text()
+    assert (tmp_path / "maps-linear.png").stat().st_size > 1000 and "(maps-linear.png)" in report
+    scan = tp.load(tmp_path / "data" / "fig1-linear-quick.nc")
+    maps = tp.load(tmp_path / "data" / "maps-linear-quick.nc")
+    check = next(line for line in report.splitlines() if line.startswith("Check: the maps' members"))
+    words = check.replace(",", "").split()
+    n_scan = int(words[words.index("counts") + 1])
+    n_thr = int(words[words.index("(A*_r") + 3].rstrip(":"))
+    sub = scan.sel(n_sines=list(maps.n_sines.values))
+    assert n_scan == int(sub.n_survived.sum()), check
+    # p(A_c) from the thresholds, cell by cell through the public p_of_amplitude
+    from_p = sum(int(round(float(p_of(maps, n, wmin, wmax)) * maps.sizes["run"]))
+                 for n in maps.n_sines.values for wmin in maps.omega_min.values for wmax in maps.omega_max.values)
+    assert n_thr == from_p, check
+    members = maps.A_star.size
+    assert abs(n_scan - n_thr) <= 0.02 * members, f"thresholds and Fig. 1 disagree at A_c on > 2 % of members: {check}"
+    # the same members: the counts agree cell by cell (other members' would differ in most cells)
+    n_differ, n_cells = int(words[words.index("cells") - 3]), int(words[words.index("cells") - 1])
+    assert n_cells == maps.A0.size and n_differ <= 0.1 * n_cells, f"too many cells differ: {check}"
+    for n in (10, 100):
+        assert any(r.startswith(f"| {n} | A_numerical / A_c | ") for r in report.splitlines()), report
+
+
+def p_of(maps, n, wmin, wmax):
+    cell = maps.sel(n_sines=[n], omega_min=[wmin], omega_max=[wmax])
+    return tp.p_of_amplitude(cell, cell.A_c.values.item()).p.values.item()
+
+
+def test_plot_threshold_map_draws_the_ratio_and_hatches_unknown_cells():
+    import matplotlib.pyplot as plt
+
+    rng = np.random.default_rng(0)
+    wmin, wmax = [100.0, 150.0, 200.0], [400.0, 500.0]
+    a_c = xr.DataArray(rng.uniform(50, 150, (3, 2)), dims=("omega_min", "omega_max"),
+                       coords={"omega_min": wmin, "omega_max": wmax})
+    a0 = a_c * rng.uniform(0.7, 1.4, (3, 2))
+    a0[2, 1] = np.nan  # a statistic among members above the bracket
+    ds = xr.Dataset({"A0": a0, "A_numerical": a0 * 1.2, "A_c": a_c})
+    fig, ax = plt.subplots()
+    mesh, cbar, hatched = tp.plot_threshold_map(ds, ax, var="A0")
+    drawn = np.ma.filled(mesh.get_array(), np.nan).reshape(2, 3)  # rows omega_max, columns omega_min
+    np.testing.assert_allclose(drawn, (a0 / a_c).values.T)
+    assert hatched == 1 and len(ax.patches) == 1
+    assert mesh.norm.vmin == pytest.approx(1 / mesh.norm.vmax), "the scale is not symmetric about 1"
+    plt.close(fig)
+    with pytest.raises(ValueError, match="omega_min, omega_max"):
+        tp.plot_threshold_map(ds.expand_dims(n_sines=[10, 20]), var="A0")
+    with pytest.raises(ValueError, match="var="):
+        tp.plot_threshold_map(ds, var="p")

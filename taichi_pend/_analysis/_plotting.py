@@ -10,8 +10,8 @@ import numpy as np
 
 from ._fits import amplitude_dim, critical_amplitude_sweep
 
-__all__ = ["plot_collapse", "plot_critical_amplitude", "plot_diagram", "plot_diagrams",
-           "plot_p_vs_amplitude", "plot_vs_ratio"]
+__all__ = ["MAP_LABELS", "plot_collapse", "plot_critical_amplitude", "plot_diagram", "plot_diagrams",
+           "plot_p_vs_amplitude", "plot_threshold_map", "plot_vs_ratio", "ratio_norm"]
 
 LABELS = {
     "omega_min": r"$\omega_{\min}$ (rad/s)",
@@ -72,6 +72,26 @@ def _a_c_formula(ds, *, times_sqrt_n: bool) -> str:
     return rf"${lhs} = \sqrt{{{top}{bottom[pendulum, times_sqrt_n]}}}$"
 
 
+def _plane(da, func):
+    """``da`` as (omega_max, omega_min), after checking those are its only dimensions."""
+    if set(da.dims) != {"omega_min", "omega_max"}:
+        raise ValueError(
+            f"{func} needs a 2-D (omega_min, omega_max) array, got dims {da.dims}; "
+            "select the other dimensions first, e.g. ds.sel(n_sines=100)"
+        )
+    return da.transpose("omega_max", "omega_min")
+
+
+def _plane_mesh(ax, da, values, label, colorbar, **mesh):
+    """``values`` (shaped as ``da``) as cells over the (omega_min, omega_max) plane."""
+    mesh = ax.pcolormesh(da["omega_min"].values, da["omega_max"].values, np.asarray(values, float),
+                         shading="nearest", **mesh)
+    ax.set_xlabel(LABELS["omega_min"])
+    ax.set_ylabel(LABELS["omega_max"])
+    cbar = ax.figure.colorbar(mesh, ax=ax, label=label) if colorbar else None
+    return mesh, cbar
+
+
 def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorbar: bool = True):
     """Stability diagram: ``var`` over the (omega_min, omega_max) plane, like the paper's Fig. 1.
 
@@ -91,24 +111,89 @@ def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorb
     mesh : QuadMesh
     cbar : Colorbar or None
     """
-    da = data[var] if hasattr(data, "data_vars") else data
-    if set(da.dims) != {"omega_min", "omega_max"}:
-        raise ValueError(
-            f"plot_diagram needs a 2-D (omega_min, omega_max) array, got dims {da.dims}; "
-            "select the other dimensions first, e.g. ds.sel(n_sines=100)"
-        )
-    da = da.transpose("omega_max", "omega_min")
+    da = _plane(data[var] if hasattr(data, "data_vars") else data, "plot_diagram")
+    return _plane_mesh(_axes(ax), da, da.values, LABELS.get(var, var), colorbar, cmap=cmap, vmin=0.0, vmax=1.0)
+
+
+#: Colour-bar labels of :func:`plot_threshold_map`.
+MAP_LABELS = {"A0": r"$A_0 / A_c$ (median threshold: $p = 1/2$)",
+              "A_numerical": r"$A_{\rm numerical} / A_c$ (largest threshold: $p = 1$)"}
+
+
+def ratio_norm(values, *, cap: float = 10.0):
+    """A logarithmic colour scale symmetric about 1 (x and 1/x the same distance from white),
+    spanning the finite ``values`` (at least [0.99, 1.01], at most [1/cap, cap])."""
+    from matplotlib.colors import LogNorm
+
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v) & (v > 0)]
+    r = float(np.exp(np.abs(np.log(v)).max())) if v.size else 1.1
+    r = min(max(r, 1.01), cap)
+    return LogNorm(vmin=1.0 / r, vmax=r)
+
+
+def plot_threshold_map(ds, ax=None, *, var: str = "A0", norm=None, cmap: str = "RdBu_r",
+                       colorbar: bool = True):
+    """A critical amplitude of every cell over the (omega_min, omega_max) plane, in units of the
+    perturbative A_c: ``var / A_c`` of a :func:`taichi_pend.thresholds` result.
+
+    1 (white in the default diverging colormap) is where the perturbative
+    A_c = sqrt(2 g omega_max omega_min / (N l)) predicts the numerical value; red cells need a
+    larger amplitude than A_c, blue ones a smaller, on a logarithmic scale (x and 1/x equally
+    coloured).  Cells whose statistic is not known (it falls
+    among members outside the search bracket: NaN) are hatched.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A thresholds result whose cell dimensions are exactly omega_min and omega_max (select
+        the others first, e.g. ``ds.sel(n_sines=100)``).
+    ax : matplotlib Axes, optional
+        Axes to draw on (a new figure if None).
+    var : {"A0", "A_numerical"}
+        The median threshold (p = 1/2) or the largest one (the smallest A with p = 1).
+    norm : matplotlib.colors.Normalize, optional
+        Colour scale (default :func:`ratio_norm` of the cells), e.g. to share one scale between
+        panels.
+    cmap : str
+        A diverging colormap.
+    colorbar : bool
+        Draw a colour bar.
+
+    Returns
+    -------
+    mesh : QuadMesh
+    cbar : Colorbar or None
+    hatched : int
+        The number of hatched cells (statistic not known).
+    """
+    if var not in MAP_LABELS:
+        raise ValueError(f"var={var!r}: use one of {', '.join(MAP_LABELS)}")
+    if "A_c" not in getattr(ds, "data_vars", {}):
+        raise ValueError("plot_threshold_map needs a tp.thresholds Dataset (with A_c and the statistics)")
+    da = _plane(ds[var] / ds["A_c"], "plot_threshold_map")
+    values = np.asarray(da.values, float)
+    norm = ratio_norm(values) if norm is None else norm
     ax = _axes(ax)
-    x = da["omega_min"].values
-    y = da["omega_max"].values
-    mesh = ax.pcolormesh(x, y, np.asarray(da.values, float), cmap=cmap, vmin=0.0, vmax=1.0,
-                         shading="nearest")
-    ax.set_xlabel(LABELS["omega_min"])
-    ax.set_ylabel(LABELS["omega_max"])
-    cbar = None
-    if colorbar:
-        cbar = ax.figure.colorbar(mesh, ax=ax, label=LABELS.get(var, var))
-    return mesh, cbar
+    mesh, cbar = _plane_mesh(ax, da, values, MAP_LABELS[var], colorbar, cmap=cmap, norm=norm)
+    if cbar is not None and norm.vmin > 0:
+        from matplotlib.ticker import NullLocator, ScalarFormatter
+
+        cbar.ax.yaxis.set_minor_locator(NullLocator())
+        ticks = np.round(np.geomspace(norm.vmin, norm.vmax, 7), 2)
+        ticks[0], ticks[-1] = np.ceil(norm.vmin * 100) / 100, np.floor(norm.vmax * 100) / 100  # inside
+        cbar.set_ticks(np.unique(ticks))
+        cbar.ax.yaxis.set_major_formatter(ScalarFormatter())
+    x, y = da["omega_min"].values, da["omega_max"].values
+    dx = np.diff(x).min() if x.size > 1 else 1.0
+    dy = np.diff(y).min() if y.size > 1 else 1.0
+    unknown = np.argwhere(~np.isfinite(values))
+    from matplotlib.patches import Rectangle
+
+    for j, i in unknown:
+        ax.add_patch(Rectangle((x[i] - dx / 2, y[j] - dy / 2), dx, dy, fill=False, hatch="///", lw=0,
+                               color="0.4"))
+    return mesh, cbar, len(unknown)
 
 
 def plot_diagrams(ds, axes, *, dim: str, title=None, var: str = "p", cmap: str = "viridis"):

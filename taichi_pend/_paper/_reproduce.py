@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 from .._scan import _driver
 from .._scan._io import load, save
-from . import _figures, _reports
+from . import _figures, _maps, _reports
 from . import _thresholds as _search
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
@@ -45,6 +45,9 @@ class Experiment:
     #: ``fingerprint(config)``; None: ``tp.scan`` and its config fingerprint
     run: Callable | None = None
     fingerprint: Callable | None = None
+    #: (another experiment, ``check(its_ds, ds) -> markdown``): a cross-check added to this
+    #: experiment's section when both are run
+    check: tuple | None = None
 
     @property
     def source(self) -> str:
@@ -84,6 +87,9 @@ THRESHOLD_EXPERIMENTS = {
     "thresholds": Experiment("thresholds", "Figs. 5a, 5b, 6 from every member's critical amplitude",
                              _search.thresholds_config, _search.fig5_thresholds, _search.report,
                              run=_thresholds_run, fingerprint=_search.fingerprint),
+    "maps": Experiment("maps", "Beyond the paper — A0 / A_c and A_numerical / A_c over the Fig. 1 plane",
+                       _maps.maps_config, _maps.figure, _maps.report, run=_thresholds_run,
+                       fingerprint=_maps.fingerprint, check=("fig1", _maps.agreement)),
 }
 
 
@@ -193,6 +199,8 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
             log(f"{name} ({m}): {time.perf_counter() - t0:.1f} s -> {', '.join(files) or 'report.md only'}")
             image = f"![{name}]({os.path.basename(files[0])})\n\n" if files else ""
             sections.append(f"## {exp.title} ({m} model)\n\n{image}{exp.report(ds, m)}\n")
+            if exp.check is not None and exp.check[0] in names:
+                sections.append(exp.check[1](data(exp.check[0], m), ds) + "\n")
     if len(models) == 2 and ({"table1", "fig5a"} & set(names)):
         sections.append(_reports.which_model(names, data))
     if len(models) == 2 and "thresholds" in names:

@@ -1,0 +1,170 @@
+r"""Beyond the paper: where is the perturbative A_c a good predictor?
+
+Maps of A0 / A_c (the median threshold, p = 1/2) and A_numerical / A_c (the largest threshold,
+the smallest A with p = 1) over the Fig. 1 plane (omega_min x omega_max) for N = 10 and 100,
+from every member's critical amplitude (``tp.thresholds``).  The members are those of the
+``fig1`` experiment (seed 1, the same runs per cell, on every second cell of its grid at full
+size), so the fraction of members with A*_r <= A_c must reproduce Fig. 1's survival counts at
+A = A_c: :func:`agreement` checks it member count by member count.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._analysis._bootstrap import threshold_intervals
+from .._analysis._plotting import plot_threshold_map, ratio_norm
+from .._analysis._stats import DIAGRAM_ORDER, best_cell
+from .._scan._thresholds import ABOVE, BELOW, INSIDE, thresholds_fingerprint
+
+__all__ = ["MAP_N", "RATIO_BINS", "agreement", "figure", "fingerprint", "maps_config", "report"]
+
+#: The N of the maps (two of Fig. 1's).
+MAP_N = (10, 100)
+#: Bins of omega_min / omega_max in which the report summarises the maps.
+RATIO_BINS = (0.15, 0.3, 0.45, 0.76)
+#: |A_numerical / A_c - 1| below which the report counts A_c as a good predictor.
+GOOD = 0.1
+
+
+def maps_config(quick: bool, model: str) -> dict:
+    """``tp.thresholds`` keywords of the maps: the Fig. 1 plane at l = g, seed 1 (the members of
+    ``fig1``), N in :data:`MAP_N`; full size every second cell of Fig. 1's grid (steps of 20
+    rad/s, 121 cells) with its 100 runs, quick size Fig. 1's quick grid and 20 runs."""
+    step = 50 if quick else 20
+    return dict(omega_min=np.arange(100, 301, step).tolist(), omega_max=np.arange(400, 601, step).tolist(),
+                n_sines=list(MAP_N), length=9.8, n_runs=20 if quick else 100, seed=1, model=model)
+
+
+def fingerprint(cfg: dict) -> str:
+    """Cache key of a run of ``cfg``: the ``config_fingerprint`` ``tp.thresholds`` records."""
+    return thresholds_fingerprint(**cfg)
+
+
+def _norms(ds):
+    """One colour scale per statistic (both N share it), symmetric about 1."""
+    return {var: ratio_norm((ds[var] / ds.A_c).values) for var in ("A0", "A_numerical")}
+
+
+def figure(ds, out_dir, model):
+    """``maps-MODEL.png``/``.pdf``: rows N, columns A0 / A_c and A_numerical / A_c."""
+    import matplotlib.pyplot as plt
+
+    from ._figures import _save
+
+    top = float(ds.attrs["bracket"][1])
+    norms = _norms(ds)
+    n_values = [int(n) for n in ds.n_sines.values]
+    fig, axes = plt.subplots(len(n_values), 2, figsize=(10, 4 * len(n_values)), constrained_layout=True,
+                             squeeze=False)
+    for row, n in zip(axes, n_values, strict=True):
+        sub = ds.sel(n_sines=n)
+        for ax, var in zip(row, ("A0", "A_numerical"), strict=True):
+            _, _, hatched = plot_threshold_map(sub, ax, var=var, norm=norms[var])
+            note = f"; hatched: > {top:g} $A_c$" if hatched else ""
+            ax.set_title(rf"$N = {n}$: {'median' if var == 'A0' else 'largest'} threshold{note}", fontsize=9)
+            ratio = np.linspace(100, 300, 2)
+            for r in (0.3, 0.45):  # the report's bins of omega_min / omega_max
+                ax.plot(ratio, ratio / r, ":", color="0.3", lw=0.8)
+            ax.set_ylim(float(ds.omega_max.min()) - 10, float(ds.omega_max.max()) + 10)
+    fig.suptitle(f"Critical amplitudes over the Fig. 1 plane in units of the perturbative $A_c$ ({model} model, "
+                 rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$, $l = g$); dotted: $\omega_{{\min}}/\omega_{{\max}}$ = "
+                 "0.3, 0.45", fontsize=9)
+    return _save(fig, out_dir, f"maps-{model}")
+
+
+def _ratio_of_cells(ds):
+    """omega_min / omega_max of every cell, shaped (omega_min, omega_max)."""
+    return ds.omega_min.values[:, None] / ds.omega_max.values[None, :]
+
+
+def _range(values) -> str:
+    v = values[np.isfinite(values)]
+    return "–" if not v.size else f"{v.min():.3f} – {np.median(v):.3f} – {v.max():.3f}"
+
+
+def report(ds, model) -> str:
+    """Per N: the range of both ratios over the plane, the bootstrap resolution of A0, where A_c
+    predicts A_numerical within 10 %, and both ratios by omega_min / omega_max."""
+    runs, top = int(ds.attrs["n_runs"]), float(ds.attrs["bracket"][1])
+    intervals = threshold_intervals(ds, n_boot=200)
+    ratio = _ratio_of_cells(ds)
+    lines = [f"Every member's threshold over the Fig. 1 plane (`tp.thresholds`, the members of Fig. 1: seed 1, "
+             f"{runs} runs per cell, {ds.sizes['omega_min']} × {ds.sizes['omega_max']} cells, bracket [0, {top:g}] "
+             f"A_c, rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the members "
+             "verified). Ranges are min – median – max over the cells.\n",
+             "| N | A0 / A_c | A0's 95% interval, median half-width | A_numerical / A_c | cells with "
+             f"\\|A_numerical / A_c − 1\\| ≤ {GOOD:g} | cells with members above {top:g} A_c |",
+             "|---|---|---|---|---|---|"]
+    bins = ["| N | statistic | " + " | ".join(f"ω_min/ω_max in [{a:g}, {b:g})" for a, b in
+                                             zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True)) + " |",
+            "|---|---|" + "---|" * (len(RATIO_BINS) - 1)]
+    for n in ds.n_sines.values:
+        sub, iv = ds.sel(n_sines=n), intervals.sel(n_sines=n)
+        a_c = sub.A_c.transpose("omega_min", "omega_max").values
+        a0 = sub.A0.transpose("omega_min", "omega_max").values / a_c
+        num = sub.A_numerical.transpose("omega_min", "omega_max").values / a_c
+        half = 0.5 * (iv.A0_high - iv.A0_low).transpose("omega_min", "omega_max").values / a_c
+        above = int((sub.bracket_status == ABOVE).any("run").sum())
+        good = np.isfinite(num) & (np.abs(num - 1) <= GOOD)
+        lines.append(f"| {int(n)} | {_range(a0)} | {np.nanmedian(half):.3f} A_c | {_range(num)} | "
+                     f"{int(good.sum())} of {num.size} | {above} |")
+        for name, values in (("A0 / A_c", a0), ("A_numerical / A_c", num)):
+            cells = []
+            for a, b in zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True):
+                inside = (ratio >= a) & (ratio < b)
+                v = values[inside]
+                unknown = int((~np.isfinite(v)).sum())
+                median = f"{np.nanmedian(v):.3f}" if np.isfinite(v).any() else "–"
+                cells.append(f"{median} ({inside.sum()} cells{f', {unknown} above' if unknown else ''})")
+            bins.append(f"| {int(n)} | {name} | " + " | ".join(cells) + " |")
+    return ("\n".join(lines) + "\n\nMedian of each ratio over the cells, by ω_min/ω_max (cells whose statistic lies "
+            "above the bracket count as above it):\n\n" + "\n".join(bins) + "\n\n" + _reading(ds))
+
+
+def _reading(ds) -> str:
+    """One sentence per N, from the numbers: the cell where A_numerical / A_c is farthest from 1."""
+    out = []
+    for n in ds.n_sines.values:
+        sub = ds.sel(n_sines=n)
+        num = (sub.A_numerical / sub.A_c).fillna(np.inf)  # above the bracket: farthest
+        worst = best_cell(abs(num - 1), order=DIAGRAM_ORDER)
+        value = float(num.sel(worst))
+        shown = f"> {float(ds.attrs['bracket'][1]):g}" if not np.isfinite(value) else f"{value:.2f}"
+        a0 = (sub.A0 / sub.A_c).values
+        out.append(f"N = {int(n)}: A0 / A_c lies between {np.nanmin(a0):.2f} and {np.nanmax(a0):.2f}; "
+                   f"A_numerical / A_c is farthest from 1 at ω_min = {float(worst['omega_min']):g}, "
+                   f"ω_max = {float(worst['omega_max']):g} rad/s ({shown}).")
+    return " ".join(out)
+
+
+def agreement(scan, maps) -> str:
+    """Fig. 1's survival counts at A = A_c against the members' thresholds (the same members).
+
+    Parameters
+    ----------
+    scan : xarray.Dataset
+        The ``fig1`` experiment's scan (A = A_c, seed 1).
+    maps : xarray.Dataset
+        The maps' thresholds, on cells and N that ``scan`` holds.
+
+    Returns
+    -------
+    str
+        A markdown paragraph: members standing at A_c by the scan and by A*_r <= A_c, the cells
+        whose counts differ, and the largest difference.
+    """
+    cells = {d: maps[d].values for d in ("omega_min", "omega_max", "n_sines")}
+    n_scan = scan.n_survived.sel(cells).transpose("omega_min", "omega_max", "n_sines").values
+    status = maps.bracket_status.transpose("omega_min", "omega_max", "n_sines", "run").values
+    a_star = maps.A_star.transpose("omega_min", "omega_max", "n_sines", "run").values
+    a_c = maps.A_c.transpose("omega_min", "omega_max", "n_sines").values[..., None]
+    stands = (status == BELOW) | ((status == INSIDE) & (a_star <= a_c))
+    n_thr = stands.sum(-1)
+    diff = np.abs(n_thr - n_scan)
+    members = status.size
+    return (f"Check: the maps' members are Fig. 1's. At A = A_c the Fig. 1 scan counts {int(n_scan.sum())} of "
+            f"{members} members standing, the thresholds (A*_r ≤ A_c) {int(n_thr.sum())}: "
+            f"{int((diff > 0).sum())} of {diff.size} cells differ, by at most {int(diff.max())} members "
+            f"({int(diff.sum())} members in all, {diff.sum() / members:.2%}; a member whose survival changes "
+            "more than once in A, or whose threshold lies within the bisection tolerance of A_c, can differ).")
