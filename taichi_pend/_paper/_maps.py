@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._analysis._bootstrap import threshold_intervals
-from .._analysis._plotting import plot_threshold_map, ratio_norm
+from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
 from .._scan._thresholds import ABOVE, BELOW, INSIDE, thresholds_fingerprint
 
@@ -41,11 +41,6 @@ def fingerprint(cfg: dict) -> str:
     return thresholds_fingerprint(**cfg)
 
 
-def _norms(ds):
-    """One colour scale per statistic (both N share it), symmetric about 1."""
-    return {var: ratio_norm((ds[var] / ds.A_c).values) for var in ("A0", "A_numerical")}
-
-
 def figure(ds, out_dir, model):
     """``maps-MODEL.png``/``.pdf``: rows N, columns A0 / A_c and A_numerical / A_c."""
     import matplotlib.pyplot as plt
@@ -53,14 +48,13 @@ def figure(ds, out_dir, model):
     from ._figures import _save
 
     top = float(ds.attrs["bracket"][1])
-    norms = _norms(ds)
     n_values = [int(n) for n in ds.n_sines.values]
     fig, axes = plt.subplots(len(n_values), 2, figsize=(10, 4 * len(n_values)), constrained_layout=True,
                              squeeze=False)
     for row, n in zip(axes, n_values, strict=True):
         sub = ds.sel(n_sines=n)
         for ax, var in zip(row, ("A0", "A_numerical"), strict=True):
-            _, _, hatched = plot_threshold_map(sub, ax, var=var, norm=norms[var])
+            _, _, hatched = plot_threshold_map(sub, ax, var=var)  # each its own scale
             note = f"; hatched: > {top:g} $A_c$" if hatched else ""
             ax.set_title(rf"$N = {n}$: {'median' if var == 'A0' else 'largest'} threshold{note}", fontsize=9)
             ratio = np.linspace(100, 300, 2)
