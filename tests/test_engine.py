@@ -286,3 +286,17 @@ def test_fixed_bytes_covers_the_minimum_workspace(n_max):
         f"fixed_bytes('float64', {n_max}) = {fixed} B, the minimum workspace allocates {allocated} B")
     assert tp._engine.fixed_bytes("float64", n_max, "cpu", "direct") == 0, "the direct method uses no workspace"
     assert tp._engine.fixed_bytes("float64", n_max, "cuda") == 0, "CUDA runs the member layout"
+
+
+def test_verbose_init_after_a_quiet_one_does_not_warn_about_our_log_level():
+    # the quiet default sets TI_LOG_LEVEL=error itself; a later init(verbose=True) must not make
+    # Taichi warn that "the environment variable" is overridden (the user never set it)
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != "TI_LOG_LEVEL"}
+    code = "import taichi_pend as tp; tp.init(); tp.init(verbose=True)"
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "overridden" not in done.stderr + done.stdout, done.stderr
+    assert "Starting on arch=x64" in done.stdout + done.stderr, "the verbose init printed nothing"

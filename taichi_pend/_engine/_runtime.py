@@ -50,8 +50,9 @@ def _quiet(quiet: bool):
 def _ti():
     """The ``taichi`` module, imported on first use (it costs ~1 s), without its banner unless
     verbose."""
-    if not _state["verbose"]:
-        os.environ.setdefault("TI_LOG_LEVEL", "error")
+    if not _state["verbose"] and "TI_LOG_LEVEL" not in os.environ:
+        os.environ["TI_LOG_LEVEL"] = "error"
+        _state["our_log_level"] = True  # ours, not the user's: a verbose init may drop it
     with _quiet(not _state["verbose"] and "taichi" not in sys.modules):
         import taichi as ti
 
@@ -109,6 +110,8 @@ def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> str:
         kwargs["cpu_max_num_threads"] = threads
     if verbose:
         kwargs["log_level"] = "info"
+        if _state.pop("our_log_level", False) and os.environ.get("TI_LOG_LEVEL") == "error":
+            del os.environ["TI_LOG_LEVEL"]  # else Taichi warns that "the environment's" level is overridden
     if arch in ("auto", "cuda", "gpu"):
         try:
             with warnings.catch_warnings(), _quiet(not verbose):
