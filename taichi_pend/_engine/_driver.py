@@ -1,9 +1,11 @@
 """Member-level driver: launch the segment kernels until every member has fallen or the
 horizon is reached, and collect the survival times.
 
-One segment loop (:func:`_run_segments`) drives both layouts through a small run object:
-:class:`_MemberRun` (one thread per member: the member layout of the recurrence and the direct
-method) and :class:`_LanesRun` (the recurrence in SIMD batches of LANES members).
+One loop (:func:`_run_segments`) drives both layouts through a small run object, launch by
+launch: :class:`_MemberRun` (one thread per member: the member layout of the recurrence and the
+direct method; a launch spans many resynchronisation segments, :data:`MEMBER_LAUNCHES` per
+integration) and :class:`_LanesRun` (the recurrence in SIMD batches of LANES members; a launch
+per segment).  Both re-pack the standing members between launches.
 """
 
 from __future__ import annotations
@@ -19,8 +21,17 @@ from ._members import MemberResult, Members, prepare_members
 from ._tifuncs import numpy_real, real_type
 from ._workspace import get_workspace
 
-__all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES", "WORKSPACE_MEMBERS"]
+__all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES", "MEMBER_LAUNCHES",
+           "WORKSPACE_MEMBERS"]
 
+#: Launches of the member layout per integration (at most; fewer when the horizon holds fewer
+#: resync segments): between two, the driver reads which members fell and re-packs the
+#: standing ones, so that a warp does not keep running for one standing member among 31 fallen
+#: ones.  More launches re-pack more often but wait on the host more (each launch ends with a
+#: device-to-host copy of the fall steps); 16 keep the idle part of a warp below ~1/16 of the
+#: run for falls spread over the horizon, at 16 host round trips (a 1e5-step float32 run used
+#: to make 2000, one per segment of 50 steps).  Results do not depend on it.
+MEMBER_LAUNCHES = 16
 LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers of float64)
 LAYOUTS = ("lanes", "member")
 #: Members (lanes) the minimum workspace holds.  A launch packs fewer: see members_that_fit.
@@ -47,7 +58,8 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     the Taichi side, N, its state (theta, theta', fall step, tau), and the larger of the two
     layouts' per-term scratch: the lanes layout's c2 (host and Taichi side), its share of the
     workspace fields (:func:`._workspace.member_share`, as allocated) and the packing arrays of
-    a launch; the member layout's c2, u and v (u, v on both sides).  The workspace's fixed part
+    a launch; the member layout's c2 (host and Taichi side) and the u, v scratch of its resync
+    (Taichi side), within the five per term counted.  The workspace's fixed part
     (:func:`._workspace.floor_bytes`) is not per member and not included.
     """
     real = np.dtype(numpy_real(precision)).itemsize
@@ -92,7 +104,8 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     if numerics.method == "recurrence" and layout == "lanes":
         run = _LanesRun(members, numerics, arch)
     else:
-        run = _MemberRun(members, numerics, _member_spec(members, numerics, n_values, arch))
+        k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
+        run = _MemberRun(members, numerics, _member_spec(members, numerics, n_values, arch, k_of), k_of)
     _run_segments(run, members.size, numerics, progress)
     fallen, theta, dtheta = run.state()
     fell = fallen > 0
@@ -101,16 +114,16 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
 
 
 def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
-    """Call ``run.segment(k_start, n_seg)`` (which returns the members still standing) for the
-    segments of resync_every steps until none stands or n_steps are done; ``progress`` counts
-    n_members steps per step, the steps the fallen members skip included."""
-    R = numerics.resync_every
+    """Call ``run.segment(k_start, n_seg)`` (which returns the members still standing) for
+    launches of ``run.stride`` steps (a multiple of resync_every) until none stands or n_steps
+    are done; ``progress`` counts n_members steps per step, the steps the fallen members skip
+    included."""
     done = 0
     standing = n_members
-    for k_start in range(0, numerics.n_steps, R):
+    for k_start in range(0, numerics.n_steps, run.stride):
         if standing == 0:
             break
-        n_seg = min(R, numerics.n_steps - k_start)
+        n_seg = min(run.stride, numerics.n_steps - k_start)
         standing = run.segment(k_start, n_seg)
         done = k_start + n_seg
         if progress is not None:
@@ -119,9 +132,21 @@ def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
         progress.update(n_members * (numerics.n_steps - done))
 
 
-def _member_spec(members: Members, numerics: Numerics, n_values, arch: str) -> KernelSpec:
+def launch_steps(n_steps: int, resync_every: int, launches: int = MEMBER_LAUNCHES) -> int:
+    """Steps per launch of the member layout: whole resync segments, enough of them that
+    ``n_steps`` take at most ``launches`` launches."""
+    segments = -(-n_steps // resync_every)
+    return resync_every * max(1, -(-segments // launches))
+
+
+def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray) -> KernelSpec:
     """The spec of the one-thread-per-member kernel; refuses members whose N the recurrence
-    kernel would not be compiled for (it would skip them: they would seem to stand)."""
+    kernel would not be compiled for (it would skip them: they would seem to stand).
+
+    With a nonzero ``excitation_tol`` the N that may interpolate f (any K <= K_MAX cheaper than
+    summing, :func:`._interp.uses_interpolation`) get an interpolated body too: that depends on
+    ``n_values`` and the numerics alone, so every chunk of a scan runs the same compiled code.
+    """
     recurrence = numerics.method == "recurrence"
     present = tuple(int(n) for n in np.unique(members.n_sines))
     if n_values is None:
@@ -132,10 +157,20 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str) -> K
         raise ValueError(f"members with n_sines in {missing} are not among n_values={n_values}, the N the "
                          "member-layout kernel is compiled for; pass n_values holding every member's N "
                          "(or leave it out)")
+    points = _interp.POINTS if recurrence and numerics.excitation_tol > 0 else 0
+    interpolated = ()
+    if points:
+        may = _interp.uses_interpolation(np.full(len(n_values), _interp.K_MAX), np.asarray(n_values),
+                                         numerics.resync_every)
+        interpolated = tuple(n for n, use in zip(n_values, np.atleast_1d(may), strict=True) if use)
+        stray = sorted(set(int(n) for n in members.n_sines[k_of > 0]) - set(interpolated))
+        if stray:  # K is non-increasing in cost, so K_MAX decides: an inconsistent cost model
+            raise RuntimeError(f"members with N in {stray} interpolate f, but uses_interpolation(K_MAX) "
+                               "says N never does; _interp's cost model is inconsistent")
     return KernelSpec(model=numerics.model, method=numerics.method, precision=numerics.precision,
                       layout="member", block_dim=block_dim(arch, "member"),
-                      n_sines=n_values if recurrence else (),
-                      amp_per_term=(members.amp.shape[1] > 1) and not recurrence)
+                      n_sines=n_values if recurrence else (), n_interpolated=interpolated,
+                      points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1)
 
 
 def _to_device(ti, arr, dtype):
@@ -145,49 +180,54 @@ def _to_device(ti, arr, dtype):
 
 
 class _MemberRun:
-    """One thread per member (the member layout of the recurrence, and the direct method): every
-    launch covers all members, the kernel skips the fallen ones; the recurrence is resynchronised
-    exactly on the host at each segment start."""
+    """One thread per member (the member layout of the recurrence, and the direct method).
 
-    def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec):
+    Each launch advances the standing members, packed into the first threads in the order of
+    their (N, K) (a warp then runs one body), by ``stride`` steps (whole resync segments: the
+    recurrence kernel resynchronises itself at every multiple of resync_every); between
+    launches the host reads the fall steps back and packs the members still standing.  Nothing
+    else crosses to the host: the members' arrays, c2, the weights and the state stay on the
+    Taichi side.
+    """
+
+    def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray):
         ti = _runtime._ti()
         self.kernel = get_advance_kernel(spec)
-        self.members, self.numerics = members, numerics
+        self.numerics = numerics
         self.recurrence = spec.method == "recurrence"
         real = real_type(numerics.precision)
-        self.np_real = np_real = numpy_real(numerics.precision)
+        np_real = numpy_real(numerics.precision)
         M = members.size
-        d_w0 = _to_device(ti, members.omega0_sq, ti.f64)
-        d_n = _to_device(ti, members.n_sines, ti.i32)
+        self.stride = launch_steps(numerics.n_steps, numerics.resync_every)
+        # thread order: by N, then K, then member index (stable), see segment
+        self.key = members.n_sines.astype(np.int64) * (_interp.K_MAX + 1) + k_of
+        self.rows = np.zeros(M, dtype=np.int32)
+        self.d_rows = ti.ndarray(ti.i32, (M,))
         self.d_theta = _to_device(ti, np.full(M, numerics.theta0, dtype=np_real), real)
         self.d_dtheta = _to_device(ti, np.full(M, numerics.dtheta0, dtype=np_real), real)
         self.d_fallen = _to_device(ti, np.zeros(M, dtype=np.int32), ti.i32)
-        self.h = numerics.dt * 0.5
+        om, ph, amp = (_to_device(ti, a, ti.f64) for a in (members.omega, members.phi, members.amp))
+        d_w0 = _to_device(ti, members.omega0_sq, ti.f64)
+        d_n = _to_device(ti, members.n_sines, ti.i32)
         state = (self.d_theta, self.d_dtheta, self.d_fallen)
         if self.recurrence:
-            d_c2 = _to_device(ti, (2.0 * np.cos(members.omega * self.h)).astype(np_real), real)
-            self.d_u = ti.ndarray(real, members.omega.shape)
-            self.d_v = ti.ndarray(real, members.omega.shape)
-            self.fixed = (d_c2, d_w0, d_n, *state)
+            dt = numerics.dt
+            step = np.where(k_of > 0, k_of * dt, dt * 0.5)  # the recurrence's step per member, s
+            c2 = _to_device(ti, (2.0 * np.cos(members.omega * step[:, None])).astype(np_real), real)
+            weights = _to_device(ti, _interp.weight_table(_interp.K_MAX, _interp.POINTS).astype(np_real), real)
+            scratch = tuple(ti.ndarray(real, (members.omega.shape[1], M)) for _ in range(2))
+            self.fixed = (om, ph, amp, c2, weights, *scratch, d_w0, d_n, _to_device(ti, k_of, ti.i32), *state)
         else:
-            self.fixed = (_to_device(ti, members.omega, ti.f64), _to_device(ti, members.phi, ti.f64),
-                          _to_device(ti, members.amp, ti.f64), d_w0, d_n, *state)
+            self.fixed = (om, ph, amp, d_w0, d_n, *state)
         self.fallen = np.zeros(M, dtype=np.int32)
 
     def segment(self, k_start: int, n_seg: int) -> int:
-        dt = self.numerics.dt
-        if self.recurrence:
-            # Exact resynchronisation of the recurrence on the host (NumPy's SIMD sin), for the
-            # members still standing; the same formula as _reference.
-            live = np.flatnonzero(self.fallen == 0)
-            u = np.zeros(self.members.omega.shape, dtype=self.np_real)
-            v = np.zeros(self.members.omega.shape, dtype=self.np_real)
-            u[live], v[live] = _resync(self.members, live, 2 * k_start, self.h, self.np_real)
-            self.d_u.from_numpy(u)
-            self.d_v.from_numpy(v)
-            self.kernel(self.d_u, self.d_v, *self.fixed, k_start, n_seg, dt)
-        else:
-            self.kernel(*self.fixed, k_start, n_seg, dt)
+        live = np.flatnonzero(self.fallen == 0)
+        order = live[np.argsort(self.key[live], kind="stable")]
+        self.rows[:order.size] = order
+        self.d_rows.from_numpy(self.rows)
+        tail = (k_start, n_seg, self.numerics.resync_every) if self.recurrence else (k_start, n_seg)
+        self.kernel(self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
         self.fallen = self.d_fallen.to_numpy()
         return int(np.count_nonzero(self.fallen == 0))
 
@@ -252,6 +292,7 @@ class _LanesRun:
 
     def __init__(self, members: Members, numerics: Numerics, arch: str):
         self.members, self.numerics, self.arch = members, numerics, arch
+        self.stride = numerics.resync_every  # a launch per segment
         M = members.size
         np_real = numpy_real(numerics.precision)
         dt = numerics.dt
@@ -320,21 +361,6 @@ class _LanesRun:
     def state(self):
         """(fall step or 0, theta, theta') per member, as NumPy arrays."""
         return self.fallen.astype(np.int64), self.theta, self.dtheta
-
-
-def _resync(members: Members, rows, k, h, dtype):
-    """u = a sin(omega t_k + phi), v = a sin(omega t_{k-1} + phi), t_k = k h, for ``rows``
-    (in that order), as two (len(rows), Nmax) arrays; the same formula as _reference."""
-    om, ph, a = members.omega[rows], members.phi[rows], members.amp[rows]
-
-    def exact(t):
-        x = om * t
-        x += ph
-        np.sin(x, out=x)
-        x *= a
-        return x.astype(dtype, copy=False)
-
-    return exact(k * h), exact((k - 1) * h)
 
 
 def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, numerics: Numerics | None = None,

@@ -13,9 +13,11 @@ layout), so options are ``ti.static`` branches:
   steps is interpolated; the members with K = 0 (few terms) go to the kernel that sums every
   half step, in a second launch per segment.  A third small kernel packs and resynchronises the
   members.
-* ``member`` (``_member_kernels``): one thread per member, its per-term state in kernel-local
-  vectors of static size N (kept in registers); one compiled body per distinct N, chosen per
-  member at run time.
+* ``member`` (``_member_kernels``, the GPU's default): one thread per member, its per-term
+  state in kernel-local vectors of static size N (kept in registers); one compiled body per
+  distinct N and scheme (summed, interpolated with the lanes layout's weights), chosen per member
+  at run time.  A launch spans many resynchronisation segments (the kernel recomputes the sines
+  itself), and the driver re-packs the standing members between launches.
 * ``direct`` (``_member_kernels``): one thread per member, f(t) summed with a sine per term per
   half step.
 
@@ -67,9 +69,12 @@ class KernelSpec:
     n_sines : tuple of int
         Distinct N values the kernel must handle (member-layout recurrence only; the direct
         method loops over terms at run time and the lanes kernels take N per batch: ``()``).
+    n_interpolated : tuple of int
+        Member layout with ``points`` > 0: the N of ``n_sines`` that get an interpolated body
+        too (those whose members may have K > 0, see ``_interp.uses_interpolation``).
     amp_per_term : bool
         Amplitude array has one column per term (M, N) rather than one per member (M, 1)
-        (direct method; the lanes resync kernel takes it separately).
+        (member-layout kernels; the lanes resync kernel takes it separately).
     block_dim : int
         Iterations per scheduling block of the parallel loop (load balance under early exit;
         see :func:`block_dim`).
@@ -79,9 +84,11 @@ class KernelSpec:
         fastest on CPUs): one thread per batch of members that share N, each member one SIMD
         lane, the state in a field workspace.
     points : int
-        Lanes layout only.  0: the recurrence runs on the half-step grid and f is summed at
+        The recurrence only.  0: the recurrence runs on the half-step grid and f is summed at
         every half step.  P > 0: the recurrence runs on a coarse grid of K steps and f at the
-        half steps in between is interpolated through P coarse points (see ``_interp``).
+        half steps in between is interpolated through P coarse points (see ``_interp``): in the
+        lanes layout for every member of the launch, in the member layout for the members with
+        K > 0 (the others are summed in the same launch).
     """
 
     model: str
@@ -90,6 +97,7 @@ class KernelSpec:
     layout: str
     block_dim: int
     n_sines: tuple = ()
+    n_interpolated: tuple = ()
     amp_per_term: bool = False
     points: int = 0
 
@@ -99,8 +107,10 @@ class KernelSpec:
         if self.layout == "lanes" and self.method != "recurrence":
             raise ValueError(f"layout='lanes' with method={self.method!r}: the lanes kernels run the "
                              "recurrence only; use layout='member'")
-        if self.points and self.layout != "lanes":
-            raise ValueError(f"points={self.points} needs layout='lanes', not {self.layout!r}")
+        if self.points and self.method != "recurrence":
+            raise ValueError(f"points={self.points} needs method='recurrence', not {self.method!r}")
+        if not set(self.n_interpolated) <= set(self.n_sines):
+            raise ValueError(f"n_interpolated={self.n_interpolated} must be among n_sines={self.n_sines}")
 
 
 def get_advance_kernel(spec: KernelSpec):

@@ -1,6 +1,29 @@
-"""The one-thread-per-member kernels: ``build_recurrence`` (the member layout of the
-recurrence, one compiled body per N) and ``build_direct`` (f summed with a sine per term per
-half step).
+"""The one-thread-per-member kernels (the GPU's layout): ``build_recurrence`` (the member
+layout of the recurrence, one compiled body per N and scheme) and ``build_direct`` (f summed
+with a sine per term per half step).
+
+A launch advances the standing members ``rows[0 .. n_rows)`` (the driver packs them between
+launches, sorted by N and K, so that the threads of a warp share a body and fallen members
+leave no idle lanes) by ``n_run`` steps from step ``k_start``.  A launch spans many
+resynchronisation segments: the recurrence kernel recomputes the sines a_i sin(omega_i t + phi_i)
+itself at every step k that is a multiple of ``resync_every`` (the driver's launches start at
+such steps), so the host neither computes nor uploads anything per segment.
+
+Per-term state and registers.  The recurrence keeps u, v and c2 of each term in kernel-local
+vectors of static size N (``ti.static(range(N))``): 3N values per thread, kept in registers on
+the CPU (SIMD) and on a GPU as far as they fit (255 32-bit registers per CUDA thread: N of
+about 40 in float64, 80 in float32).  Above that the CUDA compiler spills them to local memory,
+which is per thread but interleaved across a warp (coalesced) and cached in L1/L2.  We keep
+that at every N rather than switch to an explicit per-term field above some N: a field would
+move the same bytes per term and step (3 loads, 2 stores) through global memory without the
+spill's interleaved layout and caching, and its index arithmetic is extra work; what does cut
+the traffic is touching the terms less often, which the interpolated excitation does (the
+terms advance once per coarse point, every K steps, instead of twice per step: 2K times fewer
+accesses, K = 5 in Fig. 1).  Not measured (no GPU was available); if a GPU shows the spills
+dominate, the next step is time blocking (terms outer, a block of coarse points inner, in
+registers), not a field.  The resync's sine loop is not unrolled (one libdevice ``sin`` call
+site per body instead of 2N), and writes its values to a (Nmax, rows) scratch indexed by the
+thread's slot, coalesced across a warp.
 
 (No ``from __future__ import annotations`` here: Taichi reads the kernel annotations.)
 """
@@ -26,36 +49,67 @@ def _store_funcs():
     return store
 
 
-def _recurrence_body(spec, N):
-    """The segment of one member with N terms, its per-term state in registers."""
+def _term_funcs(spec, real, N):
+    """``resync``: the sines of member m's N terms at two times into slot t of the scratch;
+    ``load``: them from the scratch into the register vectors u, v."""
     ti = _runtime._ti()
-    real = real_type(spec.precision)
-    rk4, has_fallen = step_funcs(spec.model == "linear")
-    store = _store_funcs()
+    pt = 1 if spec.amp_per_term else 0  # amplitude column stride
 
     @ti.func
-    def body(m, u0: ti.template(), v0: ti.template(), c2a: ti.template(), w0,
-             theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
-             k_start, n_seg, dt):
-        # Per-term state in kernel-local vectors of static size N: LLVM keeps them in SIMD
-        # registers, which is what makes this kernel fast (a global field is ~4x slower).
+    def resync(t, m, t_u, t_v, omega: ti.template(), phi: ti.template(), amp: ti.template(),
+               u0: ti.template(), v0: ti.template()):
+        # u = a sin(omega t_u + phi), v = a sin(omega t_v + phi) in float64, then rounded to the
+        # real type (the formula of _reference and of the lanes resync kernel); a loop, not
+        # unrolled: one sine call site
+        for i in range(N):
+            a = amp[m, i * pt]
+            u0[i, t] = ti.cast(a * ti.sin(omega[m, i] * t_u + phi[m, i]), real)
+            v0[i, t] = ti.cast(a * ti.sin(omega[m, i] * t_v + phi[m, i]), real)
+
+    @ti.func
+    def load(t, u0: ti.template(), v0: ti.template(), u: ti.template(), v: ti.template()):
+        for i in ti.static(range(N)):
+            u[i] = u0[i, t]
+            v[i] = v0[i, t]
+
+    return resync, load
+
+
+def _summed_body(spec, N):
+    """``n_run`` steps of one member with N terms, f summed at every half step by the
+    recurrence (K = 0); its per-term state in registers."""
+    ti = _runtime._ti()
+    real = real_type(spec.precision)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real)
+    store = _store_funcs()
+    resync, load = _term_funcs(spec, real, N)
+
+    @ti.func
+    def body(t, m, omega: ti.template(), phi: ti.template(), amp: ti.template(), c2a: ti.template(),
+             u0: ti.template(), v0: ti.template(), w0, theta: ti.template(), dtheta: ti.template(),
+             fallen: ti.template(), k_start, n_run, resync_every, dt):
         u = ti.Vector.zero(real, N)  # a_i sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i dt / 2)
         for i in ti.static(range(N)):
-            u[i] = u0[m, i]
-            v[i] = v0[m, i]
             c2[i] = c2a[m, i]
         th = theta[m]
         p = dtheta[m]
         dtr = ti.cast(dt, real)
-        f0 = u.sum()
+        h = dt * 0.5  # float64, as the host's and the reference's t_k = k h
+        f0 = ti.cast(0.0, real)
         j = 0
         fell = 0
-        while j < n_seg and fell == 0:
-            v = c2 * u - v  # now the half step k+1
+        while j < n_run and fell == 0:
+            k = k_start + j
+            if k % resync_every == 0:  # a segment starts: the exact sines at t_2k and t_2k-1
+                resync(t, m, ti.cast(2 * k, ti.f64) * h, ti.cast(2 * k - 1, ti.f64) * h, omega, phi, amp,
+                       u0, v0)
+                load(t, u0, v0, u, v)
+                f0 = u.sum()
+            v = c2 * u - v  # now the half step 2k+1
             f1 = v.sum()
-            u = c2 * v - u  # now the half step k+2
+            u = c2 * v - u  # now the half step 2k+2
             f2 = u.sum()
             th, p = rk4(th, p, w0, f0, f1, f2, dtr)
             f0 = f2
@@ -66,57 +120,159 @@ def _recurrence_body(spec, N):
     return body
 
 
-def build_recurrence(spec):
-    """The member-layout recurrence kernel: one compiled body per N of ``spec.n_sines``, chosen
-    per member at run time (the driver refuses members whose N is not among them)."""
+def _interpolated_body(spec, N):
+    """``n_run`` steps of one member with N terms and K = ``kc`` >= 1 RK4 steps per coarse
+    interval: the recurrence advances the terms once per coarse point, f at the half steps is
+    interpolated through the P coarse points around the interval (``_interp``), as the lanes
+    layout's ``build_interpolated`` does; the window of P points is a shift register."""
     ti = _runtime._ti()
     real = real_type(spec.precision)
-    bodies = [_recurrence_body(spec, N) for N in spec.n_sines]
+    P = spec.points
+    half = P // 2
+    left = half - 1  # window index of the interval's first node
+    rk4, has_fallen = step_funcs(spec.model == "linear", real)
+    store = _store_funcs()
+    resync, load = _term_funcs(spec, real, N)
+
+    @ti.func
+    def interpolate(wts: ti.template(), kc, mm, win):
+        # f at half step mm of the interval: sum_q w[mm, q] F_q (the lanes kernel's order)
+        f = ti.cast(0.0, real)
+        for q in ti.static(range(P)):
+            f += wts[kc, mm, q] * win[q]
+        return f
+
+    @ti.func
+    def body(t, m, kc, omega: ti.template(), phi: ti.template(), amp: ti.template(), c2a: ti.template(),
+             wts: ti.template(), u0: ti.template(), v0: ti.template(), w0, theta: ti.template(),
+             dtheta: ti.template(), fallen: ti.template(), k_start, n_run, resync_every, dt):
+        u = ti.Vector.zero(real, N)  # a_i sin(omega_i T_j + phi_i) at the latest coarse point
+        v = ti.Vector.zero(real, N)  # ... at the one before
+        c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i K dt)
+        win = ti.Vector.zero(real, P)  # f at the P coarse points around the interval, oldest first
+        for i in ti.static(range(N)):
+            c2[i] = c2a[m, i]
+        th = theta[m]
+        p = dtheta[m]
+        dtr = ti.cast(dt, real)
+        f0 = ti.cast(0.0, real)
+        j = 0
+        fell = 0
+        r = kc  # RK4 steps done in the current interval
+        need = 1  # coarse points to push before the next interval
+        while j < n_run and fell == 0:
+            k = k_start + j
+            if k % resync_every == 0:
+                # a segment starts: U and V at coarse points -P/2 and -P/2 - 1 of it (exact
+                # sines), then P points fill the window (f at -P/2+1 .. P/2 around [0, 1])
+                k_u = k - half * kc
+                resync(t, m, ti.cast(k_u, ti.f64) * dt, ti.cast(k_u - kc, ti.f64) * dt, omega, phi, amp, u0, v0)
+                load(t, u0, v0, u, v)
+                need = P
+                r = kc
+            if r == kc:
+                while need > 0:  # the window slides on by ``need`` coarse points
+                    nu = c2 * u - v
+                    v = u
+                    u = nu
+                    s = u.sum()
+                    for q in ti.static(range(P - 1)):
+                        win[q] = win[q + 1]
+                    win[P - 1] = s
+                    need -= 1
+                need = 1
+                r = 0
+                f0 = win[left]  # the interval's first node, exact
+            f1 = interpolate(wts, kc, 2 * r + 1, win)
+            f2 = interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
+            th, p = rk4(th, p, w0, f0, f1, f2, dtr)
+            f0 = f2
+            r += 1
+            j += 1
+            fell = has_fallen(th)
+        store(m, th, p, fell, j, theta, dtheta, fallen, k_start)
+
+    return body
+
+
+def build_recurrence(spec):
+    """The member-layout recurrence kernel: for each N of ``spec.n_sines`` a body that sums f
+    at every half step and, for the N of ``spec.n_interpolated`` (when ``spec.points`` > 0), one
+    that interpolates it, chosen per member at run time by its N and K (the driver refuses
+    members whose N is not among them and gives K > 0 only to those N)."""
+    ti = _runtime._ti()
+    real = real_type(spec.precision)
     n_values = tuple(spec.n_sines)
+    summed = [_summed_body(spec, N) for N in n_values]
+    interp_n = tuple(spec.n_interpolated) if spec.points else ()
+    interpolated = [_interpolated_body(spec, N) if N in interp_n else None for N in n_values]
+    has_interp = tuple(N in interp_n for N in n_values)
     block_dim = spec.block_dim
+    nd_real_3 = ti.types.ndarray(dtype=real, ndim=3)
     nd_real_2 = ti.types.ndarray(dtype=real, ndim=2)
     nd_real_1 = ti.types.ndarray(dtype=real, ndim=1)
+    nd_f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
     nd_f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
     @ti.kernel
     def advance_recurrence(
-        u0: nd_real_2,  # (M, Nmax) a_i sin(omega_i t + phi_i) at t = k_start dt (host-resynced)
-        v0: nd_real_2,  # (M, Nmax) the same at t = k_start dt - dt/2
-        c2: nd_real_2,  # (M, Nmax) 2 cos(omega_i dt / 2)
+        rows: nd_i32_1,  # (>= n_rows,) the members to advance, in thread order
+        n_rows: ti.i32,  # members in this launch
+        omega: nd_f64_2,  # (M, Nmax) angular frequencies omega_i, rad/s
+        phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
+        amp: nd_f64_2,  # (M, 1) or (M, Nmax) amplitudes a_i, 1/s^2
+        c2: nd_real_2,  # (M, Nmax) 2 cos(omega_i s), s = dt/2 (K = 0) or K dt
+        weights: nd_real_3,  # (K_MAX + 1, 2 K_MAX + 1, P) interpolation weights (_interp.weight_table)
+        u0: nd_real_2,  # (Nmax, >= n_rows) scratch of the resync, column = thread slot
+        v0: nd_real_2,  # (Nmax, >= n_rows) the same
         omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
+        n_coarse: nd_i32_1,  # (M,) K of each member (0: f summed at every half step)
         theta: nd_real_1,  # (M,) angle, rad (in/out)
         dtheta: nd_real_1,  # (M,) angular velocity, rad/s (in/out)
         fallen: nd_i32_1,  # (M,) 0 while standing, else the 1-based step of the fall (in/out)
-        k_start: ti.i32,  # steps already done
-        n_seg: ti.i32,  # steps to do in this launch
+        k_start: ti.i32,  # steps already done (a multiple of resync_every)
+        n_run: ti.i32,  # steps to do in this launch
+        resync_every: ti.i32,  # resynchronisation period R, steps
         dt: ti.f64,  # step, s
     ):
         ti.loop_config(block_dim=block_dim)
-        for m in range(theta.shape[0]):
+        for t in range(n_rows):
+            m = rows[t]
             if fallen[m] == 0:
                 w0 = ti.cast(omega0_sq[m], real)
                 n = n_sines[m]
+                kc = n_coarse[m]
                 for s in ti.static(range(len(n_values))):
                     if n == ti.static(n_values[s]):
-                        ti.static(bodies[s])(m, u0, v0, c2, w0, theta, dtheta, fallen,
-                                             k_start, n_seg, dt)
+                        if ti.static(has_interp[s]):
+                            if kc > 0:
+                                ti.static(interpolated[s])(t, m, kc, omega, phi, amp, c2, weights, u0, v0, w0,
+                                                           theta, dtheta, fallen, k_start, n_run, resync_every,
+                                                           dt)
+                            else:
+                                ti.static(summed[s])(t, m, omega, phi, amp, c2, u0, v0, w0, theta, dtheta,
+                                                     fallen, k_start, n_run, resync_every, dt)
+                        else:
+                            ti.static(summed[s])(t, m, omega, phi, amp, c2, u0, v0, w0, theta, dtheta, fallen,
+                                                 k_start, n_run, resync_every, dt)
 
     return advance_recurrence
 
 
 def _direct_body(spec):
-    """The segment of one member with f(t) = sum_i a_i sin(omega_i t + phi_i) summed at every
-    half step."""
+    """``n_run`` steps of one member with f(t) = sum_i a_i sin(omega_i t + phi_i) summed at
+    every half step."""
     ti = _runtime._ti()
     real = real_type(spec.precision)
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
-    rk4, has_fallen = step_funcs(spec.model == "linear")
+    rk4, has_fallen = step_funcs(spec.model == "linear", real)
     store = _store_funcs()
 
     @ti.func
     def direct_f(m, n, t, omega: ti.template(), phi: ti.template(), amp: ti.template()):
+        # in float64 (the phases omega_i t reach ~1e4 rad), rounded to the real type
         s = 0.0
         for i in range(n):
             s += amp[m, i * pt] * ti.sin(omega[m, i] * t + phi[m, i])
@@ -124,7 +280,7 @@ def _direct_body(spec):
 
     @ti.func
     def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), w0, n,
-             theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_seg, dt):
+             theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_run, dt):
         h = dt * 0.5
         th = theta[m]
         p = dtheta[m]
@@ -133,7 +289,7 @@ def _direct_body(spec):
         f0 = direct_f(m, n, ti.cast(k, ti.f64) * h, omega, phi, amp)
         j = 0
         fell = 0
-        while j < n_seg and fell == 0:
+        while j < n_run and fell == 0:
             f1 = direct_f(m, n, ti.cast(k + 1, ti.f64) * h, omega, phi, amp)
             f2 = direct_f(m, n, ti.cast(k + 2, ti.f64) * h, omega, phi, amp)
             th, p = rk4(th, p, w0, f0, f1, f2, dtr)
@@ -157,10 +313,12 @@ def build_direct(spec):
     nd_real_1 = ti.types.ndarray(dtype=real, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
-    # The arguments from omega0_sq on repeat advance_recurrence's (build_recurrence) on purpose:
-    # a kernel's parameters are its Python signature, which two kernels cannot share.
+    # The arguments repeat advance_recurrence's (build_recurrence) on purpose: a kernel's
+    # parameters are its Python signature, which two kernels cannot share.
     @ti.kernel
     def advance_direct(
+        rows: nd_i32_1,  # (>= n_rows,) the members to advance, in thread order
+        n_rows: ti.i32,  # members in this launch
         omega: nd_f64_2,  # (M, Nmax) angular frequencies omega_i, rad/s
         phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
         amp: nd_f64_2,  # (M, 1) or (M, Nmax) amplitudes a_i, 1/s^2
@@ -170,13 +328,14 @@ def build_direct(spec):
         dtheta: nd_real_1,  # (M,) angular velocity, rad/s (in/out)
         fallen: nd_i32_1,  # (M,) 0 while standing, else the 1-based step of the fall (in/out)
         k_start: ti.i32,  # steps already done
-        n_seg: ti.i32,  # steps to do in this launch
+        n_run: ti.i32,  # steps to do in this launch
         dt: ti.f64,  # step, s
     ):
         ti.loop_config(block_dim=block_dim)
-        for m in range(theta.shape[0]):
+        for t in range(n_rows):
+            m = rows[t]
             if fallen[m] == 0:
                 body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), n_sines[m], theta, dtheta, fallen,
-                     k_start, n_seg, dt)
+                     k_start, n_run, dt)
 
     return advance_direct

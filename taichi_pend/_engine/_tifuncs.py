@@ -13,9 +13,13 @@ import numpy as np
 from . import _runtime
 from ._sin import restoring_func
 
-__all__ = ["HALF_PI", "real_type", "numpy_real", "propagator", "step_funcs", "term_sums", "lane_funcs"]
+__all__ = ["HALF_PI", "real_type", "numpy_real", "fall_threshold", "propagator", "step_funcs", "term_sums",
+           "lane_funcs"]
 
 HALF_PI = math.pi / 2
+#: The largest float32 below pi/2: for a float32 theta, |theta| > this exactly when |theta| > pi/2
+#: in float64 (float32(pi/2) lies above pi/2), so the fall pre-test can stay in float32.
+_HALF_PI_BELOW_F32 = float(np.nextafter(np.float32(HALF_PI), np.float32(0.0)))
 
 
 def real_type(precision: str):
@@ -29,7 +33,34 @@ def numpy_real(precision: str) -> type:
     return np.float64 if precision == "float64" else np.float32
 
 
-def propagator():
+def arith_type(real, x=None):
+    """``(type, fall bound)`` for ``ti.static`` in a Taichi function: the real type its
+    arithmetic is done in (``real``, or when None the type of the argument ``x``, a scalar or
+    lane vector) and :func:`fall_threshold` of it.
+
+    A Python float literal in Taichi code is a constant of the runtime's ``default_fp``, float64
+    here (see ``_runtime``), and a float32 value times it is float64: float32 kernels that write
+    ``0.5 * x`` compute in float64 and round at every assignment (slow on GPUs with weak
+    float64).  The functions below therefore write every literal as ``ti.cast(c, type)``; for
+    float64 that is the very same constant, so float64 results are unchanged bit for bit.
+    """
+    ti = _runtime._ti()
+    rt = real if real is not None else x.element_type()
+    rt = ti.f32 if rt == ti.f32 else ti.f64
+    return rt, fall_threshold(rt)
+
+
+def fall_threshold(real) -> float:
+    """The fall pre-test's bound on |theta| in the real type ``real``: pi/2 in float64, and in
+    float32 the largest float32 below pi/2, which makes ``|theta| > bound`` the same test as
+    float64's ``|theta| > pi/2`` for every float32 theta."""
+    ti = _runtime._ti()
+    return _HALF_PI_BELOW_F32 if real == ti.f32 else HALF_PI
+
+
+def propagator(real=None):
+    """``propagator(w0, f0, f1, f2, dt)``: the linear model's RK4 step as a 2x2 matrix, in the
+    real type ``real`` (None: the type of ``dt``; see :func:`arith_type`)."""
     ti = _runtime._ti()
 
     @ti.func
@@ -37,26 +68,33 @@ def propagator():
         # For g(theta) = theta the RK4 step is exactly y_{n+1} = P y_n with a 2x2 matrix P
         # built from a_j = omega0^2 - f_j alone (expand the four stages; see _reference).
         # (benchmarks/numba_peers.py keeps a Numba copy on purpose: the same algorithm as peer.)
+        rt, _ = ti.static(arith_type(real, dt))
+        one = ti.cast(1.0, rt)
+        two = ti.cast(2.0, rt)
+        quarter = ti.cast(0.25, rt)
+        six = ti.cast(6.0, rt)
         a0 = w0 - f0
         a1 = w0 - f1
         a2 = w0 - f2
         d2 = dt * dt
-        q = d2 / 6.0
-        p11 = 1.0 + q * (a0 + 2.0 * a1 + 0.25 * d2 * a0 * a1)
-        p12 = dt * (1.0 + q * a1)
-        p21 = dt / 6.0 * (a0 + 4.0 * a1 + a2 + 0.5 * d2 * a1 * (a0 + a2))
-        p22 = 1.0 + q * (2.0 * a1 + a2 + 0.25 * d2 * a1 * a2)
+        q = d2 / six
+        p11 = one + q * (a0 + two * a1 + quarter * d2 * a0 * a1)
+        p12 = dt * (one + q * a1)
+        p21 = dt / six * (a0 + ti.cast(4.0, rt) * a1 + a2 + ti.cast(0.5, rt) * d2 * a1 * (a0 + a2))
+        p22 = one + q * (two * a1 + a2 + quarter * d2 * a1 * a2)
         return p11, p12, p21, p22
 
     return propagator
 
 
-def step_funcs(linear: bool):
-    """The RK4 step and the survival test as Taichi functions (scalars or lane vectors)."""
+def step_funcs(linear: bool, real=None):
+    """The RK4 step and the survival test as Taichi functions (scalars or lane vectors), their
+    arithmetic in the real type ``real`` (None: the type of the arguments, ``dt`` of the step
+    and ``th`` of the test; see :func:`arith_type`)."""
     ti = _runtime._ti()
-    prop = propagator()
+    prop = propagator(real)
 
-    restoring = restoring_func(linear)
+    restoring = restoring_func(linear, real)
 
     @ti.func
     def rk4(th, p, w0, f0, f1, f2, dt):
@@ -72,7 +110,9 @@ def step_funcs(linear: bool):
         else:
             # the same stages, in the same order, as the float64 NumPy step of _reference (kept
             # twice on purpose: one is the Taichi kernel, the other the reference it is tested on)
-            hh = dt * 0.5
+            rt, _ = ti.static(arith_type(real, dt))
+            two = ti.cast(2.0, rt)
+            hh = dt * ti.cast(0.5, rt)
             k1t = p
             k1p = (w0 - f0) * restoring(th)
             k2t = p + hh * k1p
@@ -81,17 +121,18 @@ def step_funcs(linear: bool):
             k3p = (w0 - f1) * restoring(th + hh * k2t)
             k4t = p + dt * k3p
             k4p = (w0 - f2) * restoring(th + dt * k3t)
-            sixth = dt / 6.0
-            th_new = th + sixth * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
-            p_new = p + sixth * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+            sixth = dt / ti.cast(6.0, rt)
+            th_new = th + sixth * (k1t + two * k2t + two * k3t + k4t)
+            p_new = p + sixth * (k1p + two * k2p + two * k3p + k4p)
         return th_new, p_new
 
     @ti.func
     def has_fallen(th) -> ti.i32:
         # cos(theta) < 0, with a cheap |theta| > pi/2 pre-test: theta moves continuously and
         # cannot jump over (pi/2, 3pi/2) within one step, so the first hit is the same step.
+        rt, bound = ti.static(arith_type(real, th))
         out = 0
-        if ti.abs(th) > HALF_PI:
+        if ti.abs(th) > ti.cast(bound, rt):
             if ti.cos(th) < 0:
                 out = 1
         return out
@@ -149,6 +190,7 @@ def lane_funcs(lanes: int, real):
     ti = _runtime._ti()
     L = lanes
     vec = ti.types.vector(L, real)
+    half_pi = fall_threshold(real)
 
     @ti.func
     def load(b, omega0_sq: ti.template(), theta: ti.template(), dtheta: ti.template(),
@@ -169,9 +211,10 @@ def lane_funcs(lanes: int, real):
     def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):
         # lanes whose theta has cos < 0 (pre-tested by |theta| > pi/2) fall at ``step``;
         # n_alive counts those still standing
-        if ((ti.abs(th) > HALF_PI) & (alive != 0)).any():
+        bound = ti.cast(half_pi, real)
+        if ((ti.abs(th) > bound) & (alive != 0)).any():
             for lane in ti.static(range(L)):
-                if alive[lane] != 0 and ti.abs(th[lane]) > HALF_PI:
+                if alive[lane] != 0 and ti.abs(th[lane]) > bound:
                     if ti.cos(th[lane]) < 0:
                         alive[lane] = 0
                         fell_at[lane] = step
