@@ -29,7 +29,7 @@ version = release
 extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.mathjax",
+    "mathml",
     "sphinx.ext.intersphinx",
     "numpydoc",
     "cli_reference",
@@ -66,6 +66,9 @@ intersphinx_mapping = {
 if not os.environ.get("TAICHI_PEND_DOCS_INTERSPHINX"):
     intersphinx_mapping = {}
 
+# Equations as MathML at build time: the site needs no network to show them (docs/_ext/mathml.py).
+html_math_renderer = "mathml"
+
 html_theme = "pydata_sphinx_theme"
 html_title = f"taichi-pend {release}"
 html_static_path = ["_static"]
@@ -78,6 +81,6 @@ html_theme_options = {
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
 }
-html_sidebars = {"**": ["sidebar-nav-bs"], "index": []}
+html_sidebars = {"**": []}  # one level of pages: the top bar is the navigation
 html_show_sourcelink = False
 html_last_updated_fmt = None

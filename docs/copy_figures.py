@@ -13,7 +13,7 @@ Reads a ``taichi-pend reproduce --out DIR`` folder and writes to ``docs/figures/
   and the date, which the page states above the figures (a quick-size run is flagged there as a
   placeholder).
 
-The figures already in ``docs/figures/`` are replaced.
+The figures of the previous copy (those its ``provenance.json`` lists) are removed first.
 """
 
 from __future__ import annotations
@@ -64,12 +64,15 @@ def _inline(text: str) -> str:
 
 
 def _cells(row: str) -> list[str]:
-    return [c.strip() for c in row.strip().strip("|").split("|")]
+    """The cells of a pipe-table row; ``\\|`` is a pipe inside a cell."""
+    inner = row.strip().removeprefix("|").removesuffix("|")
+    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", inner)]
 
 
 def report_rst(markdown: str, figures_url: str = "/figures") -> str:
-    """``report.md`` as reStructuredText: its ``##`` headings as sections (underlined with
-    ``-``), its pipe tables as ``list-table``, its images as figures from ``figures_url``."""
+    """``report.md`` as reStructuredText: its ``##`` headings as subsections (underlined with
+    ``~``, below the including page's ``-`` sections), its pipe tables as ``list-table``, its
+    images as figures from ``figures_url``."""
     out: list[str] = []
     lines = markdown.splitlines()
     i = 0
@@ -80,7 +83,7 @@ def report_rst(markdown: str, figures_url: str = "/figures") -> str:
             continue
         if line.startswith("## "):
             title = _inline(line[3:].strip())
-            out += [title, "-" * len(title), ""]
+            out += [title, "~" * len(title), ""]
         elif m := re.match(r"^!\[(.*?)\]\((.+?)\)\s*$", line):
             out += [f".. image:: {figures_url}/{Path(m[2]).name}", f"   :alt: {m[1]}", ""]
         elif line.startswith("|"):
@@ -128,7 +131,11 @@ def main(argv=None) -> int:
     if missing:
         parser.error(f"{report} shows figures that are not in {args.source}: {', '.join(missing)}")
     args.dest.mkdir(parents=True, exist_ok=True)
-    for old in [*args.dest.glob("*.png"), args.dest / "report.rst", args.dest / "provenance.json"]:
+    previous = args.dest / "provenance.json"
+    if previous.is_file():  # the figures of the previous copy go; PNGs put there by hand stay
+        for name in json.loads(previous.read_text(encoding="utf-8")).get("figures", []):
+            (args.dest / name).unlink(missing_ok=True)
+    for old in [args.dest / "report.rst", previous]:
         old.unlink(missing_ok=True)
     total = 0
     for png in pngs:

@@ -2,7 +2,8 @@
 
 Reads ``docs/figures/provenance.json`` (written by ``docs/copy_figures.py``) and says, above the
 figures, whether they are the full-size reproduction or quick-size placeholders, with the
-version, commit and date. So a page never presents quick-size figures as full size.
+version, commit and date; ``|figures-run|`` says the same in a few words in any caption. So a
+page never presents quick-size figures as full size.
 """
 
 from __future__ import annotations
@@ -47,6 +48,17 @@ class FigureProvenance(Directive):
         return container.children
 
 
+def _size_substitution(app, config) -> None:
+    """``|figures-run|``: a few words on the run the figures come from, for captions elsewhere."""
+    path = Path(app.srcdir) / "figures" / "provenance.json"
+    size = json.loads(path.read_text(encoding="utf-8"))["size"] if path.is_file() else None
+    words = {"full": "the full-size reproduction",
+             "quick": "a quick-size run (placeholders until the full-size figures are copied)"}
+    text = words.get(size, "a reproduction of unknown size")
+    config.rst_epilog = (config.rst_epilog or "") + f"\n.. |figures-run| replace:: {text}\n"
+
+
 def setup(app):
     app.add_directive("figure-provenance", FigureProvenance)
+    app.connect("config-inited", _size_substitution)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -1,0 +1,220 @@
+"""The documentation site (docs/): its examples run as shown, its references cover the API and
+the command line, and its figure copier works.
+
+The pages whose examples the Sphinx build executes (``executed_examples`` in docs/conf.py) are run
+here too, so an example that drifts from the code fails the test suite even where the docs are
+not built. The full ``sphinx-build -W`` is the slow test at the end (it needs the ``docs`` extra).
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import taichi_pend as tp
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+sys.path.insert(0, str(DOCS / "_ext"))
+
+import cli_reference  # noqa: E402  (docs/_ext is on the path only from here)
+import executed_examples  # noqa: E402
+
+sys.path.insert(0, str(DOCS))
+import copy_figures  # noqa: E402
+
+
+def _conf_value(name: str):
+    """A literal assigned in docs/conf.py, read without running it (it imports Sphinx-free code,
+    but this keeps the test independent of the build's side effects)."""
+    tree = ast.parse((DOCS / "conf.py").read_text(encoding="utf-8"))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == name for t in node.targets):
+            return ast.literal_eval(node.value)
+    raise AssertionError(f"docs/conf.py assigns no {name}")
+
+
+# ---------------------------------------------------------------- the pages' examples run as shown
+
+@pytest.mark.parametrize("page", _conf_value("executed_examples"))
+def test_page_examples_run_as_shown(page, tmp_path):
+    text = (DOCS / f"{page}.rst").read_text(encoding="utf-8")
+    if "dask.distributed" in text:
+        pytest.importorskip("distributed")
+    n = executed_examples.run_page(DOCS / f"{page}.rst", tmp_path / page)
+    assert n >= 2, f"{page}.rst: only {n} example blocks found; the parser may have missed them"
+
+
+def test_the_build_runs_the_tutorial_and_getting_started():
+    assert {"tutorial", "getting-started"} <= set(_conf_value("executed_examples"))
+
+
+def _page(tmp_path, body: str) -> Path:
+    path = tmp_path / "page.rst"
+    path.write_text("Title\n=====\n\n" + body, encoding="utf-8")
+    return path
+
+
+def test_a_drifted_doctest_fails(tmp_path):
+    good = _page(tmp_path, ".. code-block:: pycon\n\n   >>> 1 + 1\n   2\n")
+    assert executed_examples.run_page(good, tmp_path / "run") == 1
+    bad = _page(tmp_path, ".. code-block:: pycon\n\n   >>> 1 + 1\n   3\n")
+    with pytest.raises(executed_examples.ExampleFailure, match="Expected"):
+        executed_examples.run_page(bad, tmp_path / "run")
+
+
+def test_names_carry_from_block_to_block_and_files_to_commands(tmp_path):
+    page = _page(tmp_path, (
+        ".. code-block:: pycon\n\n   >>> x = 41\n\n"
+        "Text between.\n\n"
+        ".. code-block:: pycon\n\n   >>> x + 1\n   42\n\n"
+        ".. code-block:: toml\n   :caption: cfg.toml\n\n   a = 1\n\n"
+        ".. code-block:: console\n\n   $ cat cfg.toml\n   a = 1\n   $ echo took 1.23 s\n   took ... s\n"))
+    assert executed_examples.run_page(page, tmp_path / "run") == 4
+    assert (tmp_path / "run" / "cfg.toml").read_text() == "a = 1\n"
+
+
+def test_a_drifted_command_fails(tmp_path):
+    wrong_output = _page(tmp_path, ".. code-block:: console\n\n   $ echo 2\n   3\n")
+    with pytest.raises(executed_examples.ExampleFailure, match="it printed:\n2"):
+        executed_examples.run_page(wrong_output, tmp_path / "run")
+    failing = _page(tmp_path, ".. code-block:: console\n\n   $ false\n")
+    with pytest.raises(executed_examples.ExampleFailure, match="exit status 1"):
+        executed_examples.run_page(failing, tmp_path / "run")
+
+
+# ---------------------------------------------------------------- the references cover everything
+
+def _api_entries() -> list[str]:
+    """The names the API page documents: its autosummary entries and its ``.. data::``."""
+    names, in_summary = [], False
+    for line in (DOCS / "api.rst").read_text(encoding="utf-8").splitlines():
+        if line.startswith(".. autosummary::"):
+            in_summary = True
+        elif in_summary and re.match(r"^   [A-Za-z_]\w*$", line):
+            names.append(line.strip())
+        elif in_summary and line.strip() and not line.startswith("   "):
+            in_summary = False
+        if m := re.match(r"^\.\. data:: (\w+)$", line):
+            names.append(m[1])
+    return names
+
+
+def test_api_reference_documents_every_public_name_once():
+    entries = _api_entries()
+    twice = sorted({e for e in entries if entries.count(e) > 1})
+    assert not twice, f"docs/api.rst lists these names twice: {twice}"
+    missing = sorted(set(tp.__all__) - set(entries))
+    extra = sorted(set(entries) - set(tp.__all__))
+    assert not missing, f"docs/api.rst lacks these names of taichi_pend.__all__: {missing}"
+    assert not extra, f"docs/api.rst documents names that taichi_pend does not export: {extra}"
+
+
+def test_cli_reference_has_every_subcommand_and_option():
+    from taichi_pend._cli._main import build_parser
+
+    assert ".. cli-reference::" in (DOCS / "cli.rst").read_text(encoding="utf-8")
+    rst = cli_reference.reference_rst()
+    sections = re.split(r"^\.\. _cli-", rst, flags=re.M)[1:]
+    by_name = {s.split(":", 1)[0]: s for s in sections}
+    parser = build_parser()
+    (sub_action,) = [a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction"]
+    assert list(by_name) == list(sub_action.choices), "one section per subcommand, in the parser's order"
+    for name, sub in sub_action.choices.items():
+        assert f"taichi-pend {name}\n" in by_name[name]
+        for action in sub._actions:
+            for option in action.option_strings:
+                assert re.search(rf"(?<![\w-]){re.escape(option)}(?![\w-])", by_name[name]), \
+                    f"taichi-pend {name}: {option} missing from its reference section"
+
+
+# ---------------------------------------------------------------- copy_figures
+
+REPORT = """# Reproduction report (quick size)
+
+## Fig. 1 — stability diagrams (linear model)
+
+![fig1](fig1-linear.png)
+
+A*_r and |x| and `tp.thresholds`, **bold**, a_ trailing.
+
+| N | p_max | best (ω_min, ω_max) | cells with \\|x − 1\\| ≤ 0.1 |
+|---|---|---|---|
+| 10 | 0.95 | (150, 400) | 3 of 4 |
+"""
+
+
+def _reproduction(tmp_path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    src = tmp_path / "results"
+    src.mkdir()
+    fig, ax = plt.subplots(figsize=(12, 6), dpi=100)  # 1200 x 600 pixels
+    ax.plot([0, 1], [0, 1])
+    fig.savefig(src / "fig1-linear.png")
+    plt.close(fig)
+    (src / "report.md").write_text(REPORT, encoding="utf-8")
+    return src
+
+
+def test_copy_figures_downsizes_and_converts_the_report(tmp_path):
+    from PIL import Image
+
+    src, dest = _reproduction(tmp_path), tmp_path / "figures"
+    assert copy_figures.main([str(src), "--dest", str(dest), "--width", "300"]) == 0
+    with Image.open(dest / "fig1-linear.png") as im:
+        assert im.size == (300, 150)
+    info = json.loads((dest / "provenance.json").read_text())
+    assert info["size"] == "quick" and info["models"] == ["linear"] and info["figures"] == ["fig1-linear.png"]
+    rst = (dest / "report.rst").read_text()
+    assert ".. image:: /figures/fig1-linear.png" in rst
+    assert ".. list-table::" in rst and "   * - 10\n     - 0.95\n     - (150, 400)\n     - 3 of 4" in rst
+    assert r"     - cells with \|x − 1\| ≤ 0.1" in rst
+    assert r"A\*_r and \|x\| and ``tp.thresholds``, **bold**, a\_ trailing." in rst
+
+
+def test_copy_figures_report_is_valid_restructuredtext():
+    import io
+
+    docutils_core = pytest.importorskip("docutils.core")
+    stream = io.StringIO()
+    docutils_core.publish_doctree(copy_figures.report_rst(REPORT),
+                                  settings_overrides={"report_level": 2, "warning_stream": stream})
+    assert not stream.getvalue(), stream.getvalue()
+
+
+def test_copy_figures_keeps_pngs_it_did_not_write_and_refuses_a_folder_without_a_report(tmp_path):
+    src, dest = _reproduction(tmp_path), tmp_path / "figures"
+    dest.mkdir()
+    (dest / "by-hand.png").write_bytes(b"not ours")
+    copy_figures.main([str(src), "--dest", str(dest)])
+    (src / "fig1-linear.png").rename(src / "fig2-linear.png")
+    (src / "report.md").write_text(REPORT.replace("fig1-linear", "fig2-linear"), encoding="utf-8")
+    copy_figures.main([str(src), "--dest", str(dest)])
+    assert sorted(p.name for p in dest.glob("*.png")) == ["by-hand.png", "fig2-linear.png"]
+    with pytest.raises(SystemExit):
+        copy_figures.main([str(tmp_path / "nothing-here"), "--dest", str(dest)])
+
+
+# ---------------------------------------------------------------- the whole build
+
+@pytest.mark.slow
+def test_sphinx_build_passes_with_warnings_as_errors(tmp_path):
+    pytest.importorskip("sphinx")
+    pytest.importorskip("pydata_sphinx_theme")
+    pytest.importorskip("numpydoc")
+    pytest.importorskip("distributed")
+    run = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+                          "-d", str(tmp_path / "doctrees"), str(DOCS), str(tmp_path / "html")],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-5000:]
+    for page in ["index", "getting-started", "tutorial", "physics", "reproducing", "api", "cli", "performance"]:
+        assert (tmp_path / "html" / f"{page}.html").is_file(), page
