@@ -133,6 +133,41 @@ def test_cli_reference_has_every_subcommand_and_option():
                     f"taichi-pend {name}: {option} missing from its reference section"
 
 
+def _documented_commands():
+    """Every ``taichi-pend ...`` command line in the pages' bash blocks and after a console
+    block's ``$``, as (page, argv)."""
+    import shlex
+
+    found = []
+    for page in sorted(DOCS.glob("*.rst")):
+        for block in executed_examples.blocks(page):
+            if block.lang not in ("bash", "console"):
+                continue
+            for line in block.text.splitlines():
+                if block.lang == "console":
+                    if not line.startswith("$ "):
+                        continue
+                    line = line[2:]
+                line = re.split(r"\s(?:\||>|#)\s?", line)[0] if "taichi-pend" in line else ""
+                for part in re.split(r"&&", line):
+                    argv = shlex.split(part.strip())
+                    if argv[:1] == ["taichi-pend"]:
+                        found.append((page.name, argv[1:]))
+    return found
+
+
+def test_every_documented_command_line_parses():
+    from taichi_pend._cli._main import build_parser
+
+    commands = _documented_commands()
+    assert len(commands) >= 10, commands
+    for page, argv in commands:
+        try:
+            build_parser().parse_args(argv)
+        except SystemExit as exc:
+            raise AssertionError(f"{page}: `taichi-pend {' '.join(argv)}` does not parse") from exc
+
+
 # ---------------------------------------------------------------- copy_figures
 
 REPORT = """# Reproduction report (quick size)
