@@ -144,15 +144,19 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
     omega, phi, amp, w0, n_sines = random_ensemble(4, M=64, n_values=(1, 4, 20))
     members = prepare_members(omega, phi, amp, w0, n_sines)
     numerics = tp.Numerics(n_steps=3000, resync_every=70, theta0=0.3, model=model)
-    out = {}
-    for launches in (1, 16, 10**6):
-        monkeypatch.setattr(_driver, "MEMBER_LAUNCHES", launches)
-        out[launches] = integrate(members, numerics, layout="member")
+    out, counts = {}, {}
+    launches = _recording(monkeypatch)
+    for wanted in (1, 16, 10**6):
+        monkeypatch.setattr(_driver, "MEMBER_LAUNCHES", wanted)
+        launches.clear()
+        out[wanted] = integrate(members, numerics, layout="member")
+        counts[wanted] = len(launches)
+    assert counts[1] == 1 and 2 < counts[16] <= 16 and counts[10**6] > counts[16], f"launches {counts}"
     assert 0.2 < out[1].fell.mean() < 0.95
-    for launches in (16, 10**6):
-        np.testing.assert_array_equal(out[launches].tau, out[1].tau, err_msg=f"{launches} launches")
-        np.testing.assert_array_equal(out[launches].theta, out[1].theta, err_msg=f"{launches} launches")
-        np.testing.assert_array_equal(out[launches].dtheta, out[1].dtheta, err_msg=f"{launches} launches")
+    for wanted in (16, 10**6):
+        np.testing.assert_array_equal(out[wanted].tau, out[1].tau, err_msg=f"{wanted} launches")
+        np.testing.assert_array_equal(out[wanted].theta, out[1].theta, err_msg=f"{wanted} launches")
+        np.testing.assert_array_equal(out[wanted].dtheta, out[1].dtheta, err_msg=f"{wanted} launches")
 
 
 def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatch):

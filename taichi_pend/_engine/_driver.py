@@ -132,9 +132,10 @@ def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
         progress.update(n_members * (numerics.n_steps - done))
 
 
-def launch_steps(n_steps: int, resync_every: int, launches: int = MEMBER_LAUNCHES) -> int:
+def launch_steps(n_steps: int, resync_every: int, launches: int | None = None) -> int:
     """Steps per launch of the member layout: whole resync segments, enough of them that
-    ``n_steps`` take at most ``launches`` launches."""
+    ``n_steps`` take at most ``launches`` (default :data:`MEMBER_LAUNCHES`) launches."""
+    launches = MEMBER_LAUNCHES if launches is None else launches
     segments = -(-n_steps // resync_every)
     return resync_every * max(1, -(-segments // launches))
 
