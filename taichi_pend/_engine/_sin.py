@@ -1,25 +1,145 @@
 """The restoring term g(theta) of the equation of motion as a Taichi function: theta for the
 paper's linearised Eq. (General), sin(theta) for the nonlinear model.
 
+The nonlinear model's sine is a branch-free polynomial, not libm's ``sin``: a libm call is a
+scalar call per lane (64 calls per RK4 step of a 16-lane batch, in the kernels' LLVM IR), which
+no vectoriser can pack.  The polynomial is additions, multiplications, one ``floor`` and
+integer bit operations, which LLVM's loop vectoriser packs four lanes per instruction in the
+lane loop of ``_lanes_kernels.lanes_step`` (BENCHMARKS.md, "Fifth session").
+
+Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested in
+``tests/test_sin.py`` with hypothesis against long-double ``numpy.sin`` and ``math.sin``):
+
+* float64, |theta| <= 2^20 rad:  |g - sin theta| <= 2 ulp(sin theta) + 3e-26 |k|
+  (1.9 ulp the largest seen; the second term, the rounding of pi's low part k B, matters only
+  within ~1e-10 of a nonzero multiple of pi, where sin theta itself is that small);
+* float32, |theta| <= 4096 rad:  |g - sin theta| <= 2 ulp(sin theta) + 1e-10 |k|.
+
+Beyond these ranges the reduction loses accuracy gradually (k A is no longer exact), but the
+reduced argument stays near [-pi/2, pi/2] and the value bounded (|g| <= 1 + 1e-15, tested up
+to 1e12 rad).  The RK4 stages stay far inside the ranges (see ``restoring_func``).
+
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
 
 from . import _runtime
 
-__all__ = ["restoring_func"]
+__all__ = ["restoring_func", "SIN_COEFFICIENTS", "PI_PARTS", "INV_PI"]
+
+#: q(y) = sum_k c_k y^k of sin(r) ~ r (1 + y q(y)), y = r^2, |r| <= pi/2: the minimax
+#: coefficients of the relative error (``scripts/sin_coefficients.py --degree 7`` and ``3``).
+#: float64: degree 17 in r, largest relative error 8.3e-19 in exact arithmetic;
+#: float32: degree 9, 6.1e-9.
+SIN_COEFFICIENTS = {
+    "float64": (
+        -0.16666666666666666,
+        0.008333333333333203,
+        -0.00019841269841205965,
+        2.7557319209866954e-06,
+        -2.505210671205292e-08,
+        1.605893006861422e-10,
+        -7.642712224989672e-13,
+        2.7180250523065897e-15,
+    ),
+    "float32": (
+        -0.16666659550369348,
+        0.008333066244451744,
+        -0.00019809602774155296,
+        2.605780338990567e-06,
+    ),
+}
+#: pi = A + B (Cody and Waite): A with 32 (float64) or 12 (float32) significant bits, so that
+#: k A is exact for |k| < 2^21 (float64) or 2^12 (float32), B = pi - A rounded (error 7e-27,
+#: float32 5e-12)
+PI_PARTS = {
+    "float64": (3.1415926534682512, 1.2154201013012384e-10),
+    "float32": (3.140625, 0.0009676535846665502),
+}
+INV_PI = 0.3183098861837907
+
+
+#: (low-bit mask of k's copy, 1.5 2^(mantissa bits), shift of the last mantissa bit to the sign
+#: bit) per precision (see ``restoring_func``)
+_BITS = {
+    "float64": (-(1 << 32), 1.5 * 2.0**52, 63),
+    "float32": (-(1 << 8), 1.5 * 2.0**23, 31),
+}
+
+
+def _constants(ti, real, th):
+    """The real type (``real``, or when None that of the argument ``th``), the integer type of
+    its width, and the polynomial coefficients, parts of pi and bit constants for it."""
+    dtype = real if real is not None else th.element_type()
+    key = "float32" if dtype == ti.f32 else "float64"
+    rt, it = (ti.f32, ti.i32) if key == "float32" else (ti.f64, ti.i64)
+    return rt, it, SIN_COEFFICIENTS[key], PI_PARTS[key], _BITS[key]
 
 
 def restoring_func(linear: bool, real=None):
     """``restoring(th)``: g(theta), for scalars or lane vectors of the real type ``real``
-    (None: the type of the argument)."""
+    (None: the type of the argument).
+
+    g(theta) = theta for the linear model (returned as it is: its results do not change), and
+    for the nonlinear model
+
+        sin(theta) = (-1)^k sin(r),  k = floor(theta / pi + 1/2),  r = theta - k pi in
+        [-pi/2, pi/2],  sin(r) ~ r (1 + r^2 q(r^2)),
+
+    with the reduction r = (theta - k A) - k B in two parts of pi (``PI_PARTS``; k A exact) and
+    q the minimax polynomial of ``SIN_COEFFICIENTS``.  No branch: the sign (-1)^k is the last
+    mantissa bit of k + 1.5 2^52 (float32: 2^23) moved to the sign bit.  Error bound: see the
+    module docstring (2 ulp, plus a term that matters only at the zeros of sin).  The arithmetic
+    is in the real type of the argument (constants cast to it), so float32 stays float32.
+
+    Range the RK4 stages reach: a standing member has |theta| <= pi/2 at the start of a step
+    (cos(theta) < 0 is tested after every step, and theta is continuous); with T = |theta|,
+    P = |theta'| and A the largest |omega0^2 - f| of the step, the four stage points of
+    ``_tifuncs.step_funcs`` lie within (T + dt P)(1 + dt^2 A / 2) of 0 (by |sin x| <= |x|).  A
+    member that fell keeps the state of its fall (its lanes are masked).  Even the member
+    spinning at 3000 rad/s of tests/test_kernel_vs_reference.py stays below ~2.2 rad, and the
+    user's theta0 is the only other way to start far out: the bound holds to 2^20 rad.
+    """
     ti = _runtime._ti()
 
-    @ti.func
-    def restoring(th):
-        # sin(theta) for the nonlinear model, theta for the paper's linearised Eq. (General)
-        r = th
-        if ti.static(not linear):
-            r = ti.sin(th)
-        return r
+    if linear:
+        @ti.func
+        def identity(th):
+            # the paper's linearised Eq. (General): g(theta) = theta
+            return th
 
-    return restoring
+        return identity
+
+    @ti.func
+    def sin_scalar(th):
+        rt, it, cs, parts, masks = ti.static(_constants(ti, real, th))
+        pa, pb = ti.static(parts)
+        high, magic, sign_shift = ti.static(masks)
+        k = ti.floor(th * ti.cast(INV_PI, rt) + ti.cast(0.5, rt))  # the nearest multiple of pi
+        # Taichi's fast math lets LLVM reassociate: with one k it folds (th - k A) - k B into
+        # th - k fl(A + B), which loses the reduction (sin(pi) came out 0).  So k B takes a
+        # copy of k that LLVM cannot prove equal: k with its low mantissa bits (zero for
+        # an integer |k| < 2^20, float32 2^12) cleared.
+        k2 = ti.bit_cast(ti.bit_cast(k, it) & it(high), rt)
+        r = (th - k * ti.cast(pa, rt)) - k2 * ti.cast(pb, rt)
+        y = r * r
+        top = ti.static(len(cs) - 1)
+        q = ti.cast(cs[top], rt) * y + ti.cast(cs[top - 1], rt)  # Horner
+        for j in ti.static(range(top - 2, -1, -1)):
+            q = q * y + ti.cast(cs[j], rt)
+        s = r + (r * y) * q
+        # (-1)^k: the last mantissa bit of k + 1.5 2^52 (float32 2^23) is the parity of k;
+        # moved to the sign bit, it flips the sign of s
+        parity = ti.bit_cast(k + ti.cast(magic, rt), it) << sign_shift
+        return ti.bit_cast(ti.bit_cast(s, it) ^ parity, rt)
+
+    @ti.func
+    def poly_sin(th):
+        out = th
+        if ti.static(th.ptr.is_tensor()):
+            for q in ti.static(range(th.get_shape()[0])):
+                out[q] = sin_scalar(th[q])
+        else:
+            out = sin_scalar(th)
+        return out
+
+    return poly_sin
