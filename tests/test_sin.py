@@ -1,0 +1,186 @@
+"""The nonlinear model's polynomial sine (``_engine._sin``): its stated error bound over the range
+the RK4 stages reach and far beyond, the real type it computes in, and survival times equal to
+those of NumPy's libm sine (the float64 reference) over 1e5 steps."""
+
+import math
+
+import numpy as np
+import pytest
+from helpers import random_ensemble
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy import stats
+
+from taichi_pend import Numerics
+from taichi_pend._engine import _runtime, integrate, prepare_members
+from taichi_pend._engine._reference import simulate_reference
+from taichi_pend._engine._sin import restoring_func
+
+LANES = 16
+#: the module docstring's bounds: |g - sin| <= ULPS ulp(sin) + per_k |k|, per precision
+ULPS = 2.0
+PER_K = {np.float64: 3e-26, np.float32: 1e-10}
+#: where the bound is stated to hold
+RANGE = {np.float64: 2.0**20, np.float32: 4096.0}
+
+_KERNELS = {}
+
+
+def evaluate(x, linear=False, real_given=True):
+    """g(x) through a Taichi kernel that applies ``restoring_func`` to lane vectors of 16 (the
+    lanes kernels' shape) and, for the last ``len(x) % 16`` values, to scalars."""
+    ti = _runtime._ti()
+    dtype = x.dtype.type
+    real = ti.f64 if dtype is np.float64 else ti.f32
+    key = (dtype, linear, real_given, _runtime._state["epoch"])
+    if key not in _KERNELS:
+        g = restoring_func(linear, real if real_given else None)
+
+        @ti.kernel
+        def apply(x: ti.types.ndarray(dtype=real, ndim=1), y: ti.types.ndarray(dtype=real, ndim=1)):
+            nb = x.shape[0] // LANES
+            for b in range(nb):
+                v = ti.Vector.zero(real, LANES)
+                for q in ti.static(range(LANES)):
+                    v[q] = x[b * LANES + q]
+                w = g(v)
+                for q in ti.static(range(LANES)):
+                    y[b * LANES + q] = w[q]
+            for i in range(nb * LANES, x.shape[0]):
+                y[i] = g(x[i])
+
+        _KERNELS[key] = apply
+    y = np.empty_like(x)
+    _KERNELS[key](x, y)
+    return y
+
+
+def assert_within_bound(x):
+    """The polynomial within the stated bound of sin, long-double NumPy as the truth."""
+    dtype = x.dtype.type
+    y = evaluate(x).astype(np.longdouble)
+    truth = np.sin(x.astype(np.longdouble))
+    k = np.abs(np.floor(x.astype(np.float64) / math.pi + 0.5))
+    ulp = np.spacing(np.abs(truth).astype(dtype)).astype(np.longdouble)
+    bound = ULPS * ulp + PER_K[dtype] * k
+    err = np.abs(y - truth)
+    worst = int(np.argmax(err - bound))
+    assert np.all(err <= bound), (
+        f"{dtype.__name__}: sin({x[worst]!r}) off by {float(err[worst]):.3e} = "
+        f"{float(err[worst] / ulp[worst]):.2f} ulp, bound {float(bound[worst]):.3e}")
+
+
+def floats_in(dtype, limit, size=64):
+    width = 64 if dtype is np.float64 else 32
+    return arrays(dtype, size, elements=st.floats(-limit, limit, width=width, allow_subnormal=False))
+
+
+@settings(max_examples=60, deadline=None)
+@given(floats_in(np.float64, 4.0))
+def test_float64_within_bound_over_the_stage_range(x):
+    # |theta| <= 4 rad: standing members (|theta| <= pi/2), their stage points, the step of the
+    # fall and the fast spinners of test_kernel_vs_reference (~2.2 rad)
+    assert_within_bound(x)
+
+
+@settings(max_examples=40, deadline=None)
+@given(floats_in(np.float64, RANGE[np.float64]))
+def test_float64_within_bound_far_out(x):
+    assert_within_bound(x)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(-2**20, 2**20), st.floats(-1e-9, 1e-9))
+def test_float64_near_the_multiples_of_pi(k, offset):
+    # where sin is tiny, the reduction must keep pi's low part (a reassociated k A + k B gave 0)
+    x = np.full(LANES + 1, k * math.pi + offset)
+    assert_within_bound(x)
+
+
+@settings(max_examples=40, deadline=None)
+@given(floats_in(np.float32, 4.0))
+def test_float32_within_bound_over_the_stage_range(x):
+    assert_within_bound(x)
+
+
+@settings(max_examples=40, deadline=None)
+@given(floats_in(np.float32, RANGE[np.float32]))
+def test_float32_within_bound_far_out(x):
+    assert_within_bound(x)
+
+
+@settings(max_examples=30, deadline=None)
+@given(floats_in(np.float64, 4.0))
+def test_against_math_sin(x):
+    # math.sin (libm, < 1 ulp) differs from the polynomial by at most the bound plus its own ulp
+    y = evaluate(x)
+    ref = np.array([math.sin(v) for v in x])
+    ulp = np.spacing(np.abs(ref))
+    assert np.all(np.abs(y - ref) <= (ULPS + 1) * ulp + 1e-25), np.max(np.abs(y - ref) / ulp)
+
+
+def test_bounded_beyond_the_range():
+    x = np.geomspace(2.0**20, 1e12, 4096)
+    x = np.concatenate([x, -x])
+    y = evaluate(x)
+    assert np.all(np.isfinite(y)) and np.all(np.abs(y) <= 1 + 1e-15), np.max(np.abs(y))
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_the_argument_decides_the_real_type_when_none_is_given(dtype):
+    # restoring_func(linear, None) infers the type from the argument: the same values as with
+    # the type given, and float32 computed in float32 (float64 arithmetic rounded once would
+    # agree with np.sin(float64) rounded to float32 far more often than it does here)
+    x = np.random.default_rng(3).uniform(-4, 4, 4099).astype(dtype)
+    given_type = evaluate(x, real_given=True)
+    inferred = evaluate(x, real_given=False)
+    np.testing.assert_array_equal(given_type, inferred)
+    if dtype is np.float32:
+        rounded_once = np.sin(x.astype(np.float64)).astype(np.float32)
+        assert np.mean(given_type != rounded_once) > 0.05, "float32 sine computed in float64?"
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_the_linear_model_keeps_theta(dtype):
+    x = np.random.default_rng(4).uniform(-10, 10, 1000).astype(dtype)
+    np.testing.assert_array_equal(evaluate(x, linear=True), x)
+
+
+def allowed_differences(members: int, rate: float = 1e-3, level: float = 1e-3) -> int:
+    """Most members whose tau may differ when the true rate is ``rate`` (the binomial's upper
+    ``level`` quantile): the issue asks for tau equal to libm's for >= 99.9 % of members."""
+    return int(stats.binom.ppf(1 - level, members, rate))
+
+
+def survival_against_libm(n_sines: int, members: int, n_steps: int = 100_000):
+    """tau of the nonlinear lanes kernel (polynomial sine) and of the float64 NumPy reference
+    (NumPy's libm sine, the same RK4 stages and excitation) for ``members`` members with
+    ``n_sines`` terms each, on the paper's frequencies, omega0^2 = 1 and amplitudes 0-1.6 A_c."""
+    omega, phi, amp, w0, n = random_ensemble(100 + n_sines, M=members, n_values=(n_sines,), wmin=300.0,
+                                             falling=False)
+    numerics = Numerics(n_steps=n_steps, model="nonlinear")
+    res = integrate(prepare_members(omega, phi, amp, w0, n), numerics, layout="lanes")
+    fallen, _, _ = simulate_reference(omega, phi, amp[:, None] * np.ones_like(omega), w0, numerics, n_sines=n)
+    ref_tau = np.where(fallen > 0, fallen, n_steps)
+    assert 0.1 < np.mean(fallen > 0) < 0.9, f"N={n_sines}: fell fraction {np.mean(fallen > 0)} is uninformative"
+    return res.tau, ref_tau
+
+
+@pytest.mark.parametrize("n_sines, members", [(1, 96), (10, 96), (100, 48)])
+def test_survival_times_equal_libm(n_sines, members):
+    tau, ref_tau = survival_against_libm(n_sines, members)
+    differ = int(np.sum(tau != ref_tau))
+    allowed = allowed_differences(members)
+    assert differ <= allowed, (
+        f"N={n_sines}: {differ} of {members} survival times differ from libm's (at most {allowed} "
+        f"for a rate <= 0.1 %), e.g. {tau[tau != ref_tau][:3]} vs {ref_tau[tau != ref_tau][:3]}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_sines, members", [(1, 2000), (10, 2000), (100, 1000)])
+def test_survival_times_equal_libm_many_members(n_sines, members):
+    tau, ref_tau = survival_against_libm(n_sines, members)
+    differ = int(np.sum(tau != ref_tau))
+    allowed = allowed_differences(members)
+    assert differ <= allowed, f"N={n_sines}: {differ} of {members} survival times differ (at most {allowed})"
