@@ -76,38 +76,23 @@ def floats_in(dtype, limit, size=64):
     return arrays(dtype, size, elements=st.floats(-limit, limit, width=width, allow_subnormal=False))
 
 
-@settings(max_examples=60, deadline=None)
-@given(floats_in(np.float64, 4.0))
-def test_float64_within_bound_over_the_stage_range(x):
-    # |theta| <= 4 rad: standing members (|theta| <= pi/2), their stage points, the step of the
-    # fall and the fast spinners of test_kernel_vs_reference (~2.2 rad)
-    assert_within_bound(x)
+#: |theta| <= 4 rad covers standing members (|theta| <= pi/2), their stage points, the step of
+#: the fall and the fast spinners of test_kernel_vs_reference (~2.2 rad); then the stated range
+RANGES = [(np.float64, 4.0), (np.float64, RANGE[np.float64]), (np.float32, 4.0), (np.float32, RANGE[np.float32])]
 
 
+@pytest.mark.parametrize("dtype, limit", RANGES, ids=[f"{d.__name__}-{x:g}" for d, x in RANGES])
 @settings(max_examples=40, deadline=None)
-@given(floats_in(np.float64, RANGE[np.float64]))
-def test_float64_within_bound_far_out(x):
-    assert_within_bound(x)
+@given(data=st.data())
+def test_within_bound(dtype, limit, data):
+    assert_within_bound(data.draw(floats_in(dtype, limit)))
 
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(-2**20, 2**20), st.floats(-1e-9, 1e-9))
 def test_float64_near_the_multiples_of_pi(k, offset):
     # where sin is tiny, the reduction must keep pi's low part (a reassociated k A + k B gave 0)
-    x = np.full(LANES + 1, k * math.pi + offset)
-    assert_within_bound(x)
-
-
-@settings(max_examples=40, deadline=None)
-@given(floats_in(np.float32, 4.0))
-def test_float32_within_bound_over_the_stage_range(x):
-    assert_within_bound(x)
-
-
-@settings(max_examples=40, deadline=None)
-@given(floats_in(np.float32, RANGE[np.float32]))
-def test_float32_within_bound_far_out(x):
-    assert_within_bound(x)
+    assert_within_bound(np.full(LANES + 1, k * math.pi + offset))
 
 
 @settings(max_examples=30, deadline=None)
