@@ -76,6 +76,7 @@ html_css_files = ["custom.css"]
 html_theme_options = {
     "navbar_align": "left",
     "header_links_before_dropdown": 8,  # all seven pages in the top bar, none under "More"
+    "navbar_persistent": ["search-button"],  # the search as an icon, so that the bar fits one line
     "show_toc_level": 2,
     "navigation_with_keys": False,
     "footer_start": ["copyright"],
