@@ -60,11 +60,15 @@ def _term_funcs(spec, real, N):
                u0: ti.template(), v0: ti.template()):
         # u = a sin(omega t_u + phi), v = a sin(omega t_v + phi) in float64, then rounded to the
         # real type (the formula of _reference and of the lanes resync kernel); a loop, not
-        # unrolled: one sine call site
-        for i in range(N):
+        # unrolled: one sine call site.  A while loop: Taichi 1.7 miscompiles a serial
+        # ``for`` placed directly in a while loop's body ahead of a nested while loop (the
+        # nested loop's updates were lost: tests/test_member_layout.py, every member wrong)
+        i = 0
+        while i < N:
             a = amp[m, i * pt]
             u0[i, t] = ti.cast(a * ti.sin(omega[m, i] * t_u + phi[m, i]), real)
             v0[i, t] = ti.cast(a * ti.sin(omega[m, i] * t_v + phi[m, i]), real)
+            i += 1
 
     @ti.func
     def load(t, u0: ti.template(), v0: ti.template(), u: ti.template(), v: ti.template()):
@@ -101,20 +105,23 @@ def _summed_body(spec, N):
         j = 0
         fell = 0
         while j < n_run and fell == 0:
+            # a segment starts (the launch starts at a multiple of resync_every): the exact
+            # sines at t_2k and t_2k-1, then the recurrence up to the next resync, in a loop
+            # of its own so that u and v stay in registers through it
             k = k_start + j
-            if k % resync_every == 0:  # a segment starts: the exact sines at t_2k and t_2k-1
-                resync(t, m, ti.cast(2 * k, ti.f64) * h, ti.cast(2 * k - 1, ti.f64) * h, omega, phi, amp,
-                       u0, v0)
-                load(t, u0, v0, u, v)
-                f0 = u.sum()
-            v = c2 * u - v  # now the half step 2k+1
-            f1 = v.sum()
-            u = c2 * v - u  # now the half step 2k+2
-            f2 = u.sum()
-            th, p = rk4(th, p, w0, f0, f1, f2, dtr)
-            f0 = f2
-            j += 1
-            fell = has_fallen(th)
+            resync(t, m, ti.cast(2 * k, ti.f64) * h, ti.cast(2 * k - 1, ti.f64) * h, omega, phi, amp, u0, v0)
+            load(t, u0, v0, u, v)
+            f0 = u.sum()
+            end = ti.min(n_run, j + resync_every - k % resync_every)
+            while j < end and fell == 0:
+                v = c2 * u - v  # now the half step 2k+1
+                f1 = v.sum()
+                u = c2 * v - u  # now the half step 2k+2
+                f2 = u.sum()
+                th, p = rk4(th, p, w0, f0, f1, f2, dtr)
+                f0 = f2
+                j += 1
+                fell = has_fallen(th)
         store(m, th, p, fell, j, theta, dtheta, fallen, k_start)
 
     return body
@@ -155,41 +162,42 @@ def _interpolated_body(spec, N):
         th = theta[m]
         p = dtheta[m]
         dtr = ti.cast(dt, real)
-        f0 = ti.cast(0.0, real)
         j = 0
         fell = 0
-        r = kc  # RK4 steps done in the current interval
-        need = 1  # coarse points to push before the next interval
         while j < n_run and fell == 0:
+            # a segment starts (the launch starts at a multiple of resync_every): U and V at
+            # coarse points -P/2 and -P/2 - 1 of it (exact sines), then P points fill the
+            # window (f at -P/2+1 .. P/2 around [0, 1]); the steps up to the next resync in a
+            # loop of their own
             k = k_start + j
-            if k % resync_every == 0:
-                # a segment starts: U and V at coarse points -P/2 and -P/2 - 1 of it (exact
-                # sines), then P points fill the window (f at -P/2+1 .. P/2 around [0, 1])
-                k_u = k - half * kc
-                resync(t, m, ti.cast(k_u, ti.f64) * dt, ti.cast(k_u - kc, ti.f64) * dt, omega, phi, amp, u0, v0)
-                load(t, u0, v0, u, v)
-                need = P
-                r = kc
-            if r == kc:
-                while need > 0:  # the window slides on by ``need`` coarse points
-                    nu = c2 * u - v
-                    v = u
-                    u = nu
-                    s = u.sum()
-                    for q in ti.static(range(P - 1)):
-                        win[q] = win[q + 1]
-                    win[P - 1] = s
-                    need -= 1
-                need = 1
-                r = 0
-                f0 = win[left]  # the interval's first node, exact
-            f1 = interpolate(wts, kc, 2 * r + 1, win)
-            f2 = interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
-            th, p = rk4(th, p, w0, f0, f1, f2, dtr)
-            f0 = f2
-            r += 1
-            j += 1
-            fell = has_fallen(th)
+            k_u = k - half * kc
+            resync(t, m, ti.cast(k_u, ti.f64) * dt, ti.cast(k_u - kc, ti.f64) * dt, omega, phi, amp, u0, v0)
+            load(t, u0, v0, u, v)
+            need = P
+            r = kc  # RK4 steps done in the current interval: start a new one
+            f0 = ti.cast(0.0, real)
+            end = ti.min(n_run, j + resync_every - k % resync_every)
+            while j < end and fell == 0:
+                if r == kc:
+                    while need > 0:  # the window slides on by ``need`` coarse points
+                        nu = c2 * u - v
+                        v = u
+                        u = nu
+                        s = u.sum()
+                        for q in ti.static(range(P - 1)):
+                            win[q] = win[q + 1]
+                        win[P - 1] = s
+                        need -= 1
+                    need = 1
+                    r = 0
+                    f0 = win[left]  # the interval's first node, exact
+                f1 = interpolate(wts, kc, 2 * r + 1, win)
+                f2 = interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
+                th, p = rk4(th, p, w0, f0, f1, f2, dtr)
+                f0 = f2
+                r += 1
+                j += 1
+                fell = has_fallen(th)
         store(m, th, p, fell, j, theta, dtheta, fallen, k_start)
 
     return body
