@@ -1,6 +1,6 @@
 """Numba peers of the taichi_pend kernels, for benchmarks only.
 
-Both functions integrate the linear model theta'' = (omega0^2 - f(t)) theta of
+The functions integrate the linear model theta'' = (omega0^2 - f(t)) theta of
 :func:`taichi_pend.simulate` with the same numerics as the Taichi kernels: float64, classic RK4
 with fixed ``dt``, f(t) = a sum_i sin(omega_i t + phi_i) sampled at the half steps, and the same
 survival rule (a member falls at the first step after which cos(theta) < 0, tested only when
@@ -12,6 +12,10 @@ fall.
 * :func:`best_recurrence` is the fastest Numba version of the kernels' recurrence method found.
   Like the Taichi kernel it writes the linear RK4 step as the exact 2x2 propagator
   y_{n+1} = P(f0, f1, f2) y_n (the same RK4 step up to rounding, with a shorter dependency chain).
+
+:func:`best_recurrence` and :func:`best_interpolated` also integrate the nonlinear model
+theta'' = (omega0^2 - f(t)) sin(theta) (``model="nonlinear"``): the same RK4 stages as the Taichi
+kernels, with libm's sine (``sine="libm"``) or taichi_pend's polynomial (``sine="poly"``).
 
 Numba is imported on first use, so this module imports without it; calling a peer then raises
 an ImportError that says what to install.
@@ -47,23 +51,59 @@ def _kernels():
     numba = require_numba()
     njit, prange = numba.njit, numba.prange
     from taichi_pend._engine._interp import POINTS
+    from taichi_pend._engine._sin import INV_PI, PI_PARTS, SIN_COEFFICIENTS
+
+    def make_stages(g):
+        # classic RK4 for theta' = p, p' = (omega0^2 - f(t)) g(theta), f at t, t + dt/2, t + dt,
+        # stage by stage, as the Taichi kernels and the reference write it (a Numba copy of
+        # _tifuncs.step_funcs on purpose: the peer runs the same algorithm)
+        @njit(inline="always", fastmath=True)
+        def rk4(th, p, w0, f0, f1, f2, dt):
+            hh = dt * 0.5
+            k1t = p
+            k1p = (w0 - f0) * g(th)
+            k2t = p + hh * k1p
+            k2p = (w0 - f1) * g(th + hh * k1t)
+            k3t = p + hh * k2p
+            k3p = (w0 - f1) * g(th + hh * k2t)
+            k4t = p + dt * k3p
+            k4p = (w0 - f2) * g(th + dt * k3t)
+            sixth = dt / 6.0
+            th_new = th + sixth * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+            p_new = p + sixth * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+            return th_new, p_new
+
+        return rk4
 
     @njit(inline="always", fastmath=True)
-    def rk4(th, p, w0, f0, f1, f2, dt):
-        # theta' = p, p' = (omega0^2 - f(t)) theta, with f at t, t + dt/2, t + dt
-        hh = dt * 0.5
-        k1t = p
-        k1p = (w0 - f0) * th
-        k2t = p + hh * k1p
-        k2p = (w0 - f1) * (th + hh * k1t)
-        k3t = p + hh * k2p
-        k3p = (w0 - f1) * (th + hh * k2t)
-        k4t = p + dt * k3p
-        k4p = (w0 - f2) * (th + dt * k3t)
-        sixth = dt / 6.0
-        th_new = th + sixth * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
-        p_new = p + sixth * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
-        return th_new, p_new
+    def identity(th):
+        return th
+
+    @njit(inline="always", fastmath=True)
+    def libm_sin(th):
+        return math.sin(th)
+
+    # taichi_pend's polynomial sine (taichi_pend._engine._sin, the same coefficients and
+    # reduction).  Not inlined by Numba (which would give it the callers' flags) and compiled
+    # without reassociation, which would fold (x - k A) - k B into x - k fl(A + B); the sign
+    # from k's parity in floats (Numba has no bit cast of a scalar).
+    coef = SIN_COEFFICIENTS["float64"]
+    pi_a, pi_b = PI_PARTS["float64"]
+
+    @njit(fastmath={"nsz", "arcp", "contract", "afn", "ninf"})
+    def poly_sin(th):
+        k = math.floor(th * INV_PI + 0.5)
+        r = (th - k * pi_a) - k * pi_b
+        y = r * r
+        q = coef[7]
+        for j in range(6, -1, -1):
+            q = q * y + coef[j]
+        odd = k - 2.0 * math.floor(0.5 * k)
+        return (r + (r * y) * q) * (1.0 - 2.0 * odd)
+
+    rk4 = make_stages(identity)
+    rk4_sin = make_stages(libm_sin)
+    rk4_poly = make_stages(poly_sin)
 
     @njit(inline="always", fastmath=True)
     def propagator(w0, f0, f1, f2, dt):
@@ -146,39 +186,44 @@ def _kernels():
     # taichi_pend's lanes kernel) gave 112-187 / 84-89 / 12 against 152-191 / 128-135 / 57 for
     # this kernel: LLVM leaves the lane loop scalar (it cannot prove that the accumulators do not
     # alias the state), so SIMD across members does not pay in Numba.
-    @njit(parallel=True, fastmath=True)
-    def recurrence(omega, phi, amp, w0, theta0, dtheta0, dt, n_steps, resync_every, tau):
-        M, N = omega.shape
-        h = dt * 0.5
-        for m in prange(M):
-            u = np.empty(N)  # a sin(omega_i t_k + phi_i) at the current half step k
-            v = np.empty(N)  # ... at the previous half step
-            c2 = np.empty(N)  # 2 cos(omega_i dt / 2)
-            a = amp[m]
-            for i in range(N):
-                c2[i] = 2.0 * math.cos(omega[m, i] * h)
-            th = theta0
-            p = dtheta0
-            tau[m] = n_steps
-            fell = False
-            for k_start in range(0, n_steps, resync_every):
-                t_now = (2 * k_start) * h
-                t_prev = (2 * k_start - 1) * h
-                f0 = 0.0
+    def make_recurrence(step):
+        # the recurrence kernel with the RK4 step ``step`` (the linear propagator, or the
+        # nonlinear stages)
+        @njit(parallel=True, fastmath=True)
+        def recurrence(omega, phi, amp, w0, theta0, dtheta0, dt, n_steps, resync_every, tau):
+            M, N = omega.shape
+            h = dt * 0.5
+            for m in prange(M):
+                u = np.empty(N)  # a sin(omega_i t_k + phi_i) at the current half step k
+                v = np.empty(N)  # ... at the previous half step
+                c2 = np.empty(N)  # 2 cos(omega_i dt / 2)
+                a = amp[m]
                 for i in range(N):
-                    u[i] = a * math.sin(omega[m, i] * t_now + phi[m, i])
-                    v[i] = a * math.sin(omega[m, i] * t_prev + phi[m, i])
-                    f0 += u[i]
-                for j in range(min(resync_every, n_steps - k_start)):
-                    f1, f2 = two_points(u, v, c2, N)  # two half steps at once
-                    th, p = rk4_propagator(th, p, w0[m], f0, f1, f2, dt)
-                    f0 = f2
-                    if has_fallen(th):
-                        tau[m] = k_start + j + 1
-                        fell = True
+                    c2[i] = 2.0 * math.cos(omega[m, i] * h)
+                th = theta0
+                p = dtheta0
+                tau[m] = n_steps
+                fell = False
+                for k_start in range(0, n_steps, resync_every):
+                    t_now = (2 * k_start) * h
+                    t_prev = (2 * k_start - 1) * h
+                    f0 = 0.0
+                    for i in range(N):
+                        u[i] = a * math.sin(omega[m, i] * t_now + phi[m, i])
+                        v[i] = a * math.sin(omega[m, i] * t_prev + phi[m, i])
+                        f0 += u[i]
+                    for j in range(min(resync_every, n_steps - k_start)):
+                        f1, f2 = two_points(u, v, c2, N)  # two half steps at once
+                        th, p = step(th, p, w0[m], f0, f1, f2, dt)
+                        f0 = f2
+                        if has_fallen(th):
+                            tau[m] = k_start + j + 1
+                            fell = True
+                            break
+                    if fell:
                         break
-                if fell:
-                    break
+
+        return recurrence
 
     # The interpolated scheme of taichi_pend (see taichi_pend._engine._interp): f summed only at every
     # K-th step (the recurrence on the coarse grid, two points per pass over the terms), the
@@ -187,77 +232,94 @@ def _kernels():
     # 2e4 steps, N = 100 / 30, member-steps/s): f and the propagators built together in one loop
     # over the half steps, P read from the weights' shape, 3.5e7 / 3.9e7; this one (P a
     # compile-time constant, weights transposed, two dependency-free loops) 4.3e7 / 4.5e7.
-    @njit(parallel=True, fastmath=True)
-    def interpolated(omega, phi, amp, w0, theta0, dtheta0, dt, n_steps, resync_every, ks,
-                     weights, tau):
-        M, N = omega.shape
-        P = POINTS  # a compile-time constant: the q loops unroll
-        half = P // 2
-        for m in prange(M):
-            K = ks[m]
-            u = np.empty(N)
-            v = np.empty(N)
-            c = np.empty(N)
-            ring = np.empty(2 * P)  # f at the window's P coarse points, stored twice
-            prop = np.empty((4, K))
-            fv = np.empty(2 * K + 1)
-            a = amp[m]
-            for i in range(N):
-                c[i] = 2.0 * math.cos(omega[m, i] * (K * dt))
-            th = theta0
-            p = dtheta0
-            tau[m] = n_steps
-            fell = False
-            for k_start in range(0, n_steps, resync_every):
-                k_u = k_start - half * K
+    def make_interpolated(step, nonlinear):
+        # the interpolated kernel; the nonlinear model steps through the stages with f at
+        # the interval's half steps (``step``), the linear one through its K propagators
+        # (``nonlinear`` is a compile-time constant: the other branch is pruned)
+        @njit(parallel=True, fastmath=True)
+        def interpolated(omega, phi, amp, w0, theta0, dtheta0, dt, n_steps, resync_every, ks,
+                         weights, tau):
+            M, N = omega.shape
+            P = POINTS  # a compile-time constant: the q loops unroll
+            half = P // 2
+            for m in prange(M):
+                K = ks[m]
+                u = np.empty(N)
+                v = np.empty(N)
+                c = np.empty(N)
+                ring = np.empty(2 * P)  # f at the window's P coarse points, stored twice
+                prop = np.empty((4, K))
+                fv = np.empty(2 * K + 1)
+                a = amp[m]
                 for i in range(N):
-                    u[i] = a * math.sin(omega[m, i] * (k_u * dt) + phi[m, i])
-                    v[i] = a * math.sin(omega[m, i] * ((k_u - K) * dt) + phi[m, i])
-                pos = 0
-                need = P
-                pending = 0.0
-                have = False
-                r = K
-                for j in range(min(resync_every, n_steps - k_start)):
-                    if r == K:
-                        while need > 0:
-                            if have:
-                                s = pending
-                                have = False
-                            else:
-                                s, pending = two_points(u, v, c, N)
-                                have = True
-                            ring[pos] = s
-                            ring[pos + P] = s
-                            pos = (pos + 1) % P
-                            need -= 1
-                        need = 1
-                        r = 0
-                        # f at the interval's half steps (weights transposed: (K, P, 2K+1)),
-                        # then its K propagators: two loops without dependencies between
-                        # iterations, which LLVM vectorises
-                        for mm in range(2 * K + 1):
-                            fv[mm] = 0.0
-                        for q in range(P):
-                            rq = ring[pos + q]
+                    c[i] = 2.0 * math.cos(omega[m, i] * (K * dt))
+                th = theta0
+                p = dtheta0
+                tau[m] = n_steps
+                fell = False
+                for k_start in range(0, n_steps, resync_every):
+                    k_u = k_start - half * K
+                    for i in range(N):
+                        u[i] = a * math.sin(omega[m, i] * (k_u * dt) + phi[m, i])
+                        v[i] = a * math.sin(omega[m, i] * ((k_u - K) * dt) + phi[m, i])
+                    pos = 0
+                    need = P
+                    pending = 0.0
+                    have = False
+                    r = K
+                    for j in range(min(resync_every, n_steps - k_start)):
+                        if r == K:
+                            while need > 0:
+                                if have:
+                                    s = pending
+                                    have = False
+                                else:
+                                    s, pending = two_points(u, v, c, N)
+                                    have = True
+                                ring[pos] = s
+                                ring[pos + P] = s
+                                pos = (pos + 1) % P
+                                need -= 1
+                            need = 1
+                            r = 0
+                            # f at the interval's half steps (weights transposed: (K, P, 2K+1)),
+                            # then its K propagators: two loops without dependencies between
+                            # iterations, which LLVM vectorises
                             for mm in range(2 * K + 1):
-                                fv[mm] += weights[K, q, mm] * rq
-                        for st in range(K):
-                            p11, p12, p21, p22 = propagator(w0[m], fv[2 * st], fv[2 * st + 1], fv[2 * st + 2], dt)
-                            prop[0, st] = p11
-                            prop[1, st] = p12
-                            prop[2, st] = p21
-                            prop[3, st] = p22
-                    th, p = (prop[0, r] * th + prop[1, r] * p, prop[2, r] * th + prop[3, r] * p)
-                    r += 1
-                    if has_fallen(th):
-                        tau[m] = k_start + j + 1
-                        fell = True
+                                fv[mm] = 0.0
+                            for q in range(P):
+                                rq = ring[pos + q]
+                                for mm in range(2 * K + 1):
+                                    fv[mm] += weights[K, q, mm] * rq
+                            if not nonlinear:
+                                for st in range(K):
+                                    p11, p12, p21, p22 = propagator(w0[m], fv[2 * st], fv[2 * st + 1],
+                                                                    fv[2 * st + 2], dt)
+                                    prop[0, st] = p11
+                                    prop[1, st] = p12
+                                    prop[2, st] = p21
+                                    prop[3, st] = p22
+                        if nonlinear:
+                            th, p = step(th, p, w0[m], fv[2 * r], fv[2 * r + 1], fv[2 * r + 2], dt)
+                        else:
+                            th, p = (prop[0, r] * th + prop[1, r] * p, prop[2, r] * th + prop[3, r] * p)
+                        r += 1
+                        if has_fallen(th):
+                            tau[m] = k_start + j + 1
+                            fell = True
+                            break
+                    if fell:
                         break
-                if fell:
-                    break
 
-    return {"naive_direct": naive, "best_recurrence": recurrence, "interpolated": interpolated}
+        return interpolated
+
+    return {"naive_direct": naive,
+            "best_recurrence": make_recurrence(rk4_propagator),
+            "interpolated": make_interpolated(rk4_propagator, False),
+            "nonlinear_recurrence": make_recurrence(rk4_sin),
+            "nonlinear_interpolated": make_interpolated(rk4_sin, True),
+            "nonlinear_recurrence_poly": make_recurrence(rk4_poly),
+            "nonlinear_interpolated_poly": make_interpolated(rk4_poly, True)}
 
 
 def _prepare(omega, phi, amp, omega0_sq):
@@ -304,7 +366,19 @@ def naive_direct(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resyn
     return tau
 
 
-def best_recurrence(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every):
+def _kernel(kind: str, model: str, sine: str):
+    """The compiled kernel ``kind`` ("recurrence" or "interpolated") of ``model``; the nonlinear
+    model's sine is libm's (``sine="libm"``) or taichi_pend's polynomial (``"poly"``)."""
+    if model not in ("linear", "nonlinear") or sine not in ("libm", "poly"):
+        raise ValueError(f"model={model!r}, sine={sine!r}: expected 'linear' or 'nonlinear', "
+                         "and 'libm' or 'poly'")
+    if model == "linear":
+        return _kernels()["best_recurrence" if kind == "recurrence" else "interpolated"]
+    return _kernels()[f"nonlinear_{kind}" + ("_poly" if sine == "poly" else "")]
+
+
+def best_recurrence(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every,
+                    model="linear", sine="libm"):
     """Survival times with the resynchronised sine recurrence (Numba, parallel).
 
     The recurrence u_{k+1} = 2 cos(omega_i dt/2) u_k - u_{k-1} advances every term by two half
@@ -318,6 +392,11 @@ def best_recurrence(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, re
     resync_every : int
         Steps between exact resynchronisations (``taichi_pend.Numerics().resync_every`` is the
         package default).
+    model : {"linear", "nonlinear"}
+        g(theta) = theta (the step as its 2x2 propagator) or sin(theta) (the RK4 stages).
+    sine : {"libm", "poly"}
+        The nonlinear model's sine: ``math.sin`` or taichi_pend's polynomial
+        (``taichi_pend._engine._sin``).
 
     Returns
     -------
@@ -327,13 +406,13 @@ def best_recurrence(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, re
     if int(resync_every) < 1:
         raise ValueError(f"resync_every={resync_every!r} must be a positive integer")
     omega, phi, amp, w0, tau = _prepare(omega, phi, amp, omega0_sq)
-    _kernels()["best_recurrence"](omega, phi, amp, w0, float(theta0), float(dtheta0), float(dt),
-                                  int(n_steps), int(resync_every), tau)
+    _kernel("recurrence", model, sine)(omega, phi, amp, w0, float(theta0), float(dtheta0), float(dt),
+                                       int(n_steps), int(resync_every), tau)
     return tau
 
 
 def best_interpolated(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every,
-                      excitation_tol=None):
+                      excitation_tol=None, model="linear", sine="libm"):
     """Survival times with taichi_pend's interpolated excitation (Numba, parallel).
 
     The same algorithm as the Taichi lanes kernel's interpolated scheme (``taichi_pend._engine._interp``):
@@ -342,7 +421,7 @@ def best_interpolated(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, 
 
     Parameters
     ----------
-    omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every
+    omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, resync_every, model, sine
         As for :func:`best_recurrence`.
     excitation_tol : float, optional
         As in ``taichi_pend.Numerics`` (default: its default).
@@ -362,13 +441,13 @@ def best_interpolated(omega, phi, amp, omega0_sq, theta0, dtheta0, dt, n_steps, 
     if np.any(~interp):
         rows = np.flatnonzero(~interp)
         tau[rows] = best_recurrence(omega[rows], phi[rows], amp[rows], w0[rows], theta0, dtheta0, dt,
-                                    n_steps, resync_every)
+                                    n_steps, resync_every, model, sine)
     if np.any(interp):
         rows = np.flatnonzero(interp)
         sub = np.empty(rows.size, dtype=np.int64)
         table = np.ascontiguousarray(_interp.weight_table(_interp.K_MAX).transpose(0, 2, 1))
-        _kernels()["interpolated"](np.ascontiguousarray(omega[rows]), np.ascontiguousarray(phi[rows]),
-                                   amp[rows], w0[rows], float(theta0), float(dtheta0), float(dt),
-                                   int(n_steps), int(resync_every), ks[rows], table, sub)
+        _kernel("interpolated", model, sine)(
+            np.ascontiguousarray(omega[rows]), np.ascontiguousarray(phi[rows]), amp[rows], w0[rows],
+            float(theta0), float(dtheta0), float(dt), int(n_steps), int(resync_every), ks[rows], table, sub)
         tau[rows] = sub
     return tau

@@ -23,6 +23,13 @@ hands each thread a contiguous chunk of at least 512 iterations of a parallel lo
 min(threads, ceil(n / 512)) threads busy (the lanes kernel works around it; the member and
 direct kernels need M > 512 to use two threads).  The ``cores`` column (process CPU time /
 wall time) shows what each implementation really used.
+With ``--models nonlinear`` or ``both`` the nonlinear model (g = sin theta, the RK4 stages) runs
+too, on the same ensembles and interleaved with the linear rows: ``taichi-interpolated`` and
+``taichi-recurrence`` as above, and the Numba peers ``numba-best-interpolated`` and
+``numba-best-recurrence`` with libm's sine and, as ``...-poly``, with taichi_pend's polynomial
+sine (``taichi_pend._engine._sin``); the ratios are the nonlinear model over the linear one and
+over the fastest nonlinear Numba peer.  The steal time (/proc/stat) over the run is printed with
+the load average.
 Work done is counted as member-steps = sum of the survival times tau (a member stops at its
 fall).
 
@@ -37,6 +44,7 @@ Usage::
     python scripts/benchmark.py                        # 4096 members x 20000 steps, N = 1, 10, 100
     python scripts/benchmark.py --quick                # smoke test: N = 1, 10, tiny sizes
     python scripts/benchmark.py --n-sines 100 --falling --json out.json
+    python scripts/benchmark.py --models both          # linear and nonlinear rows side by side
 """
 
 from __future__ import annotations
@@ -92,15 +100,21 @@ DIRECT_PAIR = ("taichi-direct", "numba-naive-direct")
 
 @dataclasses.dataclass(frozen=True)
 class Implementation:
-    """One benchmarked code path: a name, whether it runs at the reduced size, and a runner
-    ``run(omega, phi, amp, omega0_sq, n_steps, resync_every) -> tau``."""
+    """One benchmarked code path: a name, whether it runs at the reduced size, a runner
+    ``run(omega, phi, amp, omega0_sq, n_steps, resync_every) -> tau`` and the model it
+    integrates."""
 
     name: str
     reduced: bool
     run: Callable
+    model: str = "linear"
+
+    @property
+    def key(self) -> str:
+        return f"{self.model}/{self.name}"
 
 
-def _taichi(method, layout=None, excitation_tol=0.0):
+def _taichi(method, layout=None, excitation_tol=0.0, model="linear"):
     import taichi as ti
 
     from taichi_pend._engine import integrate, prepare_members
@@ -108,10 +122,11 @@ def _taichi(method, layout=None, excitation_tol=0.0):
     def run(omega, phi, amp, w0, n_steps, resync_every):
         if layout is None:
             numerics = dataclasses.replace(DEFAULTS, n_steps=n_steps, method=method, resync_every=resync_every,
-                                           excitation_tol=excitation_tol)
+                                           excitation_tol=excitation_tol, model=model)
             tau = taichi_pend.simulate(omega, phi, amp, w0, numerics=numerics)
         else:  # the per-member register kernel, kept as an internal peer
-            numerics = dataclasses.replace(DEFAULTS, n_steps=n_steps, method=method, resync_every=resync_every)
+            numerics = dataclasses.replace(DEFAULTS, n_steps=n_steps, method=method, resync_every=resync_every,
+                                           model=model)
             tau = integrate(prepare_members(omega, phi, amp, w0), numerics, layout=layout).tau
         ti.sync()
         return tau
@@ -119,25 +134,46 @@ def _taichi(method, layout=None, excitation_tol=0.0):
     return run
 
 
-def _numba(peer):
-    """A Numba peer with the common signature."""
+def _numba(peer, **model):
+    """A Numba peer with the common signature (``model``: the nonlinear peers' model and sine)."""
     def run(omega, phi, amp, w0, n_steps, resync_every):
-        return peer(omega, phi, amp, w0, THETA0, DTHETA0, DT, n_steps, resync_every)
+        return peer(omega, phi, amp, w0, THETA0, DTHETA0, DT, n_steps, resync_every, **model)
 
     return run
 
 
-def implementations():
-    """The implementations, in the order they are run and printed."""
-    return (
-        Implementation(SHIPPED, False, _taichi("recurrence", excitation_tol=DEFAULTS.excitation_tol)),
-        Implementation("taichi-recurrence", False, _taichi("recurrence")),
-        Implementation("taichi-member-recurrence", False, _taichi("recurrence", "member")),
-        Implementation("taichi-direct", True, _taichi("direct")),
-        Implementation("numba-best-interpolated", False, _numba(numba_peers.best_interpolated)),
-        Implementation("numba-best-recurrence", False, _numba(numba_peers.best_recurrence)),
-        Implementation("numba-naive-direct", True, _numba(numba_peers.naive_direct)),
-    )
+#: the nonlinear model's Numba peers: libm's sine, and taichi_pend's polynomial for fairness
+NONLINEAR_NUMBA = ("numba-best-interpolated", "numba-best-recurrence", "numba-best-interpolated-poly",
+                   "numba-best-recurrence-poly")
+
+
+def implementations(models=("linear",)):
+    """The implementations, in the order they are run and printed: the linear model's seven,
+    then (with "nonlinear" in ``models``) the nonlinear model's shipped and summed Taichi paths
+    and its Numba peers (the member and direct paths are left out there: the benchmark is about
+    the lanes kernels' sine)."""
+    out = []
+    if "linear" in models:
+        out += [
+            Implementation(SHIPPED, False, _taichi("recurrence", excitation_tol=DEFAULTS.excitation_tol)),
+            Implementation("taichi-recurrence", False, _taichi("recurrence")),
+            Implementation("taichi-member-recurrence", False, _taichi("recurrence", "member")),
+            Implementation("taichi-direct", True, _taichi("direct")),
+            Implementation("numba-best-interpolated", False, _numba(numba_peers.best_interpolated)),
+            Implementation("numba-best-recurrence", False, _numba(numba_peers.best_recurrence)),
+            Implementation("numba-naive-direct", True, _numba(numba_peers.naive_direct)),
+        ]
+    if "nonlinear" in models:
+        nl = "nonlinear"
+        peers = (numba_peers.best_interpolated, numba_peers.best_recurrence) * 2
+        sines = ("libm", "libm", "poly", "poly")
+        out += [
+            Implementation(SHIPPED, False, _taichi("recurrence", excitation_tol=DEFAULTS.excitation_tol, model=nl),
+                           nl),
+            Implementation("taichi-recurrence", False, _taichi("recurrence", model=nl), nl),
+        ] + [Implementation(name, False, _numba(peer, model=nl, sine=sine), nl)
+             for name, peer, sine in zip(NONLINEAR_NUMBA, peers, sines, strict=True)]
+    return tuple(out)
 
 
 def machine_info(numba) -> dict:
@@ -205,48 +241,57 @@ def bench_n(n, cfg, rng, impls):
     warmup = {}
     for impl in impls:
         inputs, steps = size[impl.reduced]
-        _, warmup[impl.name], _ = _timed(impl, inputs, min(steps, WARMUP_STEPS), R)
-    times = {impl.name: [] for impl in impls}
-    cores = {impl.name: [] for impl in impls}
+        _, warmup[impl.key], _ = _timed(impl, inputs, min(steps, WARMUP_STEPS), R)
+    times = {impl.key: [] for impl in impls}
+    cores = {impl.key: [] for impl in impls}
     taus = {}
     for _ in range(cfg["repeat"]):  # interleaved, so slow drifts of the machine hit all alike
         for impl in impls:
             inputs, steps = size[impl.reduced]
             tau, seconds, used = _timed(impl, inputs, steps, R)
-            if impl.name in taus and not np.array_equal(tau, taus[impl.name]):
-                raise RuntimeError(f"{impl.name} gave different tau on a repeated run")
-            taus[impl.name] = tau
-            times[impl.name].append(seconds)
-            cores[impl.name].append(used)
+            if impl.key in taus and not np.array_equal(tau, taus[impl.key]):
+                raise RuntimeError(f"{impl.key} gave different tau on a repeated run")
+            taus[impl.key] = tau
+            times[impl.key].append(seconds)
+            cores[impl.key].append(used)
     results = []
     for impl in impls:
         inputs, steps = size[impl.reduced]
-        tau = taus[impl.name]
-        best_run = int(np.argmin(times[impl.name]))
-        best = times[impl.name][best_run]
+        tau = taus[impl.key]
+        best_run = int(np.argmin(times[impl.key]))
+        best = times[impl.key][best_run]
         member_steps = int(tau.sum())
         rate = member_steps / best
         results.append({
             "n_sines": n,
+            "model": impl.model,
             "implementation": impl.name,
             "reduced_size": impl.reduced,
             "members": int(tau.size),
             "steps": steps,
             "member_steps": member_steps,
-            "warmup_s": warmup[impl.name],
-            "times_s": times[impl.name],
+            "warmup_s": warmup[impl.key],
+            "times_s": times[impl.key],
             "best_s": best,
-            "cores_used": cores[impl.name][best_run],
+            "cores_used": cores[impl.key][best_run],
             "member_steps_per_s": rate,
             "term_halfsteps_per_s": 2 * n * rate,
             "fell_fraction": float(np.mean(tau < steps)),
         })
-    clipped = np.minimum(taus[SHIPPED][: cfg["direct_members"]], cfg["direct_steps"])
-    agreement = {
-        " vs ".join(pair): _agree(taus[pair[0]], taus[pair[1]])
-        for pair in (INTERPOLATED_PAIR, RECURRENCE_PAIR, DIRECT_PAIR, (SHIPPED, "taichi-recurrence"))
-    }
-    agreement[f"{SHIPPED} (clipped) vs taichi-direct"] = _agree(clipped, taus["taichi-direct"])
+    agreement = {}
+    if "linear/" + SHIPPED in taus:
+        lin = {k.split("/", 1)[1]: v for k, v in taus.items() if k.startswith("linear/")}
+        agreement.update({
+            " vs ".join(pair): _agree(lin[pair[0]], lin[pair[1]])
+            for pair in (INTERPOLATED_PAIR, RECURRENCE_PAIR, DIRECT_PAIR, (SHIPPED, "taichi-recurrence"))
+        })
+        clipped = np.minimum(lin[SHIPPED][: cfg["direct_members"]], cfg["direct_steps"])
+        agreement[f"{SHIPPED} (clipped) vs taichi-direct"] = _agree(clipped, lin["taichi-direct"])
+    if "nonlinear/" + SHIPPED in taus:
+        nl = {k.split("/", 1)[1]: v for k, v in taus.items() if k.startswith("nonlinear/")}
+        for a, b in (INTERPOLATED_PAIR, RECURRENCE_PAIR, (SHIPPED, "numba-best-interpolated-poly"),
+                     ("taichi-recurrence", "numba-best-recurrence-poly")):
+            agreement[f"nonlinear {a} vs {b}"] = _agree(nl[a], nl[b])
     return results, agreement
 
 
@@ -273,6 +318,10 @@ def parse_args(argv):
                    help=f"amplitude {FALLING_FACTOR} A_c and omega0^2 = {FALLING_OMEGA0_SQ}: "
                         "members fall (default: amplitude A_c, omega0^2 = 1, all survive)")
     p.add_argument("--omega0-sq", type=float, help="override omega0^2 (1/s^2)")
+    p.add_argument("--models", choices=("linear", "nonlinear", "both"), default="linear",
+                   help="the linear model's rows (default), the nonlinear model's (sin theta: "
+                        "taichi-interpolated, taichi-recurrence and the Numba peers with libm's and "
+                        "taichi_pend's sine), or both side by side in one run, interleaved")
     p.add_argument("--threads", type=int, help="CPU threads for Taichi and Numba (default all)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny sizes: a smoke test")
@@ -305,12 +354,13 @@ def config(args) -> dict:
     cfg.update(resync_every=args.resync_every, falling=args.falling,
                amplitude_over_a_c=FALLING_FACTOR if args.falling else 1.0, omega0_sq=w0,
                dt=DT, theta0=THETA0, dtheta0=DTHETA0, omega_min=OMEGA_MIN, omega_max=OMEGA_MAX,
-               model="linear", precision="float64", threads=args.threads, seed=args.seed,
+               models=("linear", "nonlinear") if args.models == "both" else (args.models,),
+               precision="float64", threads=args.threads, seed=args.seed,
                quick=args.quick)
     return cfg
 
 
-#: (key, numerator, denominator, column title) of the printed ratios
+#: (key, numerator, denominator, column title) of the printed ratios of the linear model
 RATIOS = (
     ("shipped_over_numba_same_algorithm", SHIPPED, "numba-best-interpolated", "interp / numba-interp"),
     ("shipped_over_numba_best_recurrence", SHIPPED, "numba-best-recurrence", "interp / numba-recur"),
@@ -318,15 +368,51 @@ RATIOS = (
     ("recurrence_over_numba_best_recurrence", "taichi-recurrence", "numba-best-recurrence",
      "recur / numba-recur"),
 )
+#: ... and of the nonlinear model: (key, numerator, denominators (the fastest of them counts),
+#: column title), each a (model, implementation)
+NL_RATIOS = (
+    ("nonlinear_over_linear", ("nonlinear", SHIPPED), (("linear", SHIPPED),), "nl / linear (interp)"),
+    ("nonlinear_over_linear_recurrence", ("nonlinear", "taichi-recurrence"), (("linear", "taichi-recurrence"),),
+     "nl / linear (recur)"),
+    ("nonlinear_over_best_numba", ("nonlinear", SHIPPED), tuple(("nonlinear", x) for x in NONLINEAR_NUMBA),
+     "nl / best numba-nl"),
+    ("nonlinear_over_best_numba_libm", ("nonlinear", SHIPPED),
+     tuple(("nonlinear", x) for x in NONLINEAR_NUMBA if not x.endswith("-poly")), "nl / best numba-nl libm"),
+)
 
 
 def ratios(results) -> list:
-    """Rates of the Taichi paths over their Numba peers, per N (see ``RATIOS``)."""
+    """Rates of the Taichi paths over their Numba peers and of the nonlinear model over the
+    linear one, per N (see ``RATIOS`` and ``NL_RATIOS``; those whose rows did not run are left
+    out)."""
     out = []
     for n in sorted({r["n_sines"] for r in results}):
-        rate = {r["implementation"]: r["member_steps_per_s"] for r in results if r["n_sines"] == n}
-        out.append({"n_sines": n, **{key: rate[a] / rate[b] for key, a, b, _ in RATIOS}})
+        rate = {(r["model"], r["implementation"]): r["member_steps_per_s"] for r in results if r["n_sines"] == n}
+        row = {"n_sines": n}
+        if ("linear", SHIPPED) in rate:
+            row.update({key: rate["linear", a] / rate["linear", b] for key, a, b, _ in RATIOS})
+        for key, a, bs, _ in NL_RATIOS:
+            if a in rate and all(b in rate for b in bs):
+                row[key] = rate[a] / max(rate[b] for b in bs)
+        out.append(row)
     return out
+
+
+def steal_ticks():
+    """(steal, total) CPU ticks of /proc/stat's "cpu" line (None where there is none)."""
+    try:
+        with open("/proc/stat") as fh:
+            fields = [int(x) for x in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
+def steal_fraction(before, after):
+    """The share of CPU time the hypervisor took from this machine between two ``steal_ticks``."""
+    if before is None or after is None or after[1] <= before[1]:
+        return None
+    return (after[0] - before[0]) / (after[1] - before[1])
 
 
 def _loads(values):
@@ -340,26 +426,35 @@ def format_report(report) -> str:
         f"taichi_pend CPU benchmark: {m['cpu_model']}, {m['cpus_usable']} usable cores, "
         f"taichi {m['taichi']} ({m['taichi_threads']} threads), numba {m['numba']} "
         f"({m['numba_threads']} threads, {m['numba_threading_layer']})",
-        f"linear model, float64, dt={c['dt']:g} s, resync every {c['resync_every']} steps, "
+        f"{' and '.join(c['models'])} model{'s' if len(c['models']) > 1 else ''}, float64, "
+        f"dt={c['dt']:g} s, resync every {c['resync_every']} steps, "
         f"amplitude {c['amplitude_over_a_c']:g} A_c, omega0^2={c['omega0_sq']:g}, "
         f"best of {c['repeat']}; load average (1, 5, 15 min) before "
-        f"{_loads(m['loadavg_before'])}, after {_loads(m['loadavg_after'])}",
-        "",
-        "Ratios of member-steps/s (> 1: taichi_pend faster; interp = taichi-interpolated, the "
-        "shipped default)",
-        f"{'N':>5}  " + "  ".join(f"{title:>22}" for *_, title in RATIOS),
+        f"{_loads(m['loadavg_before'])}, after {_loads(m['loadavg_after'])}; steal "
+        + (f"{100 * m['steal_fraction']:.1f} %" if m.get("steal_fraction") is not None else "unknown")
+        + " (/proc/stat, over the run)",
     ]
-    for r in report["ratios"]:
-        lines.append(f"{r['n_sines']:>5}  " + "  ".join(f"{r[key]:>22.2f}" for key, *_ in RATIOS))
+    for title, table in (("linear model", RATIOS), ("nonlinear model (nl)", NL_RATIOS)):
+        keys = [(key, head) for key, *_, head in table if all(key in r for r in report["ratios"])]
+        if not keys:
+            continue
+        lines += [
+            "",
+            f"Ratios of member-steps/s, {title} (> 1: taichi_pend faster; interp = "
+            "taichi-interpolated, the shipped default)",
+            f"{'N':>5}  " + "  ".join(f"{head:>24}" for _, head in keys),
+        ]
+        for r in report["ratios"]:
+            lines.append(f"{r['n_sines']:>5}  " + "  ".join(f"{r[key]:>24.2f}" for key, _ in keys))
     lines += [
         "",
-        f"{'N':>5}  {'implementation':<25} {'members':>8} {'steps':>7} {'member-steps/s':>15} "
+        f"{'N':>5}  {'model':<9} {'implementation':<28} {'members':>8} {'steps':>7} {'member-steps/s':>15} "
         f"{'term-halfsteps/s':>17} {'warm-up s':>10} {'best s':>8} {'cores':>6} {'fell':>6}",
     ]
-    for r in report["results"]:
+    for r in sorted(report["results"], key=lambda r: r["n_sines"]):
         name = r["implementation"] + ("*" if r["reduced_size"] else "")
         lines.append(
-            f"{r['n_sines']:>5}  {name:<25} {r['members']:>8} {r['steps']:>7} "
+            f"{r['n_sines']:>5}  {r['model']:<9} {name:<28} {r['members']:>8} {r['steps']:>7} "
             f"{r['member_steps_per_s']:>15.3e} {r['term_halfsteps_per_s']:>17.3e} "
             f"{r['warmup_s']:>10.2f} {r['best_s']:>8.3f} {r['cores_used']:>6.2f} "
             f"{r['fell_fraction']:>6.3f}")
@@ -369,7 +464,7 @@ def format_report(report) -> str:
         "cores: process CPU time / wall time of the best run; below the thread count when other "
         "processes compete for the CPU",
     ]
-    idle = [f"{r['implementation']} (N={r['n_sines']}): {r['cores_used']:.2f}"
+    idle = [f"{r['model']} {r['implementation']} (N={r['n_sines']}): {r['cores_used']:.2f}"
             for r in report["results"] if r["implementation"].startswith("taichi")
             and r["cores_used"] < IDLE_THREADS_FRACTION * m["taichi_threads"]]
     if idle:
@@ -442,8 +537,9 @@ def main(argv=None) -> dict:
     taichi_pend.init("cpu", threads=cfg["threads"])
     if cfg["threads"] is not None:
         numba.set_num_threads(cfg["threads"])
-    impls = implementations()
+    impls = implementations(cfg["models"])
     load_before = os.getloadavg()
+    steal_before = steal_ticks()
     rng = np.random.default_rng(cfg["seed"])
     results, agreement = [], []
     for n in cfg["n_sines"]:
@@ -453,7 +549,7 @@ def main(argv=None) -> dict:
     machine = machine_info(numba)
     # other processes on the machine skew the timings; the load average says whether there were
     machine.update(loadavg_before=load_before, loadavg_after=os.getloadavg(),
-                   dgemm_gflops=dgemm_probe())
+                   steal_fraction=steal_fraction(steal_before, steal_ticks()), dgemm_gflops=dgemm_probe())
     report = {"machine": machine, "config": cfg, "ratios": ratios(results),
               "results": results, "agreement": agreement}
     print(format_report(report))

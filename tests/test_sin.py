@@ -3,6 +3,7 @@ the RK4 stages reach and far beyond, the real type it computes in, and survival 
 those of NumPy's libm sine (the float64 reference) over 1e5 steps."""
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -169,3 +170,47 @@ def test_survival_times_equal_libm_many_members(n_sines, members):
     differ = int(np.sum(tau != ref_tau))
     allowed = allowed_differences(members)
     assert differ <= allowed, f"N={n_sines}: {differ} of {members} survival times differ (at most {allowed})"
+
+
+@pytest.mark.parametrize("kind", ["recurrence", "interpolated"])
+@pytest.mark.parametrize("sine", ["libm", "poly"])
+def test_nonlinear_numba_peers_equal_reference(monkeypatch, kind, sine):
+    # the nonlinear peers of scripts/benchmark.py integrate the same scheme (RK4 stages, the
+    # recurrence or the interpolated excitation) as the kernels and the reference
+    pytest.importorskip("numba")
+    from helpers import force_interpolation
+
+    from benchmarks import numba_peers
+
+    force_interpolation(monkeypatch, kind == "interpolated")
+    omega, phi, amp, w0, n = random_ensemble(21, M=48, n_values=(20,))
+    numerics = Numerics(n_steps=3000, model="nonlinear", theta0=0.3, resync_every=700)
+    peer = numba_peers.best_interpolated if kind == "interpolated" else numba_peers.best_recurrence
+    tau = peer(omega, phi, amp, w0, numerics.theta0, numerics.dtheta0, numerics.dt, numerics.n_steps,
+               numerics.resync_every, model="nonlinear", sine=sine)
+    fallen, _, _ = simulate_reference(omega, phi, amp[:, None] * np.ones_like(omega), w0, numerics, n_sines=n)
+    assert 0.15 < np.mean(fallen > 0) < 0.95
+    np.testing.assert_array_equal(tau, np.where(fallen > 0, fallen, numerics.n_steps))
+
+
+def test_benchmark_ratios_of_both_models(monkeypatch):
+    # scripts/benchmark.py --models both: the nonlinear model over the linear one and over the
+    # fastest nonlinear Numba peer, from the rows' rates
+    import importlib.util
+
+    from helpers import SCRIPTS
+
+    spec = importlib.util.spec_from_file_location("taichi_pend_benchmark_for_sin", SCRIPTS / "benchmark.py")
+    bench = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, bench)  # dataclasses look their module up there
+    spec.loader.exec_module(bench)
+    rows = [{"n_sines": 10, "model": impl.model, "implementation": impl.name, "member_steps_per_s": rate}
+            for impl, rate in zip(bench.implementations(("linear", "nonlinear")), range(1, 14), strict=True)]
+    rate = {(r["model"], r["implementation"]): r["member_steps_per_s"] for r in rows}
+    (r,) = bench.ratios(rows)
+    assert r["nonlinear_over_linear"] == rate["nonlinear", bench.SHIPPED] / rate["linear", bench.SHIPPED]
+    assert r["nonlinear_over_best_numba"] == rate["nonlinear", bench.SHIPPED] / max(
+        rate["nonlinear", x] for x in bench.NONLINEAR_NUMBA)
+    assert r["nonlinear_over_best_numba_libm"] == rate["nonlinear", bench.SHIPPED] / max(
+        rate["nonlinear", "numba-best-interpolated"], rate["nonlinear", "numba-best-recurrence"])
+    assert len(rows) == 13 and r["shipped_over_numba_naive"] > 0
