@@ -5,7 +5,8 @@ A page's examples are its ``code-block`` directives:
 * ``pycon``: a doctest (``>>>`` prompts, the output below them), run in one namespace per page
   with ``ELLIPSIS`` and ``NORMALIZE_WHITESPACE``;
 * ``console``: shell commands after ``$``, each followed by the standard output it prints
-  (``...`` matches anything, as in a doctest); run with ``bash`` in the page's folder;
+  (``...`` matches anything, as in a doctest); run with ``bash`` in the page's folder, with
+  CUDA hidden (``CUDA_VISIBLE_DEVICES=""``): the pages show the CPU's numbers;
 * any other language with a ``:caption:`` that is a file name (``small.toml``): written to that
   file, so the commands after it can read it.
 
@@ -86,7 +87,8 @@ def _console(block: Block, cwd: Path, name: str) -> None:
             commands[-1][1].append(line)
         elif line.strip():
             raise ExampleFailure(f"{name}, line {block.lineno + k}: console output before any '$ ' command")
-    env = dict(os.environ, TI_LOG_LEVEL="error", COLUMNS="92", MPLBACKEND="Agg")
+    # the commands run on the CPU, as the pages' numbers were (a CUDA GPU would change them)
+    env = dict(os.environ, TI_LOG_LEVEL="error", COLUMNS="92", MPLBACKEND="Agg", CUDA_VISIBLE_DEVICES="")
     bin_dir = str(Path(sys.executable).parent)  # the taichi-pend of this Python, first
     env["PATH"] = bin_dir + os.pathsep + env.get("PATH", "")
     for command, want_lines, lineno in commands:
