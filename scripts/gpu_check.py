@@ -20,6 +20,11 @@
 
 Prints a table; the exit status is 1 if a check fails, 2 if the arch is not usable.  ``--quick``
 shrinks everything (a 3 x 3 panel of 20 runs over 5000 steps: not the Fig. 1 panel, and said so).
+
+Time: the first run compiles about ten kernels (on the CPU here a member-layout kernel for
+N = 10 and 100 takes ~16 s to compile; CUDA was never tried), the progress lines say how long
+each stage takes; Taichi's offline cache makes a second run faster.  ``--skip-lanes`` and
+``--models linear`` shorten it.
 """
 
 from __future__ import annotations
@@ -104,7 +109,7 @@ def kernel_timer():
             setattr(_driver, name, real[name])
 
 
-def run_checks(arch: str, size: dict, skip_lanes: bool):
+def run_checks(arch: str, size: dict, skip_lanes: bool, models=MODELS):
     """The correctness rows: (check, layout, precision, model, ok, detail)."""
     omega, phi, amp, w0, n = ensemble(size["members"], size["n_sines"], size["length"], size["ratio"])
     start_angle = {} if size["theta0"] is None else {"theta0": size["theta0"]}
@@ -113,7 +118,7 @@ def run_checks(arch: str, size: dict, skip_lanes: bool):
     results = {}
     init(arch)
     layouts = ("member",) if skip_lanes else ("member", "lanes")
-    for model in MODELS:
+    for model in models:
         for precision in PRECISIONS:
             numerics = tp.Numerics(n_steps=size["steps"], model=model, precision=precision, **start_angle)
             for layout in layouts:
@@ -126,7 +131,7 @@ def run_checks(arch: str, size: dict, skip_lanes: bool):
                 print(f"  {arch} {layout:6s} {precision} {model:9s} {time.perf_counter() - start:7.1f} s",
                       flush=True)
     init("cpu")
-    for model in MODELS:
+    for model in models:
         for precision in PRECISIONS:
             numerics = tp.Numerics(n_steps=size["steps"], model=model, precision=precision, **start_angle)
             start = time.perf_counter()
@@ -134,7 +139,7 @@ def run_checks(arch: str, size: dict, skip_lanes: bool):
             print(f"  cpu  lanes  {precision} {model:9s} {time.perf_counter() - start:7.1f} s (reference)",
                   flush=True)
     rows = []
-    for model in MODELS:
+    for model in models:
         for precision in PRECISIONS:
             ref = results["ref", precision, model]
             for layout in layouts:
@@ -222,6 +227,8 @@ def main(argv=None) -> int:
     parser.add_argument("--members", type=int, help="members of the correctness ensemble")
     parser.add_argument("--steps", type=int, help="steps of the correctness runs")
     parser.add_argument("--skip-lanes", action="store_true", help="do not check the lanes layout on the arch")
+    parser.add_argument("--models", choices=("linear", "nonlinear", "both"), default="both",
+                        help="models of the correctness checks (default both)")
     parser.add_argument("--panel-model", choices=("linear", "nonlinear", "both"), default="linear")
     parser.add_argument("--no-panel", action="store_true", help="correctness checks only")
     args = parser.parse_args(argv)
@@ -243,7 +250,7 @@ def main(argv=None) -> int:
     print(f"correctness: {size['members']} members x {size['steps']} steps, N = {size['n_sines']} (ragged), "
           f"dt = 1e-4 s, l = {size['length']} m, A = {lo}-{hi} A_c, omega ~ U[100, 600] rad/s, theta0 = "
           f"{'1 degree' if size['theta0'] is None else size['theta0']}")
-    rows = run_checks(args.arch, size, args.skip_lanes)
+    rows = run_checks(args.arch, size, args.skip_lanes, MODELS if args.models == "both" else (args.models,))
     panel_rows = [] if args.no_panel else panel(
         args.arch, size, MODELS if args.panel_model == "both" else (args.panel_model,))
     print()

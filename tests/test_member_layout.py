@@ -287,3 +287,20 @@ def test_member_layout_equals_reference_at_n_100(monkeypatch, model):
     res, fallen, theta, numerics, _ = run_both(monkeypatch, ensemble, "N100", model=model, n_steps=5000,
                                                resync_every=1300)
     assert_equal_to_reference(f"{model} N=100", res, fallen, theta, numerics.n_steps)
+
+
+@pytest.mark.slow
+def test_gpu_check_dry_run_on_the_cpu(capsys):
+    # scripts/gpu_check.py on the CPU arch at its quick size: every check passes and the table
+    # names each layout
+    from helpers import load_script
+
+    gpu_check = load_script("gpu_check")
+    try:
+        status = gpu_check.main(["--arch", "cpu", "--quick", "--models", "linear"])
+    finally:
+        tp.init("cpu")
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "member float64   linear    PASS" in out and "lanes  float32   linear    PASS" in out, out
+    assert "QUICK: not the Fig. 1 panel" in out
