@@ -96,7 +96,7 @@ class Numerics:
         omega_max), so it is summed only every K steps and interpolated through 12 of those
         coarse points at the half steps in between; K is the largest step count whose bound on
         the interpolation error, (omega_max K dt)^12 / 12! times a node factor, stays below
-        ``excitation_tol`` relative to sum_i |a_i| (see ``taichi_pend._engine._interp``).  Default
+        ``excitation_tol`` relative to ``sum_i |a_i|`` (see ``taichi_pend._engine._interp``).  Default
         1e-10: K = 5 at omega_max dt = 0.06, about a third of the cost per step at N = 100.
         0 sums f at every half step.  Members with few terms (where summing is cheaper) are
         always summed.

@@ -20,7 +20,7 @@ def omega0_squared(problem: str, *, length=9.8, g=9.8):
 
 
 def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, problem="pendulum"):
-    r"""Perturbative critical amplitude, the paper's Eq. (Critical_A_c).
+    r"""Perturbative critical amplitude A_c: the paper's equation (Critical_A_c).
 
     .. math:: A_c = \sqrt{\frac{2\,\omega_0^2\,\omega_{\max}\,\omega_{\min}}{N}},
               \qquad \omega_0^2 = g/l \text{ (pendulum) or } 1 \text{ (cosmological)},
