@@ -80,12 +80,14 @@ def test_per_term_amplitudes_equal_reference(monkeypatch, model):
 
 
 @pytest.mark.parametrize("scheme", ["interpolated", "mixed", "summed"])
-@pytest.mark.parametrize("resync_every, n_steps", [(3, 3000), (703, 2110), (1, 400)],
-                         ids=["segment-shorter-than-K", "resync-not-a-multiple-of-K", "resync-every-step"])
+@pytest.mark.parametrize("resync_every, n_steps", [(3, 3000), (703, 2110), (1, 400), (2**40, 2000)],
+                         ids=["segment-shorter-than-K", "resync-not-a-multiple-of-K", "resync-every-step",
+                              "period-beyond-32-bits"])
 def test_resync_periods_that_divide_nothing(monkeypatch, scheme, resync_every, n_steps):
     # K = 5: resync_every = 3 makes every segment shorter than one coarse interval; 703 =
     # 140 K + 3, and 2110 = 3 * 703 + 1 steps leave a last segment of one step; with 16 launches
-    # a launch holds many segments, and the last launch is shorter than the others
+    # a launch holds many segments, and the last launch is shorter than the others; 2^40 steps
+    # do not fit the kernel's 32-bit step counts (one segment)
     ensemble = random_ensemble(6, n_values=(1, 4, 20))
     expect = (0.15, 0.95) if n_steps > 1000 else (0.02, 0.95)
     res, fallen, theta, numerics, _ = run_both(monkeypatch, ensemble, scheme, n_steps=n_steps,

@@ -227,7 +227,11 @@ class _MemberRun:
         order = live[np.argsort(self.key[live], kind="stable")]
         self.rows[:order.size] = order
         self.d_rows.from_numpy(self.rows)
-        tail = (k_start, n_seg, self.numerics.resync_every) if self.recurrence else (k_start, n_seg)
+        R = self.numerics.resync_every
+        assert k_start % R == 0, "a member-layout launch must start at a resync step"
+        # the kernel holds steps in 32 bits: a period beyond 2^30 (> MAX_STEPS) resyncs only
+        # at step 0 all the same
+        tail = (k_start, n_seg, min(R, 1 << 30)) if self.recurrence else (k_start, n_seg)
         self.kernel(self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
         self.fallen = self.d_fallen.to_numpy()
         return int(np.count_nonzero(self.fallen == 0))
