@@ -80,7 +80,7 @@ def integrate(members: Members, numerics: Numerics, *, n_values=None, progress=N
 
 def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
                layout: str | None = None) -> MemberResult:
-    """Run the segment kernels until every member has fallen or n_steps are done.
+    """Launch the kernels until every member has fallen or n_steps are done.
 
     Parameters
     ----------
@@ -93,7 +93,9 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
         a scan passes its global set so every chunk runs the very same compiled code.  A member
         whose N is not among them raises ``ValueError`` before any kernel runs.
     progress : tqdm-like, optional
-        Receives ``update(member_steps)`` after every segment.
+        Receives ``update(member_steps)`` after every launch: a resync segment in the lanes
+        layout, whole segments up to 1/:data:`MEMBER_LAUNCHES` of the horizon in the member
+        layout.
     """
     if layout is not None and layout not in LAYOUTS:
         raise ValueError(f"layout={layout!r} is not one of {LAYOUTS}; leave it out for the arch's default")
