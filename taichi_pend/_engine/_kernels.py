@@ -80,7 +80,7 @@ class KernelSpec:
         see :func:`block_dim`).
     layout : {"lanes", "member"}
         ``"member"``: one thread per member (the direct method, and the recurrence with its
-        per-term state in registers, one compiled body per N).  ``"lanes"`` (recurrence only,
+        per-term state in registers, one compiled body per N and scheme).  ``"lanes"`` (recurrence only,
         fastest on CPUs): one thread per batch of members that share N, each member one SIMD
         lane, the state in a field workspace.
     points : int
