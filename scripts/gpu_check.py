@@ -7,7 +7,9 @@
    ragged N: half the members at N = 10 and half at 100, amplitudes 0.6-1.0 A_c so that about
    60 % of the members fall, between steps 6e4 and 9e4) is integrated on the chosen arch by the member layout (the GPU's
    default) and, where that arch runs it, the lanes layout, for both models and precisions, and
-   on the CPU by the lanes layout (the CPU's default, tested against the NumPy reference).
+   on the CPU by the lanes layout (the CPU's default, tested against the NumPy reference).  The
+   lanes layout off the CPU runs 2e4 steps only (a GPU thread per batch of 16 members goes
+   through them one after another), against a CPU run of as many steps.
    float64: every member's survival time equal and its final angle within 1e-9 relative
    (1e-12 absolute).  float32: the survival probability within a 4-sigma binomial band of the
    CPU's float32 one, overall and per N, and >= 95 % of the members with the same fate.
@@ -41,10 +43,12 @@ from taichi_pend._engine import _driver, _runtime, integrate, prepare_members
 
 #: length l (m), amplitude range (A / A_c) and theta0 (rad) of the correctness ensemble: chosen so
 #: that about 60 % of the members fall, spread over the horizon (l = g: between 6e4 and 9e4 steps)
-FULL = dict(members=2048, steps=100_000, n_sines=(10, 100), length=9.8, ratio=(0.6, 1.0), theta0=None,
-            panel_step=10.0, panel_runs=100, panel_steps=100_000)
-QUICK = dict(members=256, steps=5000, n_sines=(10, 40), length=0.05, ratio=(0.9, 1.3), theta0=0.3,
-             panel_step=100.0, panel_runs=20, panel_steps=5000)
+#: ``lanes_steps``: steps of the lanes layout off the CPU (a GPU thread per batch of 16 members
+#: works through them one after another: too slow for the full horizon within the time budget)
+FULL = dict(members=2048, steps=100_000, lanes_steps=20_000, n_sines=(10, 100), length=9.8, ratio=(0.6, 1.0),
+            theta0=None, panel_step=10.0, panel_runs=100, panel_steps=100_000)
+QUICK = dict(members=256, steps=5000, lanes_steps=5000, n_sines=(10, 40), length=0.05, ratio=(0.9, 1.3),
+             theta0=0.3, panel_step=100.0, panel_runs=20, panel_steps=5000)
 THETA_RTOL, THETA_ATOL = 1e-9, 1e-12
 MODELS = ("linear", "nonlinear")
 PRECISIONS = ("float64", "float32")
@@ -118,35 +122,37 @@ def run_checks(arch: str, size: dict, skip_lanes: bool, models=MODELS):
     results = {}
     init(arch)
     layouts = ("member",) if skip_lanes else ("member", "lanes")
+    steps = {"member": size["steps"], "lanes": size["steps"] if arch == "cpu" else size["lanes_steps"]}
     for model in models:
         for precision in PRECISIONS:
-            numerics = tp.Numerics(n_steps=size["steps"], model=model, precision=precision, **start_angle)
             for layout in layouts:
+                numerics = tp.Numerics(n_steps=steps[layout], model=model, precision=precision, **start_angle)
                 start = time.perf_counter()
                 try:
                     results[arch, layout, precision, model] = integrate(members, numerics, layout=layout,
                                                                         n_values=n_values)
                 except Exception as exc:  # a layout the arch cannot run: reported, not fatal
                     results[arch, layout, precision, model] = exc
-                print(f"  {arch} {layout:6s} {precision} {model:9s} {time.perf_counter() - start:7.1f} s",
-                      flush=True)
+                print(f"  {arch} {layout:6s} {precision} {model:9s} {steps[layout]:6d} steps "
+                      f"{time.perf_counter() - start:7.1f} s", flush=True)
     init("cpu")
     for model in models:
         for precision in PRECISIONS:
-            numerics = tp.Numerics(n_steps=size["steps"], model=model, precision=precision, **start_angle)
-            start = time.perf_counter()
-            results["ref", precision, model] = integrate(members, numerics, layout="lanes")
-            print(f"  cpu  lanes  {precision} {model:9s} {time.perf_counter() - start:7.1f} s (reference)",
-                  flush=True)
+            for n_steps in sorted({steps[layout] for layout in layouts}):
+                numerics = tp.Numerics(n_steps=n_steps, model=model, precision=precision, **start_angle)
+                start = time.perf_counter()
+                results["ref", precision, model, n_steps] = integrate(members, numerics, layout="lanes")
+                print(f"  cpu  lanes  {precision} {model:9s} {n_steps:6d} steps {time.perf_counter() - start:7.1f} s "
+                      "(reference)", flush=True)
     rows = []
     for model in models:
         for precision in PRECISIONS:
-            ref = results["ref", precision, model]
             for layout in layouts:
+                ref = results["ref", precision, model, steps[layout]]
                 res = results[arch, layout, precision, model]
                 label = f"{arch} vs cpu lanes"
                 if isinstance(res, Exception):
-                    ok = layout == "lanes"  # the lanes layout is optional off the CPU
+                    ok = layout == "lanes" and arch != "cpu"  # the lanes layout is optional off the CPU
                     rows.append((label, layout, precision, model, "n/a" if ok else "FAIL",
                                  f"did not run: {type(res).__name__}: {str(res).splitlines()[0][:60]}"))
                     continue
@@ -247,7 +253,8 @@ def main(argv=None) -> int:
     print(f"gpu_check: arch={args.arch} ({device_name(args.arch)}), taichi {info['taichi_version']}, "
           f"taichi-pend {tp.__version__}{', QUICK sizes' if args.quick else ''}")
     lo, hi = size["ratio"]
-    print(f"correctness: {size['members']} members x {size['steps']} steps, N = {size['n_sines']} (ragged), "
+    print(f"correctness: {size['members']} members x {size['steps']} steps (lanes layout off the CPU: "
+          f"{size['lanes_steps']}), N = {size['n_sines']} (ragged), "
           f"dt = 1e-4 s, l = {size['length']} m, A = {lo}-{hi} A_c, omega ~ U[100, 600] rad/s, theta0 = "
           f"{'1 degree' if size['theta0'] is None else size['theta0']}")
     rows = run_checks(args.arch, size, args.skip_lanes, MODELS if args.models == "both" else (args.models,))
