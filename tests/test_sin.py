@@ -106,11 +106,18 @@ def test_against_math_sin(x):
     assert np.all(np.abs(y - ref) <= (ULPS + 1) * ulp + 1e-25), np.max(np.abs(y - ref) / ulp)
 
 
-def test_bounded_beyond_the_range():
-    x = np.geomspace(2.0**20, 1e12, 4096)
-    x = np.concatenate([x, -x])
-    y = evaluate(x)
-    assert np.all(np.isfinite(y)) and np.all(np.abs(y) <= 1 + 1e-15), np.max(np.abs(y))
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_libm_beyond_the_range(dtype):
+    # beyond the polynomial's range, libm's sine for the whole lane vector: within an ulp of it
+    # (float32: of the float32 libm sine) for every lane, the small ones of that vector included
+    rng = np.random.default_rng(5)
+    x = np.concatenate([np.geomspace(RANGE[dtype] * 1.01, 1e12 if dtype is np.float64 else 1e7, 4096),
+                        rng.uniform(-1, 1, 4096)]).astype(dtype)
+    rng.shuffle(x)
+    y = evaluate(x).astype(np.float64)
+    ref = np.sin(x.astype(np.float64))
+    ulp = np.spacing(np.abs(ref).astype(dtype)).astype(np.float64)
+    assert np.all(np.abs(y - ref) <= 1.5 * ulp), np.max(np.abs(y - ref) / ulp)
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])

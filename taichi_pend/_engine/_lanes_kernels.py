@@ -13,35 +13,6 @@ from ._tifuncs import lane_funcs, propagator, real_type, step_funcs, term_sums
 __all__ = ["build_resync", "build_summed", "build_interpolated"]
 
 
-def lanes_step(linear: bool, lanes: int, real):
-    """``step(th, p, w0, f0, f1, f2, dt)``: the RK4 step of ``_tifuncs.step_funcs`` on lane
-    vectors of ``lanes`` members of the real type ``real``.
-
-    The linear model's step is ``step_funcs``'s own (a 2x2 propagator per lane).  The nonlinear
-    model's goes through the lanes in a loop (not ``ti.static``): LLVM's loop vectoriser packs
-    that loop into SIMD registers (VF 4 on AVX-512 hosts, which prefer 256-bit vectors), where its
-    SLP vectoriser left the unrolled stages scalar, 16 chains side by side: their dependency
-    trees, four polynomial sines deep, exceed its depth limit (BENCHMARKS.md, "Fifth session").
-    """
-    ti = _runtime._ti()
-    rk4, _ = step_funcs(linear, real)
-    if linear:
-        return rk4
-    vec = ti.types.vector(lanes, real)
-
-    @ti.func
-    def step(th, p, w0, f0, f1, f2, dt):
-        th_new = vec(0.0)
-        p_new = vec(0.0)
-        for q in range(lanes):  # a loop, not unrolled: see above
-            t, v = rk4(th[q], p[q], w0[q], f0[q], f1[q], f2[q], dt)
-            th_new[q] = t
-            p_new[q] = v
-        return th_new, p_new
-
-    return step
-
-
 def build_resync(ws, amp_per_term: bool):
     """The kernel that fills U, V and C of ``ws`` for the members in each lane."""
     ti = _runtime._ti()
@@ -92,7 +63,7 @@ def build_summed(spec, ws):
     L = ws.lanes
     U = ws.u
     vec = ti.types.vector(L, real)
-    rk4 = lanes_step(spec.model == "linear", L, real)
+    rk4, _ = step_funcs(spec.model == "linear")
     two_sums = term_sums(ws, real)
     load, advance, store = lane_funcs(L, real)
     block_dim = spec.block_dim
@@ -184,7 +155,7 @@ def _interval_funcs(spec, ws, real):
     vec = ti.types.vector(ws.lanes, real)
     linear = spec.model == "linear"
     prop = propagator()
-    rk4 = lanes_step(linear, ws.lanes, real)
+    rk4, _ = step_funcs(linear)
 
     @ti.func
     def interpolate(b, pos, k, m):

@@ -4,8 +4,9 @@ paper's linearised Eq. (General), sin(theta) for the nonlinear model.
 The nonlinear model's sine is a branch-free polynomial, not libm's ``sin``: a libm call is a
 scalar call per lane (64 calls per RK4 step of a 16-lane batch, in the kernels' LLVM IR), which
 no vectoriser can pack.  The polynomial is additions, multiplications, one ``floor`` and
-integer bit operations, which LLVM's loop vectoriser packs four lanes per instruction in the
-lane loop of ``_lanes_kernels.lanes_step`` (BENCHMARKS.md, "Fifth session").
+integer bit operations, which LLVM's SLP vectoriser packs across the lanes of a batch
+(``_lanes_kernels``); one branch per lane vector, never taken in an RK4 stage, hands a lane
+vector beyond the polynomial's range to libm (BENCHMARKS.md, "Fifth session").
 
 Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested in
 ``tests/test_sin.py`` with hypothesis against long-double ``numpy.sin`` and ``math.sin``):
@@ -15,9 +16,8 @@ Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested
   within ~1e-10 of a nonzero multiple of pi, where sin theta itself is that small);
 * float32, |theta| <= 4096 rad:  |g - sin theta| <= 2 ulp(sin theta) + 1e-10 |k|.
 
-Beyond these ranges the reduction loses accuracy gradually (k A is no longer exact), but the
-reduced argument stays near [-pi/2, pi/2] and the value bounded (|g| <= 1 + 1e-15, tested up
-to 1e12 rad).  The RK4 stages stay far inside the ranges (see ``restoring_func``).
+Beyond these ranges g is libm's sine (``ti.sin``) for the whole lane vector (or scalar).  The RK4
+stages stay far inside the ranges (see ``restoring_func``).
 
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
@@ -66,6 +66,16 @@ _BITS = {
 }
 
 
+#: |theta| up to which the polynomial's bound holds (float64, float32); libm's sine beyond
+_RANGE = (2.0**20, 4096.0)
+
+
+def _range_of(ti, real, th):
+    """The real type (as in ``_constants``) and the |theta| up to which the bound holds."""
+    rt = _constants(ti, real, th)[0]
+    return rt, _RANGE[1 if rt == ti.f32 else 0]
+
+
 def _constants(ti, real, th):
     """The real type (``real``, or when None that of the argument ``th``), the integer type of
     its width, and the polynomial coefficients, parts of pi and bit constants for it."""
@@ -86,8 +96,9 @@ def restoring_func(linear: bool, real=None):
         [-pi/2, pi/2],  sin(r) ~ r (1 + r^2 q(r^2)),
 
     with the reduction r = (theta - k A) - k B in two parts of pi (``PI_PARTS``; k A exact) and
-    q the minimax polynomial of ``SIN_COEFFICIENTS``.  No branch: the sign (-1)^k is the last
-    mantissa bit of k + 1.5 2^52 (float32: 2^23) moved to the sign bit.  Error bound: see the
+    q the minimax polynomial of ``SIN_COEFFICIENTS``.  No branch per lane: the sign (-1)^k is the
+    last mantissa bit of k + 1.5 2^52 (float32: 2^23) moved to the sign bit; one test per lane
+    vector sends it to libm's sine when a lane lies beyond 2^20 rad (float32: 4096 rad).  Error bound: see the
     module docstring (2 ulp, plus a term that matters only at the zeros of sin).  The arithmetic
     is in the real type of the argument (constants cast to it), so float32 stays float32.
 
@@ -97,7 +108,8 @@ def restoring_func(linear: bool, real=None):
     ``_tifuncs.step_funcs`` lie within (T + dt P)(1 + dt^2 A / 2) of 0 (by |sin x| <= |x|).  A
     member that fell keeps the state of its fall (its lanes are masked).  Even the member
     spinning at 3000 rad/s of tests/test_kernel_vs_reference.py stays below ~2.2 rad, and the
-    user's theta0 is the only other way to start far out: the bound holds to 2^20 rad.
+    user's theta0 is the only other way to start far out (libm's sine takes over beyond the
+    polynomial's range).
     """
     ti = _runtime._ti()
 
@@ -134,12 +146,22 @@ def restoring_func(linear: bool, real=None):
 
     @ti.func
     def poly_sin(th):
+        # the polynomial lane by lane, and libm's sine for the whole vector when a lane lies
+        # beyond the reduction's range (never in an RK4 stage: see above).  The branch is not
+        # for accuracy alone: its join gives LLVM's SLP vectoriser one root per sine, which it
+        # packs across the lanes; without it the unrolled stages of a 16-lane step form one
+        # tree too deep to vectorise, and stayed scalar (BENCHMARKS.md, "Fifth session").
+        rt, limit = ti.static(_range_of(ti, real, th))
         out = th
         if ti.static(th.ptr.is_tensor()):
             for q in ti.static(range(th.get_shape()[0])):
                 out[q] = sin_scalar(th[q])
+            if (ti.abs(th) > ti.cast(limit, rt)).any():
+                out = ti.sin(th)
         else:
             out = sin_scalar(th)
+            if ti.abs(th) > ti.cast(limit, rt):
+                out = ti.sin(th)
         return out
 
     return poly_sin
