@@ -98,8 +98,8 @@ def restoring_func(linear: bool, real=None):
     with the reduction r = (theta - k A) - k B in two parts of pi (``PI_PARTS``; k A exact) and
     q the minimax polynomial of ``SIN_COEFFICIENTS``.  No branch per lane: the sign (-1)^k is the
     last mantissa bit of k + 1.5 2^52 (float32: 2^23) moved to the sign bit; one test per lane
-    vector sends it to libm's sine when a lane lies beyond 2^20 rad (float32: 4096 rad).  Error bound: see the
-    module docstring (2 ulp, plus a term that matters only at the zeros of sin).  The arithmetic
+    vector sends it to libm's sine when a lane lies beyond 2^20 rad (float32: 4096 rad).  Error
+    bound: see the module docstring (2 ulp, plus a term that matters only at the zeros of sin).  The arithmetic
     is in the real type of the argument (constants cast to it), so float32 stays float32.
 
     Range the RK4 stages reach: a standing member has |theta| <= pi/2 at the start of a step
@@ -107,9 +107,9 @@ def restoring_func(linear: bool, real=None):
     P = |theta'| and A the largest |omega0^2 - f| of the step, the four stage points of
     ``_tifuncs.step_funcs`` lie within (T + dt P)(1 + dt^2 A / 2) of 0 (by |sin x| <= |x|).  A
     member that fell keeps the state of its fall (its lanes are masked).  Even the member
-    spinning at 3000 rad/s of tests/test_kernel_vs_reference.py stays below ~2.2 rad, and the
-    user's theta0 is the only other way to start far out (libm's sine takes over beyond the
-    polynomial's range).
+    spinning at 3000 rad/s of tests/test_kernel_vs_reference.py stays within a few tenths of a
+    radian of pi/2, and the user's theta0 is the only other way to start far out (libm's sine
+    takes over beyond the polynomial's range).
     """
     ti = _runtime._ti()
 
