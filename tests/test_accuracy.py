@@ -73,10 +73,10 @@ def kernels_against_exact_rk4(monkeypatch, seed, M, N, min_same):
     assert 0.05 < fell.mean() < 0.95, f"uninformative: fell {fell.mean()}"
     members = prepare_members(omega, phi, amp, w0)
     for name, use, layout in [("interpolated", True, "lanes"), ("summed", False, "lanes"),
-                              ("member layout", False, "member")]:
+                              ("member layout", False, "member"), ("member interpolated", True, "member")]:
         force_interpolation(monkeypatch, use)
         k = member_steps(omega, members.n_sines, numerics)
-        assert np.all((k > 0) == (use and layout == "lanes")), f"{name}: K {np.unique(k)}"
+        assert np.all((k > 0) == use), f"{name}: K {np.unique(k)}"
         res = integrate(members, numerics, layout=layout)
         same = np.mean(res.tau == tau)
         assert same >= min_same, f"{name}: only {same:.4f} of survival times equal plain RK4's (M={M}, N={N})"

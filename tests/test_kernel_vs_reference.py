@@ -4,7 +4,6 @@ Which members interpolate f is forced in every test (``force_interpolation``), s
 tested does not depend on the tuned cost constants of ``_engine._interp``.
 """
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -22,6 +21,8 @@ PATHS = {
     "lanes-summed": ("lanes", False),
     "lanes-mixed": ("lanes", lambda n: n == 20),
     "member": ("member", False),
+    "member-interp": ("member", True),
+    "member-mixed": ("member", lambda n: n == 20),
     "direct": (None, False),
 }
 CASES = [
@@ -30,7 +31,7 @@ CASES = [
     for model in ("linear", "nonlinear")
     for path in PATHS
     for n_values in ((20,), (1, 4, 20))
-    if not (path == "lanes-mixed" and n_values == (20,))
+    if not (path.endswith("-mixed") and n_values == (20,))
 ]
 
 
@@ -51,11 +52,10 @@ def compare(monkeypatch, path, ensemble, *, amp=None, n_steps=3000, expect_fall=
     wanted = np.asarray(use(n_sines) if callable(use) else np.full(len(n_sines), use))
     assert np.all((k > 0) == wanted), f"{path}: interpolation not forced, K {np.unique(k)}"
     res = integrate(members, numerics, layout=layout or "lanes")
-    # the member layout (the GPU default) always sums f at every half step
-    ref_numerics = dataclasses.replace(numerics, excitation_tol=0.0) if layout == "member" else numerics
+    # both layouts interpolate f for the members whose K > 0, as the reference does
     ref_amp = ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * (amplitude[:, None] if amp is None
                                                                               else amp)
-    fallen, theta, _ = simulate_reference(omega, phi, ref_amp, w0, ref_numerics, n_sines=n_sines)
+    fallen, theta, _ = simulate_reference(omega, phi, ref_amp, w0, numerics, n_sines=n_sines)
     ref_tau = np.where(fallen > 0, fallen, n_steps)
     lo, hi = expect_fall
     assert lo < res.fell.mean() < hi, f"{path}: fell fraction {res.fell.mean()} is uninformative"
@@ -86,7 +86,7 @@ def test_per_term_amplitudes_equal_reference(monkeypatch, path):
     compare(monkeypatch, path, ensemble, amp=amp)
 
 
-@pytest.mark.parametrize("path", ["lanes-interp", "lanes-mixed", "lanes-summed", "member"])
+@pytest.mark.parametrize("path", ["lanes-interp", "lanes-mixed", "lanes-summed", "member", "member-interp"])
 @pytest.mark.parametrize("resync_every, n_steps", [(3, 3000), (703, 2110)],
                          ids=["segment-shorter-than-K", "resync-not-a-multiple-of-K"])
 def test_segments_shorter_than_or_not_a_multiple_of_k(monkeypatch, path, resync_every, n_steps):
