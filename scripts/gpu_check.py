@@ -31,7 +31,8 @@
 4. ``--lanes`` (the default on the CPU only): the lanes layout on the arch as well, last, against
    the CPU lanes layout.  Off the CPU it is not the default layout (a GPU thread works through a
    batch of 16 members one after another, and float32 resyncs every 50 steps: many launches),
-   so it runs 2e4 steps on an ensemble that falls within them (l = 0.05 m, theta0 = 0.3 rad).
+   so it runs 2e4 steps on an ensemble that falls within them (l = 0.05 m, float64 resync every
+   2000 steps).
 
 After the first exception on the arch (a sticky CUDA error would fail every later launch and
 hide the cause) the remaining arch runs are skipped; its traceback is printed in full.  Prints a
@@ -118,9 +119,11 @@ class Ensemble:
 
 
 FULL_MAIN = Ensemble("main", members=2048, steps=100_000, n_sines=(10, 100), length=9.8, ratio=(0.6, 1.0))
-#: the lanes layout off the CPU: 2e4 steps, members that fall within them
+#: the lanes layout off the CPU: 2e4 steps, members that fall within them (l = 0.05 m: on the CPU
+#: 68 % (linear) and 73 % (nonlinear) fall, between steps 3.9e3 and 2e4; from theta0 = 0.3 rad
+#: 87-99 % fell at any A range tried, too many to tell), float64 resynchronised 10 times
 FULL_LANES = Ensemble("lanes", members=1024, steps=20_000, n_sines=(10, 100), length=0.05, ratio=(0.9, 1.3),
-                      theta0=0.3)
+                      resync_every=(("float64", 2000),))
 QUICK_MAIN = Ensemble("main", members=256, steps=5000, n_sines=(10, 40), length=0.05, ratio=(0.9, 1.3), theta0=0.3,
                       resync_every=(("float64", 1000),))
 FULL = dict(main=FULL_MAIN, lanes=FULL_LANES, panel_step=10.0, panel_runs=100, panel_steps=100_000)
@@ -411,6 +414,7 @@ def parse(argv):
     parser.add_argument("--layout", choices=("member", "lanes"),
                         help="layout of the Fig. 1 panel (default: the arch's, lanes on the CPU, member on CUDA)")
     parser.add_argument("--no-panel", action="store_true", help="correctness checks only")
+    parser.set_defaults(lanes=None)  # None: the arch decides (below)
     args = parser.parse_args(argv)
     for name in ("members", "steps"):
         value = getattr(args, name)
@@ -499,9 +503,9 @@ def main(argv=None) -> int:
             run_checks("lanes")
 
     print()
-    print(f"{'check':22s} {'layout':6s} {'precision':9s} {'model':9s} {'result':6s} detail")
+    print(f"{'check':24s} {'layout':6s} {'precision':9s} {'model':9s} {'result':6s} detail")
     for check, layout, precision, model, result, detail in rows:
-        print(f"{check:22s} {layout:6s} {precision:9s} {model:9s} {result:6s} {detail}")
+        print(f"{check:24s} {layout:6s} {precision:9s} {model:9s} {result:6s} {detail}")
     if prows:
         cells = "21 x 21" if not args.quick else "3 x 3 (QUICK: not the Fig. 1 panel)"
         print()

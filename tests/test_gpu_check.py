@@ -110,7 +110,7 @@ def test_lanes_layout_is_off_by_default_on_cuda_and_falls_within_its_steps(gpu_c
     assert "not checked (--lanes checks it)" in out and not any(" lanes  " in r for r in rows(out)), out
     status, out, calls = run(gpu_check, monkeypatch, capsys, ["--arch", "cuda", "--models", "linear", "--lanes"])
     lanes = gpu_check.FULL["lanes"]
-    assert lanes.steps < gpu_check.FULL["main"].steps and lanes.length == 0.05 and lanes.theta0 == 0.3
+    assert lanes.steps < gpu_check.FULL["main"].steps and lanes.length == 0.05
     assert ("lanes", "float32", "linear", lanes.steps) in calls, calls
 
 
