@@ -221,3 +221,20 @@ def test_benchmark_ratios_of_both_models(monkeypatch):
     assert r["nonlinear_over_best_numba_libm"] == rate["nonlinear", bench.SHIPPED] / max(
         rate["nonlinear", "numba-best-interpolated"], rate["nonlinear", "numba-best-recurrence"])
     assert len(rows) == 13 and r["shipped_over_numba_naive"] > 0
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_skipping_the_reduction_changes_no_bit(dtype):
+    # a lane vector whose lanes all lie below NO_REDUCTION takes the polynomial alone; one lane
+    # above it sends the vector through the reduction (k = 0 for the others): the same bits
+    from taichi_pend._engine._sin import NO_REDUCTION
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-NO_REDUCTION, NO_REDUCTION, 64 * LANES).astype(dtype)
+    x[:LANES] = np.linspace(-NO_REDUCTION, NO_REDUCTION, LANES + 2)[1:-1].astype(dtype)  # near the edge
+    forced = x.copy()
+    forced[::LANES] = dtype(2.0)  # lane 0 of every vector: k = 1
+    small, reduced = evaluate(x), evaluate(forced)
+    keep = np.arange(x.size) % LANES != 0
+    np.testing.assert_array_equal(small[keep], reduced[keep])
+    assert_within_bound(x)

@@ -56,6 +56,9 @@ PI_PARTS = {
     "float32": (3.140625, 0.0009676535846665502),
 }
 INV_PI = 0.3183098861837907
+#: Below this |theta| the nearest multiple of pi is k = 0 in either precision (theta / pi + 1/2
+#: < 0.98), so the reduction leaves theta unchanged and is skipped when every lane is below it.
+NO_REDUCTION = 1.5
 
 
 #: (low-bit mask of k's copy, 1.5 2^(mantissa bits), shift of the last mantissa bit to the sign
@@ -122,6 +125,18 @@ def restoring_func(linear: bool, real=None):
         return identity
 
     @ti.func
+    def sin_core(r):
+        # the polynomial alone, for |r| < NO_REDUCTION (k = 0: the same operations as
+        # sin_scalar's after its reduction, which then leaves r unchanged)
+        rt, it, cs, parts, masks = ti.static(_constants(ti, real, r))
+        y = r * r
+        top = ti.static(len(cs) - 1)
+        q = ti.cast(cs[top], rt) * y + ti.cast(cs[top - 1], rt)  # Horner
+        for j in ti.static(range(top - 2, -1, -1)):
+            q = q * y + ti.cast(cs[j], rt)
+        return r + (r * y) * q
+
+    @ti.func
     def sin_scalar(th):
         rt, it, cs, parts, masks = ti.static(_constants(ti, real, th))
         pa, pb = ti.static(parts)
@@ -154,10 +169,14 @@ def restoring_func(linear: bool, real=None):
         rt, limit = ti.static(_range_of(ti, real, th))
         out = th
         if ti.static(th.ptr.is_tensor()):
-            for q in ti.static(range(th.get_shape()[0])):
-                out[q] = sin_scalar(th[q])
-            if (ti.abs(th) > ti.cast(limit, rt)).any():
-                out = ti.sin(th)
+            if (ti.abs(th) < ti.cast(NO_REDUCTION, rt)).all():
+                for q in ti.static(range(th.get_shape()[0])):
+                    out[q] = sin_core(th[q])
+            else:
+                for q in ti.static(range(th.get_shape()[0])):
+                    out[q] = sin_scalar(th[q])
+                if (ti.abs(th) > ti.cast(limit, rt)).any():
+                    out = ti.sin(th)
         else:
             out = sin_scalar(th)
             if ti.abs(th) > ti.cast(limit, rt):
