@@ -161,8 +161,10 @@ def restoring_func(linear: bool, real=None):
 
     @ti.func
     def poly_sin(th):
-        # the polynomial lane by lane, and libm's sine for the whole vector when a lane lies
-        # beyond the reduction's range (never in an RK4 stage: see above).  The branch is not
+        # the polynomial alone when every lane lies below NO_REDUCTION (a standing member's
+        # usual case; the same bits as with the reduction), else the reduced polynomial lane by
+        # lane, and libm's sine for the whole vector when a lane lies beyond the reduction's
+        # range (never in an RK4 stage: see above).  The branch is not
         # for accuracy alone: its join gives LLVM's SLP vectoriser one root per sine, which it
         # packs across the lanes; without it the unrolled stages of a 16-lane step form one
         # tree too deep to vectorise, and stayed scalar (BENCHMARKS.md, "Fifth session").
