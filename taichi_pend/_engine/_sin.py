@@ -126,8 +126,8 @@ def restoring_func(linear: bool, real=None):
 
     @ti.func
     def sin_core(r):
-        # the polynomial alone, for |r| < NO_REDUCTION (k = 0: the same operations as
-        # sin_scalar's after its reduction, which then leaves r unchanged)
+        # the polynomial on the reduced argument r, |r| <= pi/2 (sin_scalar's after its
+        # reduction; alone for |theta| < NO_REDUCTION, where the reduction leaves theta as it is)
         rt, it, cs, parts, masks = ti.static(_constants(ti, real, r))
         y = r * r
         top = ti.static(len(cs) - 1)
@@ -148,12 +148,7 @@ def restoring_func(linear: bool, real=None):
         # an integer |k| < 2^20, float32 2^12) cleared.
         k2 = ti.bit_cast(ti.bit_cast(k, it) & it(high), rt)
         r = (th - k * ti.cast(pa, rt)) - k2 * ti.cast(pb, rt)
-        y = r * r
-        top = ti.static(len(cs) - 1)
-        q = ti.cast(cs[top], rt) * y + ti.cast(cs[top - 1], rt)  # Horner
-        for j in ti.static(range(top - 2, -1, -1)):
-            q = q * y + ti.cast(cs[j], rt)
-        s = r + (r * y) * q
+        s = sin_core(r)
         # (-1)^k: the last mantissa bit of k + 1.5 2^52 (float32 2^23) is the parity of k;
         # moved to the sign bit, it flips the sign of s
         parity = ti.bit_cast(k + ti.cast(magic, rt), it) << sign_shift
