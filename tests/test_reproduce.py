@@ -73,6 +73,17 @@ def test_unknown_experiment_is_refused(tmp_path):
         _reproduce.reproduce(only=["fig9"], out_dir=str(tmp_path))
 
 
+def test_group_names_stand_for_their_experiments(tmp_path):
+    paper, members = list(_reproduce.EXPERIMENTS), list(_reproduce.THRESHOLD_EXPERIMENTS)
+    assert "fig1" in paper and "table1" in paper and members == ["thresholds", "maps"]
+    # each experiment once, in the order given, a group expanded in place
+    assert _reproduce._expand(["fig3", "paper", "members", "maps"]) == ["fig3"] + \
+        [n for n in paper if n != "fig3"] + members
+    assert _reproduce._expand(["paper", "members"]) == paper + members
+    with pytest.raises(ValueError, match="or the groups paper, members"):
+        _reproduce.reproduce(only=["papers"], out_dir=str(tmp_path))
+
+
 @pytest.mark.parametrize("n", ["1", "2", "3", "4", "5a", "5b", "6"])
 def test_figure_scripts_quick(tmp_path, n):
     report = load_script(f"fig{n}").main(["--quick", "--out", str(tmp_path)])

@@ -70,6 +70,25 @@ def test_members_are_those_of_fig5a():
     assert full["n_runs"] == 1000 and full["n_sines"] == list(range(10, 101, 10))
 
 
+def test_the_experiments_bracket_keeps_every_threshold_below_its_top():
+    # The experiment searches [0, 1.5] A_c with 8 coarse intervals, tp.thresholds' default
+    # [0, 3] with 16: the same coarse amplitudes up to 1.5 A_c, so a member whose threshold the
+    # default search puts at or below 1.5 A_c (it stands at every coarse amplitude above) has
+    # the same threshold, status and verification bit for bit; a member above 1.5 A_c is
+    # marked above the experiment's bracket.
+    cfg = _thresholds.thresholds_config(True, "nonlinear")
+    assert (tuple(cfg["bracket"]), cfg["coarse"]) == ((0.0, 1.5), 8)
+    cfg = dict(cfg, n_runs=24)
+    ours = tp.thresholds(**cfg)
+    default = tp.thresholds(**{k: v for k, v in cfg.items() if k not in ("bracket", "coarse")})
+    ratio = (default.A_star / default.A_c).values
+    below = (default.bracket_status.values == 0) & (ratio <= 1.5)
+    assert below.sum() > 0.9 * below.size, f"only {below.sum()} of {below.size} thresholds inside [0, 1.5] A_c"
+    np.testing.assert_array_equal(ours.A_star.values[below], default.A_star.values[below])
+    np.testing.assert_array_equal(ours.verified.values[below], default.verified.values[below])
+    assert (ours.bracket_status.values[below] == 0).all()
+
+
 def test_cache_key_sees_config_version_and_numerics_defaults(monkeypatch):
     cfg = _thresholds.thresholds_config(True, "linear")
     key = _thresholds.fingerprint(cfg)

@@ -96,7 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=_diagram)
     r = sub.add_parser("reproduce", help="the paper's figures, their data and report.md")
     r.add_argument("--quick", action="store_true", help="the same pipeline at a small size")
-    r.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig1,fig2")
+    r.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig1,fig2, or the groups paper "
+                   "(the figures and Table I) and members (thresholds, maps)")
     r.add_argument("--out", default="results", help="output folder (default results/)")
     r.add_argument("--model", choices=(*MODELS, "both"), default=_NUMERICS.model)
     r.add_argument("--recompute", action="store_true", help="ignore cached data")

@@ -24,7 +24,7 @@ from . import _figures, _maps, _reports
 from . import _thresholds as _search
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
-__all__ = ["EXPERIMENTS", "Experiment", "THRESHOLD_EXPERIMENTS", "compute", "reproduce"]
+__all__ = ["EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS", "compute", "reproduce"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,6 +93,21 @@ THRESHOLD_EXPERIMENTS = {
 }
 
 
+#: Names ``only`` also takes for several experiments: the paper's figures and Table I (the scans
+#: of ``EXPERIMENTS``), and the experiments built on every member's critical amplitude.
+GROUPS = {"paper": tuple(EXPERIMENTS), "members": tuple(THRESHOLD_EXPERIMENTS)}
+
+
+def _expand(only) -> list:
+    """Experiment names in order, each once, with the names of ``GROUPS`` replaced by theirs."""
+    names = []
+    for name in only:
+        for n in GROUPS.get(name, (name,)):
+            if n not in names:
+                names.append(n)
+    return names
+
+
 def _experiment(name: str) -> Experiment:
     return EXPERIMENTS[name] if name in EXPERIMENTS else THRESHOLD_EXPERIMENTS[name]
 
@@ -158,7 +173,9 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     Parameters
     ----------
     only : iterable of str, optional
-        Experiment names (default all): see ``EXPERIMENTS`` and ``THRESHOLD_EXPERIMENTS``.
+        Experiment names (default all): see ``EXPERIMENTS`` and ``THRESHOLD_EXPERIMENTS``; the
+        group names of ``GROUPS`` stand for theirs (``"paper"``: the figures and Table I,
+        ``"members"``: ``thresholds`` and ``maps``).
     out_dir : str
         Folder of the figures and ``report.md``; the data go to ``out_dir/data``.
     quick : bool
@@ -172,10 +189,11 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
         Called with one line per experiment and model (time and files written).
     """
     known = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS}
-    names = list(known) if not only else list(only)
+    names = list(known) if not only else _expand(only)
     unknown = [n for n in names if n not in known]
     if unknown:
-        raise ValueError(f"unknown experiment(s) {unknown}; choose from {', '.join(known)}")
+        raise ValueError(f"unknown experiment(s) {unknown}; choose from {', '.join(known)} or the groups "
+                         f"{', '.join(GROUPS)}")
     if model not in ("linear", "nonlinear", "both"):
         raise ValueError(f"model={model!r}: use 'linear', 'nonlinear' or 'both'")
     models = ["linear", "nonlinear"] if model == "both" else [model]

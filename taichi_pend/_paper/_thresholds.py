@@ -2,8 +2,8 @@ r"""Figs. 5a, 5b and 6 from every member's critical amplitude (``tp.thresholds``
 51-amplitude sweep: the experiment's configuration, its cache key, figures and report section.
 
 The members are those of the ``fig5a`` experiment (seed 5: run r of a cell has the same omega_i,
-phi_i), searched over A in [0, 3] A_c; p(A) at any A is the fraction of members whose threshold
-is at most A (:func:`taichi_pend.p_of_amplitude`).  The Boltzmann fits are made on the paper's
+phi_i), searched over A in [0, 1.5] A_c (``BRACKET``); p(A) at any A is the fraction of members
+whose threshold is at most A (:func:`taichi_pend.p_of_amplitude`).  The Boltzmann fits are made on the paper's
 grid A = 0.5 ... 1.5 A_c in steps of 0.02, with bootstrap intervals over the members
 (:func:`taichi_pend.boltzmann_intervals`), both unweighted and binomially weighted.
 """
@@ -19,12 +19,23 @@ from .._analysis._plotting import LABELS, _a_c_formula, plot_collapse, plot_p_vs
 from .._scan._thresholds import ABOVE, thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
 
-__all__ = ["FIT_RATIOS", "N_BOOT", "THRESHOLDS_N_QUICK", "fig5_thresholds", "fingerprint", "report",
-           "thresholds_config", "which_model"]
+__all__ = ["BRACKET", "COARSE", "FIT_RATIOS", "N_BOOT", "THRESHOLDS_N_QUICK", "fig5_thresholds", "fingerprint",
+           "report", "thresholds_config", "which_model"]
 
 THRESHOLDS_N_QUICK = (10, 40)
 #: The paper's amplitude grid of Fig. 5a (A / A_c), on which p(A) is fitted.
 FIT_RATIOS = np.round(np.arange(0.5, 1.5001, 0.02), 4)
+#: The search: the paper's Fig. 5a range tops out at 1.5 A_c, and so does the bracket, with the
+#: coarse spacing of tp.thresholds' default (0.1875 A_c: the same coarse amplitudes below 1.5 A_c
+#: as its default bracket [0, 3] with 16 intervals).  Every threshold of this setting lies below
+#: 1.24 A_c (20,000 members per model at full size, searched over [0, 3]); a member still
+#: falling at 1.5 A_c is counted as above the bracket, never guessed.  The thresholds are those
+#: of the [0, 3] search, bit for bit, except for a member that falls somewhere above 1.5 A_c
+#: (full size: one nonlinear member at N = 10, falling at 3 A_c and standing from 0.89 to 1.5
+#: A_c).  A member whose threshold lies near 0.9 A_c is integrated at 4 coarse amplitudes above
+#: it instead of 12: the search costs about a third less.
+BRACKET = (0.0, 1.5)
+COARSE = 8
 #: Bootstrap replicates: (quick, full).
 N_BOOT = {True: 200, False: 1000}
 _WEIGHTINGS = (("unweighted", False), ("binomially weighted", True))
@@ -34,7 +45,8 @@ def thresholds_config(quick: bool, model: str) -> dict:
     """``tp.thresholds`` keywords of Figs. 5a, 5b, 6: omega in [300, 600] rad/s, l = g, the
     members of the ``fig5a`` experiment (seed 5), 1000 runs per N at full size."""
     return dict(omega_min=300.0, omega_max=600.0, n_sines=list(THRESHOLDS_N_QUICK if quick else FIG5_N_FULL),
-                length=9.8, n_runs=40 if quick else 1000, seed=5, model=model)
+                length=9.8, n_runs=40 if quick else 1000, seed=5, model=model, bracket=list(BRACKET),
+                coarse=COARSE)
 
 
 def fingerprint(cfg: dict) -> str:
@@ -157,7 +169,8 @@ def report(ds, model) -> str:
     analysis = _analysis(ds)
     runs, n_boot = int(ds.attrs["n_runs"]), analysis["n_boot"]
     lines = [f"Every member's threshold A*_r from one bisection (`tp.thresholds`, {runs} runs per N, bracket "
-             f"[0, 3] A_c, rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the "
+             f"[{float(ds.attrs['bracket'][0]):g}, {float(ds.attrs['bracket'][1]):g}] A_c, "
+             f"rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the "
              "members verified: standing at A*(1 + 2 rtol), falling at A*(1 − 2 rtol)). p(A) is the fraction "
              "of members with A*_r ≤ A; the Boltzmann fit is made on the paper's grid A = 0.5 … 1.5 A_c in "
              f"steps of 0.02, with 95% percentile intervals from {n_boot} bootstrap resamplings of the runs.\n",
