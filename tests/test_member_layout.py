@@ -95,18 +95,33 @@ def test_resync_periods_that_divide_nothing(monkeypatch, scheme, resync_every, n
     assert_equal_to_reference(f"R={resync_every}", res, fallen, theta, n_steps, expect_fall=expect)
 
 
-def _recording(monkeypatch):
-    """Wrap the member kernel: record (n_rows, rows[:n_rows], k_start, n_run) of each launch."""
+def _recording(monkeypatch, calls=None):
+    """Wrap the member kernels: record each launch round as (n_rows, rows, k_start, n_run), the
+    rows of its launches joined in launch order (the recurrence launches one kernel per (N,
+    scheme) in a round, the direct method one); ``calls`` (a list) receives (spec, rows) of every
+    single launch."""
     launches = []
     real = _driver.get_advance_kernel
 
     def get(spec):
         kernel = real(spec)
 
-        def launch(rows, n_rows, *args):
-            launches.append((n_rows, rows.to_numpy()[:n_rows].copy(), args[-4] if spec.method == "recurrence"
-                             else args[-3], args[-3] if spec.method == "recurrence" else args[-2]))
-            return kernel(rows, n_rows, *args)
+        def launch(rows, *args):
+            if spec.method == "recurrence":
+                row0, n_rows, tail = args[0], args[1], args[2:]
+                k_start, n_run = tail[-4], tail[-3]
+            else:
+                row0, n_rows, tail = 0, args[0], args[1:]
+                k_start, n_run = tail[-3], tail[-2]
+            mine = rows.to_numpy()[row0:row0 + n_rows].copy()
+            if calls is not None:
+                calls.append((spec, mine))
+            if launches and launches[-1][2] == k_start:  # another (N, scheme) of the same round
+                launches[-1][0] += n_rows
+                launches[-1][1] = np.concatenate([launches[-1][1], mine])
+            else:
+                launches.append([n_rows, mine, k_start, n_run])
+            return kernel(rows, *args)
 
         return launch
 
@@ -122,12 +137,20 @@ def test_standing_members_are_repacked_between_launches(monkeypatch, method):
     omega, phi, amp, w0, n_sines = random_ensemble(3, M=64, n_values=(1, 4, 20))
     numerics = tp.Numerics(n_steps=3000, resync_every=70, theta0=0.3, method=method)
     members = prepare_members(omega, phi, amp, w0, n_sines)
-    launches = _recording(monkeypatch)
+    calls = []
+    launches = _recording(monkeypatch, calls)
     res = integrate(members, numerics, layout="member")
     assert 0.3 < res.fell.mean() < 0.95, f"uninformative: fell {res.fell.mean()}"
     k = member_steps(omega, n_sines, numerics)
     key = n_sines.astype(np.int64) * (K_MAX + 1) + k
     assert 2 < len(launches) <= _driver.MEMBER_LAUNCHES
+    if method == "recurrence":  # each kernel gets the members of its N and scheme, and only those
+        schemes = set()
+        for spec, rows in calls:
+            assert spec.n_sines == (n_sines[rows[0]],) and np.all(n_sines[rows] == spec.n_sines[0]), spec
+            assert np.all((k[rows] > 0) == bool(spec.points)), f"{spec}: members of the other scheme"
+            schemes.add((spec.n_sines[0], bool(spec.points)))
+        assert schemes == {(1, False), (4, False), (20, True)}, schemes
     next_start = 0
     for n_rows, rows, k_start, n_run in launches:
         standing = np.flatnonzero((res.tau > k_start) | ~res.fell)  # those that had not fallen by k_start

@@ -3,9 +3,10 @@ horizon is reached, and collect the survival times.
 
 One loop (:func:`_run_segments`) drives both layouts through a small run object, launch by
 launch: :class:`_MemberRun` (one thread per member: the member layout of the recurrence and the
-direct method; a launch spans many resynchronisation segments, :data:`MEMBER_LAUNCHES` per
-integration) and :class:`_LanesRun` (the recurrence in SIMD batches of LANES members; a launch
-per segment).  Both re-pack the standing members between launches.
+direct method; a launch round spans many resynchronisation segments, :data:`MEMBER_LAUNCHES`
+per integration, with one launch per (N, scheme) of the recurrence) and :class:`_LanesRun`
+(the recurrence in SIMD batches of LANES members; a launch per segment).  Both re-pack the
+standing members between launches.
 """
 
 from __future__ import annotations
@@ -24,8 +25,9 @@ from ._workspace import get_workspace
 __all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES", "MEMBER_LAUNCHES",
            "WORKSPACE_MEMBERS"]
 
-#: Launches of the member layout per integration (at most; fewer when the horizon holds fewer
-#: resync segments): between two, the driver reads which members fell and re-packs the
+#: Launch rounds of the member layout per integration (at most; fewer when the horizon holds
+#: fewer resync segments; a round launches one kernel per (N, scheme) present, on its own range
+#: of the packed members): between two, the driver reads which members fell and re-packs the
 #: standing ones, so that a warp does not keep running for one standing member among 31 fallen
 #: ones.  More launches re-pack more often but wait on the host more (each launch ends with a
 #: device-to-host copy of the fall steps); 16 keep the idle part of a warp below ~1/16 of the
@@ -176,6 +178,13 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of
                       points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1)
 
 
+def _group_spec(spec: KernelSpec, n: int, interpolated: bool) -> KernelSpec:
+    """The recurrence kernel of the members with N = ``n`` and f ``interpolated`` (K > 0) or
+    summed (K = 0), from the spec of the whole call (which checked that every N is compiled)."""
+    return dataclasses.replace(spec, n_sines=(n,), n_interpolated=(n,) if interpolated else (),
+                               points=spec.points if interpolated else 0)
+
+
 def _to_device(ti, arr, dtype):
     nd = ti.ndarray(dtype, arr.shape)
     nd.from_numpy(np.ascontiguousarray(arr))
@@ -185,24 +194,33 @@ def _to_device(ti, arr, dtype):
 class _MemberRun:
     """One thread per member (the member layout of the recurrence, and the direct method).
 
-    Each launch advances the standing members, packed into the first threads in the order of
-    their (N, K) (a warp then runs one body), by ``stride`` steps (whole resync segments: the
-    recurrence kernel resynchronises itself at every multiple of resync_every); between
-    launches the host reads the fall steps back and packs the members still standing.  Nothing
+    Each launch round advances the standing members, packed in the order of their (N, K) (a
+    warp then runs one body), by ``stride`` steps (whole resync segments: the recurrence kernel
+    resynchronises itself at every multiple of resync_every); the recurrence launches one kernel
+    per (N, scheme) on its range of the packed rows, the direct method one for all.  Between
+    rounds the host reads the fall steps back and packs the members still standing.  Nothing
     else crosses to the host: the members' arrays, c2, the weights and the state stay on the
     Taichi side.
     """
 
     def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray):
         ti = _runtime._ti()
-        self.kernel = get_advance_kernel(spec)
         self.numerics = numerics
         self.recurrence = spec.method == "recurrence"
+        # the direct method: one kernel for every member; the recurrence: one per (N, scheme)
+        # present (see _member_kernels.build_recurrence), built here, before the first launch
+        self.k_of = k_of
+        if self.recurrence:
+            groups = {(int(n), bool(k > 0)) for n, k in zip(members.n_sines, k_of, strict=True)}
+            self.kernels = {g: get_advance_kernel(_group_spec(spec, *g)) for g in sorted(groups)}
+        else:
+            self.kernels = {None: get_advance_kernel(spec)}
         real = real_type(numerics.precision)
         np_real = numpy_real(numerics.precision)
         M = members.size
         self.stride = launch_steps(numerics.n_steps, numerics.resync_every)
         # thread order: by N, then K, then member index (stable), see segment
+        self.n_sines = members.n_sines
         self.key = members.n_sines.astype(np.int64) * (_interp.K_MAX + 1) + k_of
         self.rows = np.zeros(M, dtype=np.int32)
         self.d_rows = ti.ndarray(ti.i32, (M,))
@@ -234,7 +252,15 @@ class _MemberRun:
         # the kernel holds steps in 32 bits: a period beyond 2^30 (> MAX_STEPS) resyncs only
         # at step 0 all the same
         tail = (k_start, n_seg, min(R, 1 << 30)) if self.recurrence else (k_start, n_seg)
-        self.kernel(self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
+        if self.recurrence:  # a launch per (N, scheme), each on its range of the sorted rows
+            n, interp = self.n_sines[order], self.k_of[order] > 0
+            cut = np.flatnonzero((n[1:] != n[:-1]) | (interp[1:] != interp[:-1])) + 1
+            for lo, hi in zip(np.r_[0, cut], np.r_[cut, order.size], strict=True):
+                if hi > lo:
+                    kernel = self.kernels[(int(n[lo]), bool(interp[lo]))]
+                    kernel(self.d_rows, int(lo), int(hi - lo), *self.fixed, *tail, self.numerics.dt)
+        else:
+            self.kernels[None](self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
         self.fallen = self.d_fallen.to_numpy()
         return int(np.count_nonzero(self.fallen == 0))
 

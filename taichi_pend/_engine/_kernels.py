@@ -14,10 +14,12 @@ layout), so options are ``ti.static`` branches:
   half step, in a second launch per segment.  A third small kernel packs and resynchronises the
   members.
 * ``member`` (``_member_kernels``, the GPU's default): one thread per member, its per-term
-  state in kernel-local vectors of static size N (kept in registers); one compiled body per
-  distinct N and scheme (summed, interpolated with the lanes layout's weights), chosen per member
-  at run time.  A launch spans many resynchronisation segments (the kernel recomputes the sines
-  itself), and the driver re-packs the standing members between launches.
+  state in kernel-local vectors of static size N (kept in registers); one compiled kernel per
+  N and scheme (summed, interpolated with the lanes layout's weights), each launched on the
+  members of its (N, K > 0) (a GPU then sets each body's register count on its own, and a
+  kernel compiles once per N).  A launch spans many resynchronisation segments (the kernel
+  recomputes the sines itself), and the driver re-packs the standing members between launch
+  rounds.
 * ``direct`` (``_member_kernels``): one thread per member, f(t) summed with a sine per term per
   half step.
 
@@ -67,11 +69,13 @@ class KernelSpec:
     """Everything a compiled kernel depends on (its cache key).
 
     n_sines : tuple of int
-        Distinct N values the kernel must handle (member-layout recurrence only; the direct
-        method loops over terms at run time and the lanes kernels take N per batch: ``()``).
+        Member-layout recurrence only: the distinct N of a call (the driver's spec, which it
+        checks the members against) or, for a compiled kernel, its one N (the direct method
+        loops over terms at run time and the lanes kernels take N per batch: ``()``).
     n_interpolated : tuple of int
-        Member layout with ``points`` > 0: the N of ``n_sines`` that get an interpolated body
-        too (those whose members may have K > 0, see ``_interp.uses_interpolation``).
+        Member layout with ``points`` > 0: the N of ``n_sines`` whose members may have K > 0
+        (see ``_interp.uses_interpolation``); a compiled kernel with ``points`` > 0 holds the
+        interpolated body of its N, one with ``points`` = 0 the summed one.
     amp_per_term : bool
         Amplitude array has one column per term (M, N) rather than one per member (M, 1)
         (member-layout kernels; the lanes resync kernel takes it separately).
@@ -80,7 +84,7 @@ class KernelSpec:
         see :func:`block_dim`).
     layout : {"lanes", "member"}
         ``"member"``: one thread per member (the direct method, and the recurrence with its
-        per-term state in registers, one compiled body per N and scheme).  ``"lanes"`` (recurrence only,
+        per-term state in registers, one compiled kernel per N and scheme).  ``"lanes"`` (recurrence only,
         fastest on CPUs): one thread per batch of members that share N, each member one SIMD
         lane, the state in a field workspace.
     points : int

@@ -1,10 +1,11 @@
 """The one-thread-per-member kernels (the GPU's layout): ``build_recurrence`` (the member
-layout of the recurrence, one compiled body per N and scheme) and ``build_direct`` (f summed
+layout of the recurrence, one compiled kernel per N and scheme) and ``build_direct`` (f summed
 with a sine per term per half step).
 
-A launch advances the standing members ``rows[0 .. n_rows)`` (the driver packs them between
-launches, sorted by N and K, so that the threads of a warp share a body and fallen members
-leave no idle lanes) by ``n_run`` steps from step ``k_start``.  A launch spans many
+A launch advances standing members of the packed ``rows`` (the driver packs them between
+launch rounds, sorted by N and K, so that the threads of a warp share a body and fallen members
+leave no idle lanes; a recurrence kernel takes the range of its N and scheme, the direct kernel
+all of them) by ``n_run`` steps from step ``k_start``.  A launch spans many
 resynchronisation segments: the recurrence kernel recomputes the sines a_i sin(omega_i t + phi_i)
 itself at every step k that is a multiple of ``resync_every`` (the driver's launches start at
 such steps), so the host neither computes nor uploads anything per segment.
@@ -204,17 +205,21 @@ def _interpolated_body(spec, N):
 
 
 def build_recurrence(spec):
-    """The member-layout recurrence kernel: for each N of ``spec.n_sines`` a body that sums f
-    at every half step and, for the N of ``spec.n_interpolated`` (when ``spec.points`` > 0), one
-    that interpolates it, chosen per member at run time by its N and K (the driver refuses
-    members whose N is not among them and gives K > 0 only to those N)."""
+    """The member-layout recurrence kernel for one N and one scheme: ``spec.n_sines`` = (N,),
+    and f interpolated (``spec.points`` > 0, members with K > 0) or summed at every half step
+    (``spec.points`` = 0, K = 0).  The driver launches one kernel per (N, scheme) present, each
+    on its own range of the packed rows (``row0``, ``n_rows``), so that on a GPU each body gets
+    the register count it needs (CUDA sets one per kernel: with every body in one kernel, the
+    largest N's would hold for all) and a kernel compiles once per N, whatever other N a call
+    holds."""
     ti = _runtime._ti()
     real = real_type(spec.precision)
-    n_values = tuple(spec.n_sines)
-    summed = [_summed_body(spec, N) for N in n_values]
-    interp_n = tuple(spec.n_interpolated) if spec.points else ()
-    interpolated = [_interpolated_body(spec, N) if N in interp_n else None for N in n_values]
-    has_interp = tuple(N in interp_n for N in n_values)
+    if len(spec.n_sines) != 1:
+        raise ValueError(f"n_sines={spec.n_sines}: a member-layout recurrence kernel is built for one N")
+    N = spec.n_sines[0]
+    interpolated = bool(spec.points) and N in spec.n_interpolated
+    summed = None if interpolated else _summed_body(spec, N)
+    interp = _interpolated_body(spec, N) if interpolated else None
     block_dim = spec.block_dim
     nd_real_3 = ti.types.ndarray(dtype=real, ndim=3)
     nd_real_2 = ti.types.ndarray(dtype=real, ndim=2)
@@ -225,15 +230,16 @@ def build_recurrence(spec):
 
     @ti.kernel
     def advance_recurrence(
-        rows: nd_i32_1,  # (>= n_rows,) the members to advance, in thread order
-        n_rows: ti.i32,  # members in this launch
+        rows: nd_i32_1,  # (>= row0 + n_rows,) the members to advance, in thread order
+        row0: ti.i32,  # this launch's first row: thread t advances rows[row0 + t]
+        n_rows: ti.i32,  # members in this launch (all of them with this kernel's N and scheme)
         omega: nd_f64_2,  # (M, Nmax) angular frequencies omega_i, rad/s
         phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
         amp: nd_f64_2,  # (M, 1) or (M, Nmax) amplitudes a_i, 1/s^2
         c2: nd_real_2,  # (M, Nmax) 2 cos(omega_i s), s = dt/2 (K = 0) or K dt
         weights: nd_real_3,  # (K_MAX + 1, 2 K_MAX + 1, P) interpolation weights (_interp.weight_table)
-        u0: nd_real_2,  # (Nmax, >= n_rows) scratch of the resync, column = thread slot
-        v0: nd_real_2,  # (Nmax, >= n_rows) the same
+        u0: nd_real_2,  # (Nmax, >= row0 + n_rows) scratch of the resync, column = row0 + thread
+        v0: nd_real_2,  # (Nmax, >= row0 + n_rows) the same
         omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
         n_coarse: nd_i32_1,  # (M,) K of each member (0: f summed at every half step)
@@ -247,24 +253,16 @@ def build_recurrence(spec):
     ):
         ti.loop_config(block_dim=block_dim)
         for t in range(n_rows):
-            m = rows[t]
+            slot = row0 + t
+            m = rows[slot]
             if fallen[m] == 0:
                 w0 = ti.cast(omega0_sq[m], real)
-                n = n_sines[m]
-                kc = n_coarse[m]
-                for s in ti.static(range(len(n_values))):
-                    if n == ti.static(n_values[s]):
-                        if ti.static(has_interp[s]):
-                            if kc > 0:
-                                ti.static(interpolated[s])(t, m, kc, omega, phi, amp, c2, weights, u0, v0, w0,
-                                                           theta, dtheta, fallen, k_start, n_run, resync_every,
-                                                           dt)
-                            else:
-                                ti.static(summed[s])(t, m, omega, phi, amp, c2, u0, v0, w0, theta, dtheta,
-                                                     fallen, k_start, n_run, resync_every, dt)
-                        else:
-                            ti.static(summed[s])(t, m, omega, phi, amp, c2, u0, v0, w0, theta, dtheta, fallen,
-                                                 k_start, n_run, resync_every, dt)
+                if ti.static(interpolated):
+                    ti.static(interp)(slot, m, n_coarse[m], omega, phi, amp, c2, weights, u0, v0, w0, theta,
+                                      dtheta, fallen, k_start, n_run, resync_every, dt)
+                else:
+                    ti.static(summed)(slot, m, omega, phi, amp, c2, u0, v0, w0, theta, dtheta, fallen,
+                                      k_start, n_run, resync_every, dt)
 
     return advance_recurrence
 
