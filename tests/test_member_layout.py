@@ -98,8 +98,8 @@ def test_resync_periods_that_divide_nothing(monkeypatch, scheme, resync_every, n
 def _recording(monkeypatch, calls=None):
     """Wrap the member kernels: record each launch round as (n_rows, rows, k_start, n_run), the
     rows of its launches joined in launch order (the recurrence launches one kernel per (N,
-    scheme) in a round, the direct method one); ``calls`` (a list) receives (spec, rows) of every
-    single launch."""
+    scheme) in a round, the direct method one); ``calls`` (a list) receives ((spec, rows),
+    k_start) of every single launch."""
     launches = []
     real = _driver.get_advance_kernel
 
@@ -115,7 +115,7 @@ def _recording(monkeypatch, calls=None):
                 k_start, n_run = tail[-3], tail[-2]
             mine = rows.to_numpy()[row0:row0 + n_rows].copy()
             if calls is not None:
-                calls.append((spec, mine))
+                calls.append(((spec, mine), k_start))
             if launches and launches[-1][2] == k_start:  # another (N, scheme) of the same round
                 launches[-1][0] += n_rows
                 launches[-1][1] = np.concatenate([launches[-1][1], mine])
@@ -144,12 +144,16 @@ def test_standing_members_are_repacked_between_launches(monkeypatch, method):
     k = member_steps(omega, n_sines, numerics)
     key = n_sines.astype(np.int64) * (K_MAX + 1) + k
     assert 2 < len(launches) <= _driver.MEMBER_LAUNCHES
-    if method == "recurrence":  # each kernel gets the members of its N and scheme, and only those
-        schemes = set()
-        for spec, rows in calls:
+    if method == "recurrence":  # each kernel: the members of its N and scheme, only those, in one
+        schemes = set()         # launch per round
+        per_round = {}
+        for (spec, rows), k_start in calls:
+            group = (spec.n_sines[0], bool(spec.points))
+            assert group not in per_round.setdefault(k_start, set()), f"{group} launched twice at {k_start}"
+            per_round[k_start].add(group)
             assert spec.n_sines == (n_sines[rows[0]],) and np.all(n_sines[rows] == spec.n_sines[0]), spec
             assert np.all((k[rows] > 0) == bool(spec.points)), f"{spec}: members of the other scheme"
-            schemes.add((spec.n_sines[0], bool(spec.points)))
+            schemes.add(group)
         assert schemes == {(1, False), (4, False), (20, True)}, schemes
     next_start = 0
     for n_rows, rows, k_start, n_run in launches:
@@ -186,7 +190,7 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
 
 def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatch):
     # 1e5 float32 steps resynchronise 2000 times (every 50 steps): in the kernel, so the host
-    # launches at most MEMBER_LAUNCHES kernels and computes no sines (it used to make 2000
+    # makes at most MEMBER_LAUNCHES launch rounds and computes no sines (it used to make 2000
     # launches, each after NumPy sines of every term and an upload)
     force_interpolation(monkeypatch, False)
     rng = np.random.default_rng(8)

@@ -80,6 +80,7 @@ def test_group_names_stand_for_their_experiments(tmp_path):
     assert _reproduce._expand(["fig3", "paper", "members", "maps"]) == ["fig3"] + \
         [n for n in paper if n != "fig3"] + members
     assert _reproduce._expand(["paper", "members"]) == paper + members
+    assert _reproduce._expand("members") == members  # a string is one name, not its letters
     with pytest.raises(ValueError, match="or the groups paper, members"):
         _reproduce.reproduce(only=["papers"], out_dir=str(tmp_path))
 

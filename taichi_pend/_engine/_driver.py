@@ -29,7 +29,7 @@ __all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES",
 #: fewer resync segments; a round launches one kernel per (N, scheme) present, on its own range
 #: of the packed members): between two, the driver reads which members fell and re-packs the
 #: standing ones, so that a warp does not keep running for one standing member among 31 fallen
-#: ones.  More launches re-pack more often but wait on the host more (each launch ends with a
+#: ones.  More rounds re-pack more often but wait on the host more (each round ends with a
 #: device-to-host copy of the fall steps); 16 keep the idle part of a warp below ~1/16 of the
 #: run for falls spread over the horizon, at 16 host round trips (a 1e5-step float32 run used
 #: to make 2000, one per segment of 50 steps).  Results do not depend on it.
@@ -91,13 +91,13 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
         Default: "lanes" on the CPU (SIMD across members), "member" on a GPU (a thread each).
         The direct method always runs one thread per member.
     n_values : tuple of int, optional
-        Distinct N the member layout's kernel is compiled for (default: those in ``members``);
-        a scan passes its global set so every chunk runs the very same compiled code.  A member
-        whose N is not among them raises ``ValueError`` before any kernel runs.
+        Distinct N of the call (default: those in ``members``); a scan passes its global set,
+        which also decides which N the member layout may interpolate, the same for every chunk.
+        A member whose N is not among them raises ``ValueError`` before any kernel runs.
     progress : tqdm-like, optional
-        Receives ``update(member_steps)`` after every launch: a resync segment in the lanes
-        layout, whole segments up to 1/:data:`MEMBER_LAUNCHES` of the horizon in the member
-        layout.
+        Receives ``update(member_steps)`` after every launch of the lanes layout (a resync
+        segment) and every launch round of the member layout (whole segments, up to
+        1/:data:`MEMBER_LAUNCHES` of the horizon).
     """
     if layout is not None and layout not in LAYOUTS:
         raise ValueError(f"layout={layout!r} is not one of {LAYOUTS}; leave it out for the arch's default")
@@ -145,12 +145,13 @@ def launch_steps(n_steps: int, resync_every: int, launches: int | None = None) -
 
 
 def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray) -> KernelSpec:
-    """The spec of the one-thread-per-member kernel; refuses members whose N the recurrence
-    kernel would not be compiled for (it would skip them: they would seem to stand).
+    """The spec of the one-thread-per-member kernels of a call (the driver builds one kernel
+    per (N, scheme) from it, :func:`_group_spec`); refuses members whose N is not among the
+    call's ``n_values``.
 
     With a nonzero ``excitation_tol`` the N that may interpolate f (any K <= K_MAX cheaper than
-    summing, :func:`._interp.uses_interpolation`) get an interpolated body too: that depends on
-    ``n_values`` and the numerics alone, so every chunk of a scan runs the same compiled code.
+    summing, :func:`._interp.uses_interpolation`) get an interpolated kernel too: that depends
+    on ``n_values`` and the numerics alone, so every chunk of a scan treats an N alike.
     """
     recurrence = numerics.method == "recurrence"
     present = tuple(int(n) for n in np.unique(members.n_sines))
@@ -159,8 +160,8 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of
     n_values = tuple(sorted(set(int(n) for n in n_values)))
     missing = sorted(set(present) - set(n_values))
     if recurrence and missing:
-        raise ValueError(f"members with n_sines in {missing} are not among n_values={n_values}, the N the "
-                         "member-layout kernel is compiled for; pass n_values holding every member's N "
+        raise ValueError(f"members with n_sines in {missing} are not among n_values={n_values}, the "
+                         "N of this call; pass n_values holding every member's N "
                          "(or leave it out)")
     points = _interp.POINTS if recurrence and numerics.excitation_tol > 0 else 0
     interpolated = ()

@@ -91,8 +91,8 @@ class KernelSpec:
         The recurrence only.  0: the recurrence runs on the half-step grid and f is summed at
         every half step.  P > 0: the recurrence runs on a coarse grid of K steps and f at the
         half steps in between is interpolated through P coarse points (see ``_interp``): in the
-        lanes layout for every member of the launch, in the member layout for the members with
-        K > 0 (the others are summed in the same launch).
+        lanes layout for every member of the launch; in the member layout the kernel of the
+        members with K > 0 of its N (those with K = 0 have the kernel with ``points`` = 0).
     """
 
     model: str

@@ -319,8 +319,9 @@ def build_direct(spec):
     nd_real_1 = ti.types.ndarray(dtype=real, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
-    # The arguments repeat advance_recurrence's (build_recurrence) on purpose: a kernel's
-    # parameters are its Python signature, which two kernels cannot share.
+    # The arguments repeat advance_recurrence's (build_recurrence, which also takes row0: each
+    # of its kernels advances one range of the rows) on purpose: a kernel's parameters are its
+    # Python signature, which two kernels cannot share.
     @ti.kernel
     def advance_direct(
         rows: nd_i32_1,  # (>= n_rows,) the members to advance, in thread order

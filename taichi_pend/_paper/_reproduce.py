@@ -99,8 +99,10 @@ GROUPS = {"paper": tuple(EXPERIMENTS), "members": tuple(THRESHOLD_EXPERIMENTS)}
 
 
 def _expand(only) -> list:
-    """Experiment names in order, each once, with the names of ``GROUPS`` replaced by theirs."""
+    """Experiment names in order, each once, with the names of ``GROUPS`` replaced by theirs
+    (a single name may be given as a string)."""
     names = []
+    only = [only] if isinstance(only, str) else only
     for name in only:
         for n in GROUPS.get(name, (name,)):
             if n not in names:
