@@ -210,18 +210,18 @@ class _MemberRun:
         self.recurrence = spec.method == "recurrence"
         # the direct method: one kernel for every member; the recurrence: one per (N, scheme)
         # present (see _member_kernels.build_recurrence), built here, before the first launch
-        self.k_of = k_of
         if self.recurrence:
-            groups = {(int(n), bool(k > 0)) for n, k in zip(members.n_sines, k_of, strict=True)}
-            self.kernels = {g: get_advance_kernel(_group_spec(spec, *g)) for g in sorted(groups)}
+            # each member's kernel, 2 N + (K > 0): the rows sorted by (N, K) keep a group together
+            self.group = 2 * members.n_sines.astype(np.int64) + (k_of > 0)
+            self.kernels = {int(g): get_advance_kernel(_group_spec(spec, int(g) // 2, bool(g % 2)))
+                            for g in np.unique(self.group)}
         else:
-            self.kernels = {None: get_advance_kernel(spec)}
+            self.kernel = get_advance_kernel(spec)
         real = real_type(numerics.precision)
         np_real = numpy_real(numerics.precision)
         M = members.size
         self.stride = launch_steps(numerics.n_steps, numerics.resync_every)
         # thread order: by N, then K, then member index (stable), see segment
-        self.n_sines = members.n_sines
         self.key = members.n_sines.astype(np.int64) * (_interp.K_MAX + 1) + k_of
         self.rows = np.zeros(M, dtype=np.int32)
         self.d_rows = ti.ndarray(ti.i32, (M,))
@@ -254,14 +254,13 @@ class _MemberRun:
         # at step 0 all the same
         tail = (k_start, n_seg, min(R, 1 << 30)) if self.recurrence else (k_start, n_seg)
         if self.recurrence:  # a launch per (N, scheme), each on its range of the sorted rows
-            n, interp = self.n_sines[order], self.k_of[order] > 0
-            cut = np.flatnonzero((n[1:] != n[:-1]) | (interp[1:] != interp[:-1])) + 1
-            for lo, hi in zip(np.r_[0, cut], np.r_[cut, order.size], strict=True):
-                if hi > lo:
-                    kernel = self.kernels[(int(n[lo]), bool(interp[lo]))]
-                    kernel(self.d_rows, int(lo), int(hi - lo), *self.fixed, *tail, self.numerics.dt)
+            group = self.group[order]
+            bounds = np.r_[np.flatnonzero(np.diff(group, prepend=-1)), order.size]  # where groups begin
+            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+                self.kernels[int(group[lo])](self.d_rows, int(lo), int(hi - lo), *self.fixed, *tail,
+                                             self.numerics.dt)
         else:
-            self.kernels[None](self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
+            self.kernel(self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
         self.fallen = self.d_fallen.to_numpy()
         return int(np.count_nonzero(self.fallen == 0))
 
