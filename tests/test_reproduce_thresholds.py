@@ -166,11 +166,38 @@ def test_maps_members_are_those_of_fig1():
     from taichi_pend._paper import _maps
 
     for quick in (True, False):
-        maps, fig1 = _maps.maps_config(quick, "linear"), _reproduce.EXPERIMENTS["fig1"].config(quick, "linear")
-        assert maps["seed"] == fig1["seed"] and maps["n_runs"] == fig1["n_runs"] and maps["length"] == fig1["length"]
-        for key in ("omega_min", "omega_max", "n_sines"):
-            assert set(maps[key]) <= set(fig1[key]), f"{key}: {maps[key]} not among Fig. 1's {fig1[key]}"
-    assert _maps.maps_config(False, "linear")["n_sines"] == [10, 100]
+        fig1 = _reproduce.EXPERIMENTS["fig1"].config(quick, "linear")
+        for maps in _maps.maps_config(quick, "linear")["parts"]:
+            for key in ("seed", "n_runs", "length"):
+                assert maps[key] == fig1[key], key
+            for key in ("omega_min", "omega_max", "n_sines"):
+                assert set(maps[key]) <= set(fig1[key]), f"{key}: {maps[key]} not among Fig. 1's {fig1[key]}"
+    assert [part["n_sines"] for part in _maps.maps_config(False, "linear")["parts"]] == [[10], [100]]
+
+
+def test_maps_per_n_brackets_give_the_thresholds_of_one_default_search():
+    # each N over its own bracket (N = 100: [0, 1.5] with 8 intervals) gives every member the
+    # threshold, status and verification of one search of both N over tp.thresholds' default
+    # [0, 3] with 16 intervals, and p is known up to each N's own top only
+    from taichi_pend._paper import _maps
+
+    parts = [dict(part, omega_min=[100, 250], omega_max=[450, 600], n_runs=8)
+             for part in _maps.maps_config(True, "linear")["parts"]]
+    joined = _maps.run(parts)
+    common = {k: v for k, v in parts[0].items() if k not in ("n_sines", "bracket", "coarse")}
+    default = tp.thresholds(**common, n_sines=list(_maps.MAP_N))
+    for name in ("A_star", "bracket_status", "verified", "A0", "A_numerical"):
+        assert np.array_equal(joined[name].transpose(*default[name].dims).values, default[name].values,
+                              equal_nan=True), name
+    assert joined.bracket_high.values.tolist() == [_maps.SEARCH[n]["bracket"][1] for n in _maps.MAP_N]
+    assert joined.attrs["config_fingerprint"] == _maps.fingerprint({"parts": parts})
+    cell = joined.isel(omega_min=[0], omega_max=[0])
+    a = 2.0 * float(cell.A_c.sel(n_sines=100).item())  # 2 A_c at N = 100, 0.63 A_c at N = 10
+    p = tp.p_of_amplitude(cell, a).p
+    assert np.isnan(p.sel(n_sines=100).item()) and np.isfinite(p.sel(n_sines=10).item()), p.values
+    # a search of another bracket is another cache key
+    other = [parts[0], dict(parts[1], bracket=[0.0, 3.0], coarse=16)]
+    assert _maps.fingerprint({"parts": other}) != _maps.fingerprint({"parts": parts})
 
 
 def test_quick_maps_figure_report_and_agreement_with_fig1(tmp_path):

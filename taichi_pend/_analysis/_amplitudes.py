@@ -6,7 +6,17 @@ import numpy as np
 
 from ._stats import wilson_interval
 
-__all__ = ["p_of_amplitude"]
+__all__ = ["p_of_amplitude", "search_bracket"]
+
+
+def search_bracket(ds):
+    """(low, high): the search bracket of a thresholds dataset in units of A_c, as floats, or
+    as DataArrays over ``n_sines`` where the dataset joins searches of several brackets (its
+    variables ``bracket_low`` and ``bracket_high``, as the reproduction's maps have them)."""
+    if "bracket_high" in ds:
+        return ds.bracket_low, ds.bracket_high
+    low, high = (float(b) for b in ds.attrs["bracket"])
+    return low, high
 
 
 def _stands(status, a_star, A):
@@ -26,7 +36,8 @@ def p_of_amplitude(ds, A, *, confidence: float = 0.95):
     fraction is the ``verified`` variable's complement, to the search's resolution).  Members
     outside the search bracket count where that is known (those standing at its bottom stand at
     every A inside it, those falling at its top fall at every A inside it); outside the bracket
-    p is NaN.
+    p is NaN (that of each N where ``ds`` joins searches of several brackets, as its variables
+    ``bracket_low`` and ``bracket_high`` over ``n_sines`` say).
 
     Parameters
     ----------
@@ -49,7 +60,7 @@ def p_of_amplitude(ds, A, *, confidence: float = 0.95):
     if A.ndim != 1 or not np.all(np.isfinite(A)):
         raise ValueError("A must be a finite number or a 1-D sequence of them (1/s^2)")
     amp = xr.DataArray(A, dims="amplitude", coords={"amplitude": A}, attrs={"units": "1/s^2"})
-    low, high = (float(b) for b in ds.attrs["bracket"])
+    low, high = search_bracket(ds)
     n_survived = _stands(ds.bracket_status, ds.A_star, amp).sum("run")
     n = int(ds.sizes["run"])
     inside = (amp >= low * ds.A_c) & (amp <= high * ds.A_c)

@@ -6,21 +6,39 @@ from every member's critical amplitude (``tp.thresholds``).  The members are tho
 ``fig1`` experiment (seed 1, the same runs per cell, on every second cell of its grid at full
 size), so the fraction of members with A*_r <= A_c must reproduce Fig. 1's survival counts at
 A = A_c: :func:`agreement` checks it member count by member count.
+
+Each N is searched over its own bracket (:data:`SEARCH`), one ``tp.thresholds`` run per N,
+joined along ``n_sines`` by :func:`join` (the brackets become the variables ``bracket_low``,
+``bracket_high`` and ``coarse`` over ``n_sines``, which ``tp.p_of_amplitude`` and the bootstrap
+read).
 """
 
 from __future__ import annotations
+
+import hashlib
+import json
 
 import numpy as np
 
 from .._analysis._bootstrap import threshold_intervals
 from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
-from .._scan._thresholds import ABOVE, BELOW, INSIDE, thresholds_fingerprint
+from .._scan._thresholds import ABOVE, BELOW, INSIDE, thresholds, thresholds_fingerprint, verified_fraction
 
-__all__ = ["MAP_N", "RATIO_BINS", "agreement", "figure", "fingerprint", "maps_config", "report"]
+__all__ = ["MAP_N", "RATIO_BINS", "SEARCH", "agreement", "figure", "fingerprint", "join", "maps_config", "report",
+           "run"]
 
 #: The N of the maps (two of Fig. 1's).
 MAP_N = (10, 100)
+#: The search of each N: bracket (A / A_c) and coarse intervals, all with the coarse spacing of
+#: tp.thresholds' default, 0.1875 A_c.  At N = 10 thresholds reach 2.97 A_c and some members
+#: still fall at 3 A_c (full size, either model), so N = 10 keeps the default [0, 3].  At N = 100
+#: every one of the 12,100 thresholds per model lies below 1.17 A_c (searched over [0, 3]), so
+#: [0, 1.5] with 8 intervals gives each of them bit for bit (the same coarse amplitudes below
+#: 1.5 A_c; a member falling at 1.5 A_c would be counted above the bracket, never guessed) and
+#: saves the 8 coarse amplitudes above 1.5 A_c at which every N = 100 member stands: about a
+#: fifth of the maps' member-steps.
+SEARCH = {10: {"bracket": [0.0, 3.0], "coarse": 16}, 100: {"bracket": [0.0, 1.5], "coarse": 8}}
 #: Bins of omega_min / omega_max in which the report summarises the maps.
 RATIO_BINS = (0.15, 0.3, 0.45, 0.76)
 #: |A_numerical / A_c - 1| below which the report counts A_c as a good predictor.
@@ -28,17 +46,63 @@ GOOD = 0.1
 
 
 def maps_config(quick: bool, model: str) -> dict:
-    """``tp.thresholds`` keywords of the maps: the Fig. 1 plane at l = g, seed 1 (the members of
-    ``fig1``), N in :data:`MAP_N`; full size every second cell of Fig. 1's grid (steps of 20
-    rad/s, 121 cells) with its 100 runs, quick size Fig. 1's quick grid and 20 runs."""
+    """The maps' runs, ``{"parts": [tp.thresholds keywords per N]}``: the Fig. 1 plane at l = g,
+    seed 1 (the members of ``fig1``), N in :data:`MAP_N` with its :data:`SEARCH`; full size every
+    second cell of Fig. 1's grid (steps of 20 rad/s, 121 cells) with its 100 runs, quick size
+    Fig. 1's quick grid and 20 runs."""
     step = 50 if quick else 20
-    return dict(omega_min=np.arange(100, 301, step).tolist(), omega_max=np.arange(400, 601, step).tolist(),
-                n_sines=list(MAP_N), length=9.8, n_runs=20 if quick else 100, seed=1, model=model)
+    common = dict(omega_min=np.arange(100, 301, step).tolist(), omega_max=np.arange(400, 601, step).tolist(),
+                  length=9.8, n_runs=20 if quick else 100, seed=1, model=model)
+    return {"parts": [dict(common, n_sines=[n], **SEARCH[n]) for n in MAP_N]}
 
 
 def fingerprint(cfg: dict) -> str:
-    """Cache key of a run of ``cfg``: the ``config_fingerprint`` ``tp.thresholds`` records."""
-    return thresholds_fingerprint(**cfg)
+    """Cache key of a run of ``cfg``: the SHA-256 of the ``config_fingerprint`` that
+    ``tp.thresholds`` records for each part, in order."""
+    parts = [thresholds_fingerprint(**part) for part in cfg["parts"]]
+    return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
+
+
+def run(parts, progress=None):
+    """``tp.thresholds`` of each part, joined along ``n_sines`` (:func:`join`)."""
+    return join([thresholds(**part, progress=progress) for part in parts],
+                fingerprint({"parts": parts}))
+
+
+def join(datasets, fingerprint: str):
+    """Thresholds of the same cells and runs for different N, each searched over its own
+    bracket, as one dataset along ``n_sines``.
+
+    The attributes the runs share are kept; ``bracket`` and ``coarse`` become the variables
+    ``bracket_low``, ``bracket_high`` (A / A_c) and ``coarse`` over ``n_sines``;
+    ``verified_fraction`` is that of all members, ``config_fingerprint`` is ``fingerprint``.
+    """
+    import xarray as xr
+
+    out = xr.concat(datasets, dim="n_sines", combine_attrs="drop_conflicts")
+    for name in ("bracket", "coarse"):
+        out.attrs.pop(name, None)  # kept by drop_conflicts where the runs agree: per N below
+    n = out.n_sines
+    out["bracket_low"] = xr.DataArray([float(d.attrs["bracket"][0]) for d in datasets], coords={"n_sines": n},
+                                      attrs={"long_name": "bottom of the search bracket", "units": "A_c"})
+    out["bracket_high"] = xr.DataArray([float(d.attrs["bracket"][1]) for d in datasets], coords={"n_sines": n},
+                                       attrs={"long_name": "top of the search bracket", "units": "A_c"})
+    out["coarse"] = xr.DataArray([int(d.attrs["coarse"]) for d in datasets], coords={"n_sines": n},
+                                 attrs={"long_name": "intervals of the coarse pass"})
+    out.attrs.update(verified_fraction=verified_fraction(out.bracket_status.values, out.verified.values),
+                     config_fingerprint=fingerprint, created=datasets[0].attrs["created"])
+    return out
+
+
+def _top(ds, n) -> float:
+    """Top of the search bracket of N = n (A / A_c)."""
+    return float(ds.bracket_high.sel(n_sines=n))
+
+
+def _brackets(ds) -> str:
+    """The brackets searched, e.g. "[0, 3] A_c at N = 10, [0, 1.5] A_c at N = 100"."""
+    return ", ".join(f"[{float(ds.bracket_low.sel(n_sines=n)):g}, {_top(ds, n):g}] A_c at N = {int(n)}"
+                     for n in ds.n_sines.values)
 
 
 def figure(ds, out_dir, model):
@@ -47,7 +111,6 @@ def figure(ds, out_dir, model):
 
     from ._figures import _save
 
-    top = float(ds.attrs["bracket"][1])
     n_values = [int(n) for n in ds.n_sines.values]
     fig, axes = plt.subplots(len(n_values), 2, figsize=(10, 4 * len(n_values)), constrained_layout=True,
                              squeeze=False)
@@ -55,7 +118,7 @@ def figure(ds, out_dir, model):
         sub = ds.sel(n_sines=n)
         for ax, var in zip(row, ("A0", "A_numerical"), strict=True):
             _, _, hatched = plot_threshold_map(sub, ax, var=var)  # each its own scale
-            note = f"; hatched: > {top:g} $A_c$" if hatched else ""
+            note = f"; hatched: > {_top(ds, n):g} $A_c$" if hatched else ""
             ax.set_title(rf"$N = {n}$: {'median' if var == 'A0' else 'largest'} threshold{note}", fontsize=9)
             wmin = np.linspace(100, 300, 2)
             for r in (0.3, 0.45):  # the report's bins of omega_min / omega_max
@@ -80,15 +143,16 @@ def _range(values) -> str:
 def report(ds, model) -> str:
     """Per N: the range of both ratios over the plane, the bootstrap resolution of A0, where A_c
     predicts A_numerical within 10 %, and both ratios by omega_min / omega_max."""
-    runs, top = int(ds.attrs["n_runs"]), float(ds.attrs["bracket"][1])
+    runs = int(ds.attrs["n_runs"])
     intervals = threshold_intervals(ds, n_boot=200)
     ratio = _ratio_of_cells(ds)
     lines = [f"Every member's threshold over the Fig. 1 plane (`tp.thresholds`, the members of Fig. 1: seed 1, "
-             f"{runs} runs per cell, {ds.sizes['omega_min']} × {ds.sizes['omega_max']} cells, bracket [0, {top:g}] "
-             f"A_c, rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the members "
+             f"{runs} runs per cell, {ds.sizes['omega_min']} × {ds.sizes['omega_max']} cells, "
+             f"brackets {_brackets(ds)}, "
+             f"rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the members "
              "verified). Ranges are min – median – max over the cells.\n",
              "| N | A0 / A_c | A0's 95% interval, median half-width | A_numerical / A_c | cells with "
-             f"\\|A_numerical / A_c − 1\\| ≤ {GOOD:g} | cells with members above {top:g} A_c |",
+             f"\\|A_numerical / A_c − 1\\| ≤ {GOOD:g} | cells with members above the bracket |",
              "|---|---|---|---|---|---|"]
     bins = ["| N | statistic | " + " | ".join(f"ω_min/ω_max in [{a:g}, {b:g})" for a, b in
                                              zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True)) + " |",
@@ -124,7 +188,7 @@ def _reading(ds) -> str:
         num = (sub.A_numerical / sub.A_c).fillna(np.inf)  # above the bracket: farthest
         worst = best_cell(abs(num - 1), order=DIAGRAM_ORDER)
         value = float(num.sel(worst))
-        shown = f"> {float(ds.attrs['bracket'][1]):g}" if not np.isfinite(value) else f"{value:.2f}"
+        shown = f"> {_top(ds, n):g}" if not np.isfinite(value) else f"{value:.2f}"
         a0 = (sub.A0 / sub.A_c).values
         out.append(f"N = {int(n)}: A0 / A_c lies between {np.nanmin(a0):.2f} and {np.nanmax(a0):.2f}; "
                    f"A_numerical / A_c is farthest from 1 at ω_min = {float(worst['omega_min']):g}, "

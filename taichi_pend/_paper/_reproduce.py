@@ -88,7 +88,7 @@ THRESHOLD_EXPERIMENTS = {
                              _search.thresholds_config, _search.fig5_thresholds, _search.report,
                              run=_thresholds_run, fingerprint=_search.fingerprint),
     "maps": Experiment("maps", "Beyond the paper — A0 / A_c and A_numerical / A_c over the Fig. 1 plane",
-                       _maps.maps_config, _maps.figure, _maps.report, run=_thresholds_run,
+                       _maps.maps_config, _maps.figure, _maps.report, run=_maps.run,
                        fingerprint=_maps.fingerprint, check=("fig1", _maps.agreement)),
 }
 
