@@ -195,6 +195,13 @@ def test_maps_per_n_brackets_give_the_thresholds_of_one_default_search():
     a = 2.0 * float(cell.A_c.sel(n_sines=100).item())  # 2 A_c at N = 100, 0.63 A_c at N = 10
     p = tp.p_of_amplitude(cell, a).p
     assert np.isnan(p.sel(n_sines=100).item()) and np.isfinite(p.sel(n_sines=10).item()), p.values
+    # the bootstrap's fits refuse a grid beyond N = 100's top, not beyond N = 10's
+    wide = np.linspace(0.5, 2.0, 11)
+    with pytest.raises(ValueError, match=r"\[0, 1.5\] A_c at N = 100"):
+        tp.boltzmann_intervals(joined, amplitude_ratio=wide, n_boot=2)
+    tp.boltzmann_intervals(joined.sel(n_sines=[10]), amplitude_ratio=wide, n_boot=2)
+    with pytest.raises(ValueError, match="bracket_low and bracket_high"):
+        tp.p_of_amplitude(joined[["A_star", "bracket_status", "A_c"]], a)
     # a search of another bracket is another cache key
     other = [parts[0], dict(parts[1], bracket=[0.0, 3.0], coarse=16)]
     assert _maps.fingerprint({"parts": other}) != _maps.fingerprint({"parts": parts})
@@ -223,6 +230,7 @@ def test_quick_maps_figure_report_and_agreement_with_fig1(tmp_path):
     assert n_cells == maps.A0.size and n_differ <= 0.1 * n_cells, f"too many cells differ: {check}"
     for n in (10, 100):
         assert any(r.startswith(f"| {n} | A_numerical / A_c | ") for r in report.splitlines()), report
+    assert "brackets [0, 3] A_c at N = 10, [0, 1.5] A_c at N = 100" in report, report
 
 
 def p_of(maps, n, wmin, wmax):

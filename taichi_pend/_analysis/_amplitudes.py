@@ -6,17 +6,31 @@ import numpy as np
 
 from ._stats import wilson_interval
 
-__all__ = ["p_of_amplitude", "search_bracket"]
+__all__ = ["bracket_text", "p_of_amplitude", "search_bracket"]
 
 
 def search_bracket(ds):
     """(low, high): the search bracket of a thresholds dataset in units of A_c, as floats, or
     as DataArrays over ``n_sines`` where the dataset joins searches of several brackets (its
     variables ``bracket_low`` and ``bracket_high``, as the reproduction's maps have them)."""
-    if "bracket_high" in ds:
+    if "bracket_high" in ds and "bracket_low" in ds:
         return ds.bracket_low, ds.bracket_high
+    if "bracket" not in ds.attrs:
+        raise ValueError("ds has no search bracket: give a result of taichi_pend.thresholds with its bracket "
+                         "attribute, or with the variables bracket_low and bracket_high (keep them when selecting "
+                         "variables)")
     low, high = (float(b) for b in ds.attrs["bracket"])
     return low, high
+
+
+def bracket_text(ds) -> str:
+    """The search bracket(s) of ``ds`` in words, e.g. "[0, 3] A_c" or "[0, 3] A_c at N = 10,
+    [0, 1.5] A_c at N = 100"."""
+    low, high = search_bracket(ds)
+    if isinstance(low, float):
+        return f"[{low:g}, {high:g}] A_c"
+    return ", ".join(f"[{float(low.sel(n_sines=n)):g}, {float(high.sel(n_sines=n)):g}] A_c at N = {int(n)}"
+                     for n in low.n_sines.values)
 
 
 def _stands(status, a_star, A):

@@ -20,7 +20,7 @@ import warnings
 import numpy as np
 
 from .._scan._thresholds import ABOVE, BELOW
-from ._amplitudes import _stands, search_bracket
+from ._amplitudes import _stands, bracket_text, search_bracket
 from ._fits import fit_boltzmann
 
 __all__ = ["boltzmann_intervals", "threshold_intervals"]
@@ -181,12 +181,11 @@ def _amplitudes(ds, A, amplitude_ratio, template):
     a_c = ds.A_c.broadcast_like(template).transpose(*template.dims).values.reshape(-1, 1)
     amps = np.broadcast_to(grid, (a_c.shape[0], grid.size)) if A is not None else grid * a_c
     low, high = search_bracket(ds)
-    where = f"[{low:g}, {high:g}] A_c" if isinstance(low, float) else "(bracket_low, bracket_high of its N)"
     low, high = (b if isinstance(b, float) else
                  b.broadcast_like(template).transpose(*template.dims).values.reshape(-1, 1) for b in (low, high))
     outside = (amps < low * a_c) | (amps > high * a_c)
     if outside.any():
-        raise ValueError(f"{name} reaches outside the search bracket {where} of some cell, where p is "
+        raise ValueError(f"{name} reaches outside the search bracket ({bracket_text(ds)}) of some cell, where p is "
                          "not known: fit over amplitudes inside it, or search a wider bracket")
     return amps, (name, grid)
 

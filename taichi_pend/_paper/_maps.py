@@ -20,6 +20,7 @@ import json
 
 import numpy as np
 
+from .._analysis._amplitudes import bracket_text
 from .._analysis._bootstrap import threshold_intervals
 from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
@@ -99,12 +100,6 @@ def _top(ds, n) -> float:
     return float(ds.bracket_high.sel(n_sines=n))
 
 
-def _brackets(ds) -> str:
-    """The brackets searched, e.g. "[0, 3] A_c at N = 10, [0, 1.5] A_c at N = 100"."""
-    return ", ".join(f"[{float(ds.bracket_low.sel(n_sines=n)):g}, {_top(ds, n):g}] A_c at N = {int(n)}"
-                     for n in ds.n_sines.values)
-
-
 def figure(ds, out_dir, model):
     """``maps-MODEL.png``/``.pdf``: rows N, columns A0 / A_c and A_numerical / A_c."""
     import matplotlib.pyplot as plt
@@ -148,7 +143,7 @@ def report(ds, model) -> str:
     ratio = _ratio_of_cells(ds)
     lines = [f"Every member's threshold over the Fig. 1 plane (`tp.thresholds`, the members of Fig. 1: seed 1, "
              f"{runs} runs per cell, {ds.sizes['omega_min']} × {ds.sizes['omega_max']} cells, "
-             f"brackets {_brackets(ds)}, "
+             f"brackets {bracket_text(ds)}, "
              f"rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the members "
              "verified). Ranges are min – median – max over the cells.\n",
              "| N | A0 / A_c | A0's 95% interval, median half-width | A_numerical / A_c | cells with "

@@ -31,8 +31,9 @@ __all__ = ["EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS", "comp
 class Experiment:
     """One figure (or table) of the paper.
 
-    config(quick, model) -> dict of ``tp.scan`` keyword arguments (JSON-serialisable);
-    plot(ds, out_dir, model) -> list of written files; report(ds, model) -> markdown text.
+    config(quick, model) -> dict (JSON-serialisable) of ``tp.scan`` keyword arguments, or of
+    the experiment's own ``run`` (``tp.thresholds``' for ``thresholds``, ``{"parts": [...]}`` for
+    ``maps``); plot(ds, out_dir, model) -> list of written files; report(ds, model) -> markdown text.
     """
 
     name: str
