@@ -57,26 +57,30 @@ def maps_config(quick: bool, model: str) -> dict:
     return {"parts": [dict(common, n_sines=[n], **SEARCH[n]) for n in MAP_N]}
 
 
+def _combined(fingerprints) -> str:
+    """The SHA-256 of the parts' config fingerprints, in order."""
+    return hashlib.sha256(json.dumps(list(fingerprints)).encode()).hexdigest()
+
+
 def fingerprint(cfg: dict) -> str:
-    """Cache key of a run of ``cfg``: the SHA-256 of the ``config_fingerprint`` that
-    ``tp.thresholds`` records for each part, in order."""
-    parts = [thresholds_fingerprint(**part) for part in cfg["parts"]]
-    return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
+    """Cache key of a run of ``cfg``: the combination of the ``config_fingerprint`` that
+    ``tp.thresholds`` records for each part, in order (what :func:`join` records)."""
+    return _combined(thresholds_fingerprint(**part) for part in cfg["parts"])
 
 
 def run(parts, progress=None):
     """``tp.thresholds`` of each part, joined along ``n_sines`` (:func:`join`)."""
-    return join([thresholds(**part, progress=progress) for part in parts],
-                fingerprint({"parts": parts}))
+    return join([thresholds(**part, progress=progress) for part in parts])
 
 
-def join(datasets, fingerprint: str):
+def join(datasets):
     """Thresholds of the same cells and runs for different N, each searched over its own
     bracket, as one dataset along ``n_sines``.
 
     The attributes the runs share are kept; ``bracket`` and ``coarse`` become the variables
     ``bracket_low``, ``bracket_high`` (A / A_c) and ``coarse`` over ``n_sines``;
-    ``verified_fraction`` is that of all members, ``config_fingerprint`` is ``fingerprint``.
+    ``verified_fraction`` is that of all members, ``config_fingerprint`` the combination of
+    the runs' (as :func:`fingerprint` computes it from their configurations).
     """
     import xarray as xr
 
@@ -91,7 +95,8 @@ def join(datasets, fingerprint: str):
     out["coarse"] = xr.DataArray([int(d.attrs["coarse"]) for d in datasets], coords={"n_sines": n},
                                  attrs={"long_name": "intervals of the coarse pass"})
     out.attrs.update(verified_fraction=verified_fraction(out.bracket_status.values, out.verified.values),
-                     config_fingerprint=fingerprint, created=datasets[0].attrs["created"])
+                     config_fingerprint=_combined(d.attrs["config_fingerprint"] for d in datasets),
+                     created=datasets[0].attrs["created"])
     return out
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._analysis._amplitudes import p_of_amplitude
+from .._analysis._amplitudes import bracket_text, p_of_amplitude, search_bracket
 from .._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from .._analysis._fits import boltzmann
 from .._analysis._plotting import LABELS, _a_c_formula, plot_collapse, plot_p_vs_amplitude
@@ -169,7 +169,7 @@ def report(ds, model) -> str:
     analysis = _analysis(ds)
     runs, n_boot = int(ds.attrs["n_runs"]), analysis["n_boot"]
     lines = [f"Every member's threshold A*_r from one bisection (`tp.thresholds`, {runs} runs per N, bracket "
-             f"[{float(ds.attrs['bracket'][0]):g}, {float(ds.attrs['bracket'][1]):g}] A_c, "
+             f"{bracket_text(ds)}, "
              f"rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the "
              "members verified: standing at A*(1 + 2 rtol), falling at A*(1 − 2 rtol)). p(A) is the fraction "
              "of members with A*_r ≤ A; the Boltzmann fit is made on the paper's grid A = 0.5 … 1.5 A_c in "
@@ -208,12 +208,12 @@ def report(ds, model) -> str:
     members = analysis["members"]
     rows = ["| N | analytic A_c | A0 = median A* [95% interval] | A0 / A_c | A_numerical | its 95% lower bound | "
             "A_numerical / A_c |", "|---|---|---|---|---|---|---|"]
+    top = search_bracket(ds)[1]
     for n in ds.n_sines.values:
         a_c = float(ds.A_c.sel(n_sines=n))
         m = members.sel(n_sines=n)
         a0, num = float(m.A0), float(m.A_numerical)
         above = int((ds.bracket_status.sel(n_sines=n) == ABOVE).sum())
-        top = float(ds.attrs["bracket"][1])
         shown = (f"{num:.2f} | {float(m.A_numerical_bound):.2f} | {num / a_c:.3f}" if not above else
                  f"> {top:g} A_c ({above} members fall at the bracket's top) | {float(m.A_numerical_bound):.2f} | "
                  f"> {top:g}")
