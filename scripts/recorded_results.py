@@ -1,24 +1,34 @@
 """Record, or compare against a record, the results of a fixed set of calls: a refactor must
-keep them bit for bit.
+keep them bit for bit, and another CPU must keep them within what its rounding can move.
 
 The calls cover every code path a scan or a member-level integration can take: both models,
 ragged N (interpolated and summed members in one ensemble), float32, the direct method and the
 per-member layout, per-term amplitudes, checkpointed (and resumed) and sharded (and merged)
 scans, amplitude-ratio/epsilon grids, the cosmological problem, and (``--reproduce``) the data of
-``taichi-pend reproduce --quick``.  For each: ``p``, ``n_survived``, ``mean_tau`` and ``tau``.
+``taichi-pend reproduce --quick``.  For each: ``p``, ``n_survived``, ``mean_tau`` and ``tau``,
+and for the member-level calls and the float32 scan the final angles ``theta``.
 
     python scripts/recorded_results.py record tests/data/recorded_results.npz [--reproduce]
     python scripts/recorded_results.py compare tests/data/recorded_results.npz [--reproduce] [--exact]
+    python scripts/recorded_results.py spread [--members 40000]    # what the tolerance rests on
 
-``compare`` prints every array that differs and exits 1 if any does; final angles are compared
-within ``THETA_RTOL`` unless ``--exact`` (a refactor on the recording machine keeps them bit for
-bit, as it did here).  ``tests/test_recorded.py``
-runs the comparison of the scans (the reproduction part is in the slow suite).
+Two comparisons (``docs/physics.rst``, "What is and is not bit-reproducible", says why):
+
+* ``--exact``: every array bit for bit.  The check for a refactor, on the machine and
+  installation the record was made with (``compare`` prints both machines).
+* the default, for any x86-64 CPU (``tests/test_recorded.py``): Taichi's CPU back end compiles
+  for the CPU it runs on, so vector widths, and with them the order of float additions, differ
+  between machines.  Float64 calls keep every survival time, count, p and <tau> bit for bit;
+  final angles agree within :func:`angle_tolerance`.  Float32 calls may see a member fall a
+  step earlier or later, but only one whose fall was decided within that tolerance of pi/2
+  (:func:`explained_fall`); counts, p and <tau> may move by what those members change.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import sys
 import tempfile
 from pathlib import Path
@@ -43,6 +53,16 @@ SCANS = {
     "cosmological": dict(problem="cosmological", length=1.0, n_sines=[3, 20], amplitude_ratio=[0.9, 1.4],
                          theta0=0.3, n_steps=3000),
 }
+#: Member-level calls (label, numerics fields, layout), each for both models, on _members():
+#: a resync period that is no multiple of K and segments shorter than K among them.
+MEMBER_CALLS = (("lanes", {}, None), ("lanes_r7", dict(resync_every=7), None),
+                ("lanes_r703", dict(resync_every=703), None), ("member", {}, "member"),
+                ("direct", dict(method="direct"), None), ("float32", dict(precision="float32"), None),
+                ("float32_member", dict(precision="float32"), "member"))
+MEMBER_STEPS = 2500
+THETA0 = 0.3  # of every scan and member-level call
+#: The record's own description of where it was made (not compared).
+MACHINE_KEY = "record/machine"
 
 
 def _scan_arrays(ds) -> dict:
@@ -62,6 +82,49 @@ def _members(seed=3, M=40, N=24):
     return omega, phi, amp, w0, n_sines
 
 
+def _scan_angles(ds, kw) -> np.ndarray:
+    """The final angles of a pendulum scan's members (shape of ``ds.tau``): a scan returns
+    survival times only, so its members are drawn again from the same seed, cell by cell
+    (``tp.simulate``), and checked to fall at the scan's steps."""
+    import taichi_pend as tp
+    from taichi_pend._scan._sampling import as_seed_sequence, draw_cell
+
+    root = as_seed_sequence(kw["seed"])
+    theta = np.empty(ds.tau.shape)
+    numerics = {k: kw[k] for k in ("n_steps", "theta0", "precision") if k in kw}
+    for index in np.ndindex(ds.p.shape):
+        cell = ds.isel(dict(zip(ds.p.dims, index, strict=True)))
+        omega, phi = draw_cell(root, float(cell.omega_min), float(cell.omega_max), int(cell.n_sines), kw["n_runs"])
+        w0 = float(ds.attrs["g"]) / float(cell.length)
+        r = tp.simulate(omega, phi, float(cell.A), w0, return_state=True, **numerics)
+        if not np.array_equal(r.tau, cell.tau.values):
+            raise RuntimeError(f"the scan's members drawn again fall at other steps in cell {index}")
+        theta[index] = r.theta
+    return theta
+
+
+def machine() -> str:
+    """This machine as the record describes it: CPU model and vector extensions, platform,
+    NumPy and Taichi versions."""
+    import taichi_pend as tp
+
+    model, flags = platform.processor() or "unknown CPU", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name":
+                model = value.strip()
+            elif key.strip() == "flags":
+                flags = set(value.split())
+                break
+    except OSError:
+        pass
+    vector = [f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags]
+    info = tp.runtime_info()
+    return (f"{model} ({' '.join(vector) or 'vector extensions unknown'}), {platform.machine()} "
+            f"{platform.system()}, {os.cpu_count()} CPUs; NumPy {np.__version__}, Taichi {info['taichi_version']}")
+
+
 def results(reproduce: bool = False) -> dict:
     """Every recorded array, keyed ``case/variable``."""
     import taichi_pend as tp
@@ -71,8 +134,11 @@ def results(reproduce: bool = False) -> dict:
     out = {}
     for name, extra in SCANS.items():
         kw = {**BASE, **extra}
-        for key, value in _scan_arrays(tp.scan(**kw)).items():
+        ds = tp.scan(**kw)
+        for key, value in _scan_arrays(ds).items():
             out[f"scan_{name}/{key}"] = value
+        if kw.get("precision") == "float32":
+            out[f"scan_{name}/theta"] = _scan_angles(ds, kw)
     with tempfile.TemporaryDirectory() as tmp:
         ck = Path(tmp) / "ck"
         tp.scan(**BASE, checkpoint=ck, chunk_members=48)
@@ -83,16 +149,12 @@ def results(reproduce: bool = False) -> dict:
     merged = tp.merge_shards([tp.scan(**BASE, shard=f"{i}/3") for i in range(3)])
     for key, value in _scan_arrays(merged).items():
         out[f"scan_sharded/{key}"] = value
-    # member level: per-term amplitudes, ragged N, through every layout and method; a resync
-    # period that is no multiple of K and segments shorter than K
+    # member level: per-term amplitudes, ragged N, through every layout and method
     omega, phi, amp, w0, n_sines = _members()
     members = prepare_members(omega, phi, amp, w0, n_sines)
     for model in ("linear", "nonlinear"):
-        for label, kw, layout in (("lanes", {}, None), ("lanes_r7", dict(resync_every=7), None),
-                                  ("lanes_r703", dict(resync_every=703), None),
-                                  ("member", {}, "member"), ("direct", dict(method="direct"), None),
-                                  ("float32", dict(precision="float32"), None)):
-            numerics = tp.Numerics(n_steps=2500, theta0=0.3, model=model, **kw)
+        for label, kw, layout in MEMBER_CALLS:
+            numerics = tp.Numerics(n_steps=MEMBER_STEPS, theta0=THETA0, model=model, **kw)
             res = integrate(members, numerics, layout=layout)
             out[f"members_{model}_{label}/tau"] = res.tau
             out[f"members_{model}_{label}/theta"] = res.theta
@@ -109,55 +171,199 @@ def results(reproduce: bool = False) -> dict:
     return out
 
 
-#: Final angles are floating-point state: bit for bit on the machine and NumPy of the record, and
-#: within this relative tolerance elsewhere (another NumPy's sin or another CPU's code generation
-#: moves the last bits); survival times, counts, p and <tau> are always compared exactly.
-THETA_RTOL = 1e-9
+#: C in :func:`angle_tolerance`.
+ANGLE_C = 10.0
+
+
+def angle_tolerance(precision: str, n_steps: int) -> float:
+    """How far (relative to max(|theta|, theta0)) two CPUs' final angles may lie apart after
+    ``n_steps`` steps in ``precision``: C u n_steps, u = eps/2 of the precision, C = 10.
+
+    Why: two CPUs run the same operations, but their compiled code may add the same numbers in
+    another order (Taichi's CPU back end vectorises for the host's SIMD width, with fast math),
+    which moves each step's result by a few units of roundoff u of the state.  In the linear
+    model a step is y_{k+1} = P_k y_k, so such a difference made at step k is carried to the end
+    by the same propagators as the solution, and the n_steps differences add up to a few u per
+    step relative to the state's scale (max(|theta|, theta0): a final angle near 0 is no scale).
+    Measured between the lanes and member layouts (two addition orders) on 40,000 ragged
+    members over 2500 steps (``docs/physics.rst``): at most 1.6 u n (linear) and 4.6 u n
+    (nonlinear) in float64, 0.14 and 0.31 u n in float32, and 0.12 u n or less for the recorded
+    members; C = 10 keeps a factor two above the largest.  For the recorded calls: 2.8e-12
+    (float64, 2500 steps) and 1.8e-3 (float32, 3000 steps).
+    """
+    return ANGLE_C * float(np.finfo(precision).eps) / 2 * n_steps
+
+
+def case_numerics(case: str) -> tuple[str, int]:
+    """(precision, n_steps) of a recorded case (``scan_float32``, ``members_linear_lanes``, ...)."""
+    kind, _, name = case.partition("_")
+    if kind == "scan":
+        kw = {**BASE, **SCANS.get(name, {})}
+        return kw.get("precision", "float64"), kw["n_steps"]
+    if kind == "members":
+        label = name.split("_", 1)[1]
+        kw = {lab: fields for lab, fields, _ in MEMBER_CALLS}[label]
+        return kw.get("precision", "float64"), MEMBER_STEPS
+    return "float64", 100_000  # the reproduce data: default numerics, no angles recorded
+
+
+def explained_fall(tau_a, theta_a, tau_b, theta_b, rtol: float) -> np.ndarray:
+    """Whether each member's two survival times are equal, or differ the way rounding can make
+    them differ: the run that fell first fell with |theta| within ``rtol`` max(|theta|, theta0)
+    of pi/2, so the other run, within that distance of it up to that step, may have stood.
+    (Arrays of one shape; a member standing at the end in both has equal times.)"""
+    tau_a, tau_b = np.asarray(tau_a), np.asarray(tau_b)
+    first = np.where(tau_a <= tau_b, np.asarray(theta_a), np.asarray(theta_b))
+    margin = np.abs(first) - np.pi / 2
+    return (tau_a == tau_b) | ((margin >= 0) & (margin <= rtol * np.maximum(np.abs(first), THETA0)))
+
+
+def _angles_agree(a, b, rtol):
+    return np.abs(a - b) <= rtol * np.maximum(np.abs(a), THETA0)
 
 
 def compare(recorded: dict, now: dict, *, exact: bool = False) -> list[str]:
-    """Lines naming every case whose arrays differ (values and shape); final angles ``*/theta``
-    within :data:`THETA_RTOL` unless ``exact``."""
+    """Lines naming every array that differs from the record more than the comparison allows
+    (see the module docstring); ``exact``: every array bit for bit."""
+    recorded = {k: v for k, v in recorded.items() if k != MACHINE_KEY}
+    now = {k: v for k, v in now.items() if k != MACHINE_KEY}
     problems = []
-    for key in sorted(set(recorded) | set(now)):
-        if key not in now:
-            problems.append(f"{key}: recorded but not computed now")
-        elif key not in recorded:
-            problems.append(f"{key}: computed now but not recorded")
-        else:
-            a, b = np.asarray(recorded[key]), np.asarray(now[key])
-            if a.shape != b.shape:
-                problems.append(f"{key}: shapes {a.shape} recorded, {b.shape} now")
-            elif key.endswith("/theta") and not exact:
-                if not np.allclose(a, b, rtol=THETA_RTOL, atol=0.0):
-                    rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-300)))
-                    problems.append(f"{key}: differs by up to {rel:.2e} relative (tolerance {THETA_RTOL:g})")
-            elif not np.array_equal(a, b, equal_nan=a.dtype.kind == "f"):
-                problems.append(f"{key}: differs ({int(np.sum(a != b))} elements)")
+    for key in sorted(set(recorded) ^ set(now)):
+        where = "recorded but not computed now" if key in recorded else "computed now but not recorded"
+        problems.append(f"{key}: {where}")
+    for case in sorted({k.split("/")[0] for k in set(recorded) & set(now)}):
+        rec = {k.split("/")[1]: np.asarray(v) for k, v in recorded.items() if k.split("/")[0] == case}
+        cur = {k.split("/")[1]: np.asarray(v) for k, v in now.items() if k.split("/")[0] == case}
+        common = sorted(set(rec) & set(cur))
+        shapes = [f"{case}/{v}: shapes {rec[v].shape} recorded, {cur[v].shape} now"
+                  for v in common if rec[v].shape != cur[v].shape]
+        if shapes:
+            problems += shapes
+            continue
+        if exact:
+            problems += [f"{case}/{v}: differs ({int(np.sum(rec[v] != cur[v]))} elements)" for v in common
+                         if not np.array_equal(rec[v], cur[v], equal_nan=rec[v].dtype.kind == "f")]
+            continue
+        problems += _compare_across_cpus(case, {v: rec[v] for v in common}, {v: cur[v] for v in common})
     return problems
+
+
+def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
+    precision, n_steps = case_numerics(case)
+    rtol = angle_tolerance(precision, n_steps)
+    problems = []
+    same = None  # members whose survival times are equal
+    if "tau" in rec:
+        same = rec["tau"] == cur["tau"]
+        if precision == "float32" and "theta" in rec:
+            ok = explained_fall(rec["tau"], rec["theta"], cur["tau"], cur["theta"], rtol)
+            if not ok.all():
+                problems.append(f"{case}/tau: {int(np.sum(~ok))} members fall at other steps without a fall "
+                                f"decided within {rtol:.1e} of pi/2 (float32, {n_steps} steps)")
+        elif not same.all():
+            problems.append(f"{case}/tau: differs ({int(np.sum(~same))} elements; {precision} survival times "
+                            "are the same on every CPU)")
+    if "theta" in rec:
+        # the angles of members that fall at other steps are of other steps: not compared
+        near = _angles_agree(rec["theta"], cur["theta"], rtol) | (False if same is None else ~same)
+        if not near.all():
+            worst = float(np.max(np.abs(rec["theta"] - cur["theta"]) / np.maximum(np.abs(rec["theta"]), THETA0)))
+            problems.append(f"{case}/theta: {int(np.sum(~near))} final angles differ by up to {worst:.2e} "
+                            f"relative (tolerance {rtol:.1e}: {precision}, {n_steps} steps)")
+    for name in ("n_survived", "p", "mean_tau"):
+        if name not in rec:
+            continue
+        a, b = rec[name], cur[name]
+        if precision != "float32" or same is None:
+            if not np.array_equal(a, b):
+                problems.append(f"{case}/{name}: differs ({int(np.sum(a != b))} elements)")
+            continue
+        # float32: a cell's count moves by at most its members that fall at other steps, and
+        # <tau> (a fraction of n_steps) by what their times move
+        moved = np.sum(~same, axis=-1)
+        n_runs = same.shape[-1]
+        if name == "mean_tau":
+            bound = np.sum(np.abs(rec["tau"] - cur["tau"]), axis=-1) / (n_runs * n_steps) + 1e-12
+        else:
+            bound = moved / (n_runs if name == "p" else 1)
+        if np.any(np.abs(a - b) > bound):
+            problems.append(f"{case}/{name}: moves more than the members that fall at other steps explain")
+    return problems
+
+
+def spread(members: int = 40_000, n_steps: int = MEMBER_STEPS, seed: int = 11) -> list[dict]:
+    """How far two addition orders move results: the lanes and member layouts (which sum the
+    excitation's terms in other orders, as two CPUs' vector widths do) on ``members`` random
+    ragged members like the recorded ones, per model and precision.  Per row: the quantiles of
+    the final-angle spread in units of u n_steps (relative to max(|theta|, theta0)), the falls,
+    the members that fall at other steps, and how many would be expected from the spread (each
+    fall's chance: its spread over the angle it moves in its last step)."""
+    import taichi_pend as tp
+    from taichi_pend._engine import integrate, prepare_members
+
+    tp.init("cpu")
+    rng = np.random.default_rng(seed)
+    n_max = 24
+    omega = rng.uniform(100.0, 600.0, (members, n_max))
+    phi = rng.uniform(-np.pi, np.pi, (members, n_max))
+    n_sines = rng.choice(np.array([1, 6, 24]), size=members).astype(np.int32)
+    w0 = rng.uniform(100.0, 400.0, members)
+    amp = rng.uniform(0.0, 1.5, (members, n_max)) * np.sqrt(2 * w0 * 100.0 * 600.0 / n_sines)[:, None]
+    ensemble = prepare_members(omega, phi, amp, w0, n_sines)
+    rows = []
+    for model in ("linear", "nonlinear"):
+        for precision in ("float64", "float32"):
+            numerics = tp.Numerics(n_steps=n_steps, theta0=THETA0, model=model, precision=precision)
+            a = integrate(ensemble, numerics, layout="lanes")
+            b = integrate(ensemble, numerics, layout="member")
+            same = a.tau == b.tau
+            u = float(np.finfo(precision).eps) / 2
+            rel = np.abs(a.theta - b.theta) / np.maximum(np.abs(a.theta), THETA0) / (u * n_steps)
+            falls = a.fell & same
+            last_step = np.abs(a.dtheta[falls]) * numerics.dt
+            expected = float(np.sum(np.minimum(1.0, np.abs(a.theta - b.theta)[falls] / last_step)))
+            q = np.quantile(rel[same], [0.5, 0.99, 0.999, 1.0])
+            rows.append(dict(model=model, precision=precision, median=q[0], q99=q[1], q999=q[2], max=q[3],
+                             falls=int(a.fell.sum()), moved=int(np.sum(~same)), expected=expected))
+    return rows
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("action", choices=("record", "compare"))
-    ap.add_argument("file", help="the .npz record")
+    ap.add_argument("action", choices=("record", "compare", "spread"),
+                    help="spread: how far two addition orders move results (the tolerance's measurement)")
+    ap.add_argument("file", nargs="?", default=str(ROOT / "tests" / "data" / "recorded_results.npz"),
+                    help="the .npz record (default tests/data/recorded_results.npz)")
+    ap.add_argument("--members", type=int, default=40_000, help="spread: members (default 40000)")
     ap.add_argument("--reproduce", action="store_true", help="also the reproduce --quick data (about a minute)")
-    ap.add_argument("--exact", action="store_true", help="final angles bit for bit too (same machine and NumPy)")
+    ap.add_argument("--exact", action="store_true",
+                    help="every array bit for bit (a refactor, on the machine and installation of the record)")
     args = ap.parse_args(argv)
+    if args.action == "spread":
+        print(f"lanes against member layout, {args.members} members x {MEMBER_STEPS} steps; final-angle spread "
+              f"in u n_steps (tolerance: {ANGLE_C:g})")
+        print(f"{'model':10s} {'precision':9s} {'median':>8s} {'99 %':>8s} {'99.9 %':>8s} {'max':>8s} "
+              f"{'falls':>7s} {'moved':>6s} {'expected':>8s}")
+        for r in spread(args.members):
+            print(f"{r['model']:10s} {r['precision']:9s} {r['median']:8.2g} {r['q99']:8.2g} {r['q999']:8.2g} "
+                  f"{r['max']:8.2g} {r['falls']:7d} {r['moved']:6d} {r['expected']:8.2g}")
+        return 0
     now = results(reproduce=args.reproduce)
     if args.action == "record":
         Path(args.file).parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(args.file, **now)
+        np.savez_compressed(args.file, **now, **{MACHINE_KEY: np.array(machine())})
         print(f"recorded {len(now)} arrays in {args.file}")
         return 0
     with np.load(args.file) as z:
         recorded = {k: z[k] for k in z.files}
     if not args.reproduce:
         recorded = {k: v for k, v in recorded.items() if not k.startswith("reproduce_")}
+    print(f"recorded on: {recorded.get(MACHINE_KEY, np.array('(not said)'))}\nthis machine: {machine()}")
     problems = compare(recorded, now, exact=args.exact)
     for line in problems:
         print(line)
-    print(f"{len(now) - len(problems)} of {len(now)} arrays identical to {args.file}")
+    kind = "bit for bit" if args.exact else "within what another CPU may change"
+    print(f"{len(now) - len(problems)} of {len(now)} arrays agree {kind} with {args.file}")
     return 1 if problems else 0
 
 
