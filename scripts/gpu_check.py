@@ -1,6 +1,8 @@
 """Check a GPU (or any arch) against the CPU member by member, and time the paper's Fig. 1 panel.
 
     python scripts/gpu_check.py                   # CUDA, the full check (under 5 minutes on one GPU)
+    python scripts/gpu_check.py --arch vulkan        # a Vulkan GPU
+    python scripts/gpu_check.py --arch vulkan --quick   # a software Vulkan device (lavapipe): minutes
     python scripts/gpu_check.py --arch cpu --quick   # a dry run of the script on the CPU
 
 1. CPU references first.  One random ensemble (l = g, omega_i ~ U[100, 600] rad/s, ragged N:
@@ -41,9 +43,9 @@ everything (256 members over 5000 steps, l = 0.05 m, float64 resync every 1000 s
 the member layout launches 5 times; a 3 x 3 panel of 20 runs over 5000 steps: not the Fig. 1
 panel, and said so).
 
-Time: the first run compiles about ten kernels (on the CPU here a member-layout kernel for
-N = 10 and 100 takes ~16 s to compile; CUDA was never tried); each stage's time is printed, and
-a warning if the whole passes 300 s.  Taichi's offline cache makes a second run faster.
+Time: the first run compiles about ten kernels (on the CPU a member-layout kernel for N = 10
+and 100 takes ~16 s to compile; on CUDA not measured); each stage's time is printed, and a
+warning if the whole passes 300 s.  Taichi's offline cache makes a second run faster.
 ``--models linear``, ``--precisions float64`` and ``--no-panel`` shorten it.
 """
 
@@ -378,23 +380,17 @@ def panel_rows(arch: str, size: dict, models, layout: str | None):
     return rows
 
 
-def device_name(arch: str) -> str:
-    if arch != "cuda":
-        import platform
-
-        return f"CPU ({platform.processor() or platform.machine()})"
-    import subprocess
-
-    try:
-        return subprocess.run(["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"], capture_output=True,
-                              text=True, timeout=10, check=True).stdout.strip().splitlines()[0]
-    except (OSError, IndexError, subprocess.SubprocessError):
-        return "CUDA GPU (nvidia-smi not available)"
+def device_name() -> str:
+    """The device the runtime runs on, as ``tp.runtime_info`` names it."""
+    info = _runtime.runtime_info()
+    kind = "a software device on the CPU" if info["software_device"] else info["device_kind"]
+    return f"{info['device']}, {kind}"
 
 
 def parse(argv):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--arch", choices=("cuda", "cpu"), default="cuda", help="arch to check (default cuda)")
+    parser.add_argument("--arch", choices=("cuda", "vulkan", "cpu"), default="cuda",
+                        help="arch to check (default cuda)")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a dry run (not the Fig. 1 panel)")
     parser.add_argument("--members", type=int, help="members of the main correctness ensemble (default 2048; "
                         "quick 256)")
@@ -412,7 +408,7 @@ def parse(argv):
                         help="precisions of the correctness checks (default both; the panel runs both)")
     parser.add_argument("--panel-model", choices=("linear", "nonlinear", "both"), default="linear")
     parser.add_argument("--layout", choices=("member", "lanes"),
-                        help="layout of the Fig. 1 panel (default: the arch's, lanes on the CPU, member on CUDA)")
+                        help="layout of the Fig. 1 panel (default: the arch's, lanes on the CPU, member on a GPU)")
     parser.add_argument("--no-panel", action="store_true", help="correctness checks only")
     parser.set_defaults(lanes=None)  # None: the arch decides (below)
     args = parser.parse_args(argv)
@@ -445,7 +441,7 @@ def main(argv=None) -> int:
         print(f"gpu_check: arch {args.arch!r} is not usable here: {exc}")
         return 2
     info = _runtime.runtime_info()
-    print(f"gpu_check: arch={args.arch} ({device_name(args.arch)}), taichi {info['taichi_version']}, "
+    print(f"gpu_check: arch={args.arch} ({device_name()}), taichi {info['taichi_version']}, "
           f"taichi-pend {tp.__version__}{', QUICK sizes' if args.quick else ''}")
     checks = plan_checks(size, models, precisions, args.lanes)
     runs, stages = Ensembles(), Stages()

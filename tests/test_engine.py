@@ -124,7 +124,7 @@ def _lanes_launch(monkeypatch, arch):
     """(spec, arguments) of the first lanes-kernel launch when the runtime reports ``arch``."""
     info = dict(_runtime.runtime_info(), arch=arch)
     monkeypatch.setattr(_runtime, "runtime_info", lambda: info)
-    monkeypatch.setattr(_driver, "get_resync_kernel", lambda ws, per_term: lambda *args: None)
+    monkeypatch.setattr(_driver, "get_resync_kernel", lambda ws, per_term, libm: lambda *args: None)
     seen = []
 
     def record(spec, ws):
@@ -142,6 +142,14 @@ def _lanes_launch(monkeypatch, arch):
 def test_lanes_kernel_spec_says_layout_lanes(monkeypatch):
     spec, _ = _lanes_launch(monkeypatch, "cpu")
     assert spec.layout == "lanes", f"the lanes kernel's spec says layout={spec.layout!r}"
+    assert spec.libm, "on the CPU the kernels' float64 sines are libm's"
+
+
+@pytest.mark.parametrize("arch", ["cuda", "vulkan"])
+def test_kernels_off_the_cpu_use_the_own_sine(monkeypatch, arch):
+    # Vulkan has no 64-bit sine; CUDA runs the same kernels, so what Vulkan tests is CUDA's code
+    spec, _ = _lanes_launch(monkeypatch, arch)
+    assert not spec.libm, f"the lanes kernel on {arch} would call libm's sine"
 
 
 def test_lanes_on_cuda_loops_over_batches_not_grain_slots(monkeypatch):

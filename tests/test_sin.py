@@ -1,6 +1,8 @@
-"""The nonlinear model's polynomial sine (``_engine._sin``): its stated error bound over the range
-the RK4 stages reach and far beyond, the real type it computes in, and survival times equal to
-those of NumPy's libm sine (the float64 reference) over 1e5 steps."""
+"""The package's own sines (``_engine._sin``): the nonlinear model's polynomial, its stated error
+bound over the range the RK4 stages reach and far beyond, the real type it computes in, and
+survival times equal to those of NumPy's libm sine (the float64 reference) over 1e5 steps; and
+the float64 phase sine of the kernels off the CPU within its bound over every phase a kernel
+forms (here compiled for the CPU; ``tests/test_vulkan.py`` runs the same check on Vulkan)."""
 
 import math
 import sys
@@ -16,7 +18,7 @@ from scipy import stats
 from taichi_pend import Numerics
 from taichi_pend._engine import _runtime, integrate, prepare_members
 from taichi_pend._engine._reference import simulate_reference
-from taichi_pend._engine._sin import restoring_func
+from taichi_pend._engine._sin import PHASE_RANGE, phase_sine, restoring_func
 
 LANES = 16
 #: the module docstring's bounds: |g - sin| <= ULPS ulp(sin) + per_k |k|, per precision
@@ -28,15 +30,16 @@ RANGE = {np.float64: 2.0**20, np.float32: 4096.0}
 _KERNELS = {}
 
 
-def evaluate(x, linear=False, real_given=True):
+def evaluate(x, linear=False, real_given=True, libm=True):
     """g(x) through a Taichi kernel that applies ``restoring_func`` to lane vectors of 16 (the
-    lanes kernels' shape) and, for the last ``len(x) % 16`` values, to scalars."""
+    lanes kernels' shape) and, for the last ``len(x) % 16`` values, to scalars (``libm``: as in
+    ``restoring_func``)."""
     ti = _runtime._ti()
     dtype = x.dtype.type
     real = ti.f64 if dtype is np.float64 else ti.f32
-    key = (dtype, linear, real_given, _runtime._state["epoch"])
+    key = (dtype, linear, real_given, libm, _runtime._state["epoch"])
     if key not in _KERNELS:
-        g = restoring_func(linear, real if real_given else None)
+        g = restoring_func(linear, real if real_given else None, libm=libm)
 
         @ti.kernel
         def apply(x: ti.types.ndarray(dtype=real, ndim=1), y: ti.types.ndarray(dtype=real, ndim=1)):
@@ -238,3 +241,92 @@ def test_skipping_the_reduction_changes_no_bit(dtype):
     keep = np.arange(x.size) % LANES != 0
     np.testing.assert_array_equal(small[keep], reduced[keep])
     assert_within_bound(x)
+
+
+#: phase_sine's bound (``_engine._sin``): |s - sin x| <= PHASE_ULPS ulp(sin x) + PHASE_ABS
+PHASE_ULPS, PHASE_ABS = 2.0, 2.0**-75
+
+
+def evaluate_phase(x):
+    """The own float64 phase sine of ``x`` (float64 array) through a kernel on the current arch."""
+    ti = _runtime._ti()
+    key = ("phase", _runtime._state["epoch"])
+    if key not in _KERNELS:
+        sine = phase_sine(libm=False)
+
+        @ti.kernel
+        def apply(x: ti.types.ndarray(dtype=ti.f64, ndim=1), y: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+            for i in range(x.shape[0]):
+                y[i] = sine(x[i])
+
+        _KERNELS[key] = apply
+    y = np.empty_like(x)
+    _KERNELS[key](x, y)
+    return y
+
+
+def phase_arguments(size: int, seed: int = 0) -> np.ndarray:
+    """Phases over the whole range the kernels form: uniform in [-2^28, 2^28] and [-200, 200]
+    (the paper's phases), magnitudes log-uniform from 1e-30, and the float64 values nearest
+    k pi / 2 for k up to 2^28 / (pi / 2), where sin x or cos x is tiny."""
+    rng = np.random.default_rng(seed)
+    q = size // 4
+    k = rng.integers(-int(PHASE_RANGE / (math.pi / 2)), int(PHASE_RANGE / (math.pi / 2)), q)
+    near = np.float64(k) * (math.pi / 2)
+    near = near + rng.integers(-3, 4, q) * np.spacing(np.abs(near))
+    return np.concatenate([rng.uniform(-PHASE_RANGE, PHASE_RANGE, q), rng.uniform(-200.0, 200.0, q),
+                           rng.choice([-1.0, 1.0], q) * np.exp(rng.uniform(math.log(1e-30), math.log(PHASE_RANGE), q)),
+                           np.clip(near, -PHASE_RANGE, PHASE_RANGE), [0.0, -0.0, PHASE_RANGE, -PHASE_RANGE]])
+
+
+def assert_phase_sine_within_bound(x):
+    """The own phase sine within its stated bound of sin, long-double NumPy as the truth."""
+    y = evaluate_phase(np.ascontiguousarray(x, dtype=np.float64)).astype(np.longdouble)
+    truth = np.sin(x.astype(np.longdouble))
+    ulp = np.spacing(np.abs(truth).astype(np.float64)).astype(np.longdouble)
+    bound = PHASE_ULPS * ulp + PHASE_ABS
+    err = np.abs(y - truth)
+    worst = int(np.argmax(err / bound))
+    assert np.all(err <= bound), (f"sin({x[worst]!r}) off by {float(err[worst]):.3e} = "
+                                  f"{float(err[worst] / ulp[worst]):.2f} ulp, bound {float(bound[worst]):.3e}")
+
+
+def test_the_phase_sine_within_its_bound():
+    assert_phase_sine_within_bound(phase_arguments(20_000))
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, 64, elements=st.floats(-PHASE_RANGE, PHASE_RANGE, allow_subnormal=False)))
+def test_the_phase_sine_within_its_bound_anywhere_in_range(x):
+    assert_phase_sine_within_bound(x)
+
+
+def test_the_phase_sine_with_libm_is_libm():
+    # on the CPU the kernels keep libm's sine (results bit for bit those before the own sine)
+    ti = _runtime._ti()
+    sine = phase_sine(libm=True)
+
+    @ti.kernel
+    def apply(x: ti.types.ndarray(dtype=ti.f64, ndim=1), y: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+        for i in range(x.shape[0]):
+            y[i] = sine(x[i])
+
+    x = phase_arguments(4000, seed=1)
+    y = np.empty_like(x)
+    apply(x, y)
+    np.testing.assert_array_equal(y, np.sin(x))
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_beyond_the_range_without_libm_the_phase_sine(dtype):
+    # off the CPU the nonlinear sine beyond its polynomial's range is the phase sine in float64
+    # (rounded to float32 for float32): within the phase sine's bound, plus float32's rounding
+    x = np.geomspace(RANGE[dtype] * 1.01, PHASE_RANGE, 64 * LANES + 3).astype(dtype)
+    y = evaluate(x, libm=False)
+    truth = np.sin(x.astype(np.longdouble))
+    ulp64 = np.spacing(np.abs(truth).astype(np.float64)).astype(np.longdouble)
+    bound = PHASE_ULPS * ulp64 + PHASE_ABS
+    if dtype is np.float32:
+        bound = bound + np.spacing(np.abs(truth).astype(np.float32)).astype(np.longdouble)
+    err = np.abs(y.astype(np.longdouble) - truth)
+    assert np.all(err <= bound), float(np.max(err / bound))

@@ -9,9 +9,12 @@ from __future__ import annotations
 import functools
 import os
 
-from .._engine._runtime import ARCHS, init, requested
+from .._engine._devices import vulkan_devices
+from .._engine._runtime import ARCHS, init, requested, runtime_info
+from .._version import __version__
 
-__all__ = ["add_runtime_options", "job_threads", "start_runtime", "thread_count", "worker_initializer"]
+__all__ = ["add_runtime_options", "job_threads", "runtime_summary", "start_runtime", "thread_count",
+           "worker_initializer"]
 
 
 def job_threads() -> int:
@@ -68,3 +71,30 @@ def worker_initializer(args):
         return None
     arch, threads = requested()
     return functools.partial(init, arch, threads=threads, verbose=True)
+
+
+def runtime_summary(args) -> tuple[str, bool]:
+    """What ``taichi-pend info`` prints without a file: the versions, the device ``--arch``
+    runs on (or why it cannot start), and every Vulkan device there is; and whether ``--arch``
+    started."""
+    import platform
+
+    started = True
+    try:
+        start_runtime(args)
+        info = runtime_info()
+        kind = "a software device on the CPU" if info["software_device"] else info["device_kind"]
+        threads = f", {info['threads']} threads" if info["arch"] == "cpu" else ""
+        where = f"runs on {info['arch']}: {info['device']} ({kind}{threads})"
+    except RuntimeError as exc:
+        info, where, started = runtime_info(), f"cannot start: {exc}", False
+    lines = [f"taichi-pend {__version__}, Taichi {info['taichi_version']}, Python {platform.python_version()}",
+             f"--arch {args.arch} {where}"]
+    devices = vulkan_devices()
+    for device, score in devices:
+        usable = "" if score and device.float64 else ", not usable (no compute queue or no 64-bit floats)"
+        lines.append(f"Vulkan device: {device.name} "
+                     f"({'a software device on the CPU' if device.software else device.kind}{usable})")
+    if not devices:
+        lines.append("Vulkan devices: none (no Vulkan loader or driver)")
+    return "\n".join(lines), started

@@ -18,7 +18,7 @@ from .._scan._progress import command_line_mode
 from .._scan._scanfile import load_scan_file, parse_bytes
 from .._scan._shards import merge_shards, parse_shard, shard_from_env
 from .._version import __version__
-from ._options import add_runtime_options, start_runtime, worker_initializer
+from ._options import add_runtime_options, runtime_summary, start_runtime, worker_initializer
 
 __all__ = ["add_commands"]
 
@@ -110,6 +110,10 @@ def _scan(args) -> int:
 
 
 def _info(args) -> int:
+    if not args.files:  # the runtime: which device each arch runs on here
+        text, started = runtime_summary(args)
+        print(text)
+        return 0 if started else 2
     for k, path in enumerate(args.files):
         if k:
             print()
@@ -206,8 +210,10 @@ def add_commands(sub) -> None:
     from ._thresholds_command import add_thresholds_command  # it uses this module's signal handling
 
     add_thresholds_command(sub)
-    i = sub.add_parser("info", help="dimensions, provenance and a summary of scan results")
-    i.add_argument("files", nargs="+")
+    i = sub.add_parser("info", help="dimensions, provenance and a summary of scan results; without a file, "
+                       "the device each arch runs on")
+    i.add_argument("files", nargs="*")
+    add_runtime_options(i)
     i.set_defaults(func=_info)
     p = sub.add_parser("plot", help="draw the diagrams (or curves) a scan result holds")
     p.add_argument("file")

@@ -6,19 +6,19 @@ What the rest of the package uses of it is imported here; everything else is int
 
 from ._driver import LANES, WORKSPACE_MEMBERS, integrate, member_bytes, members_that_fit, simulate
 from ._members import MemberResult, Members, prepare_members
-from ._runtime import ensure_init, init, on_taichi_thread, requested, runtime_info
+from ._runtime import GPU_ARCHS, ensure_init, init, on_taichi_thread, requested, runtime_info
 from ._workspace import floor_bytes
 
 
 def fixed_bytes(precision: str, n_max: int, arch: str = "cpu", method: str = "recurrence") -> int:
     """Memory the engine holds once per process whatever the members (bytes): the lanes
     workspace's minimum size (see ``_workspace.floor_bytes``) where the lanes kernels run (the
-    recurrence on the CPU); nothing on CUDA or for the direct method."""
-    if arch == "cuda" or method == "direct":
+    recurrence on the CPU); nothing on a GPU or for the direct method."""
+    if arch in GPU_ARCHS or method == "direct":
         return 0
     return floor_bytes(precision, LANES, n_max)
 
 
-__all__ = ["MemberResult", "Members", "WORKSPACE_MEMBERS", "ensure_init", "fixed_bytes", "init", "integrate",
-           "member_bytes", "members_that_fit", "on_taichi_thread", "prepare_members", "requested",
+__all__ = ["GPU_ARCHS", "MemberResult", "Members", "WORKSPACE_MEMBERS", "ensure_init", "fixed_bytes", "init",
+           "integrate", "member_bytes", "members_that_fit", "on_taichi_thread", "prepare_members", "requested",
            "runtime_info", "simulate"]

@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 
 from .._config import Numerics, keyword_signature, route_keywords
-from . import _interp, _runtime, _workspace
+from . import _interp, _lanes_kernels, _member_kernels, _runtime, _workspace
 from ._kernels import KernelSpec, block_dim, get_advance_kernel, get_lanes_kernel, get_resync_kernel, lanes_grain
 from ._members import MemberResult, Members, prepare_members
 from ._tifuncs import numpy_real, real_type
@@ -144,6 +144,55 @@ def launch_steps(n_steps: int, resync_every: int, launches: int | None = None) -
     return resync_every * max(1, -(-segments // launches))
 
 
+def libm_sines(arch: str) -> bool:
+    """Whether the kernels on ``arch`` take their float64 sines from libm: on the CPU only; every
+    GPU arch runs the package's own (see :class:`KernelSpec`, ``libm``)."""
+    return arch == "cpu"
+
+
+#: Share of a device's loop limit (``_runtime.loop_limit``) one launch may use; the kernels'
+#: counts are upper bounds already, the rest is margin.
+LOOP_BUDGET = 0.9
+
+
+def _loop_limit_error(numerics: Numerics, need: int, limit: int, segment_cost) -> ValueError:
+    """The error of a launch that cannot stay within the device's loop limit: ``segment_cost(R)``
+    is what the shortest launch costs with resync period R."""
+    device = _runtime.runtime_info()["device"]
+    budget = int(LOOP_BUDGET * limit)
+    periods = [r for r in (2**k for k in range(31)) if segment_cost(r) <= budget]
+    fix = (f"use resync_every <= {max(periods)} there (results move in their last bits with it), or arch='cpu'"
+           if periods else "use arch='cpu'")
+    return ValueError(f"resync_every={numerics.resync_every}: the shortest launch runs up to {need} loop "
+                      f"iterations per thread, and {device} ends a thread's loops after {limit}, silently; "
+                      f"{fix}")
+
+
+def member_stride(spec: KernelSpec, numerics: Numerics, members: Members, limit: int | None) -> int:
+    """Steps per launch of the one-thread-per-member kernels: :func:`launch_steps`, and where
+    the device ends loops after ``limit`` iterations (llvmpipe), short enough that every launch
+    stays within :data:`LOOP_BUDGET` of it (the recurrence in whole resync segments, the
+    direct method any length).  Raises ``ValueError`` before any kernel where even one
+    segment is too long."""
+    R = numerics.resync_every
+    stride = launch_steps(numerics.n_steps, R)
+    if not limit:
+        return stride
+    budget = int(LOOP_BUDGET * limit)
+    n = int(members.n_sines.max())
+
+    def cost(steps, period=R):
+        return _member_kernels.loop_iterations(spec, steps, period, n, members.size)
+
+    unit = 1 if spec.method == "direct" else R  # a launch starts at a resync step
+    if cost(unit) > budget:
+        raise _loop_limit_error(numerics, cost(unit), limit, lambda r: cost(r, r))
+    # cost is affine in the steps: the largest whole number of units within the budget
+    per_unit = cost(2 * unit) - cost(unit)
+    fit = unit * (1 + (budget - cost(unit)) // max(per_unit, 1))
+    return max(unit, min(stride, fit))
+
+
 def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray) -> KernelSpec:
     """The spec of the one-thread-per-member kernels of a call (the driver builds one kernel
     per (N, scheme) from it, :func:`_group_spec`); refuses members whose N is not among the
@@ -176,7 +225,8 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of
     return KernelSpec(model=numerics.model, method=numerics.method, precision=numerics.precision,
                       layout="member", block_dim=block_dim(arch, "member"),
                       n_sines=n_values if recurrence else (), n_interpolated=interpolated,
-                      points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1)
+                      points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1,
+                      libm=libm_sines(arch))
 
 
 def _group_spec(spec: KernelSpec, n: int, interpolated: bool) -> KernelSpec:
@@ -208,6 +258,8 @@ class _MemberRun:
         ti = _runtime._ti()
         self.numerics = numerics
         self.recurrence = spec.method == "recurrence"
+        # steps per launch round first: a device's loop limit may refuse the run (before any kernel)
+        self.stride = member_stride(spec, numerics, members, _runtime.loop_limit())
         # the direct method: one kernel for every member; the recurrence: one per (N, scheme)
         # present (see _member_kernels.build_recurrence), built here, before the first launch
         if self.recurrence:
@@ -220,7 +272,6 @@ class _MemberRun:
         real = real_type(numerics.precision)
         np_real = numpy_real(numerics.precision)
         M = members.size
-        self.stride = launch_steps(numerics.n_steps, numerics.resync_every)
         # thread order: by N, then K, then member index (stable), see segment
         self.key = members.n_sines.astype(np.int64) * (_interp.K_MAX + 1) + k_of
         self.rows = np.zeros(M, dtype=np.int32)
@@ -249,7 +300,7 @@ class _MemberRun:
         self.rows[:order.size] = order
         self.d_rows.from_numpy(self.rows)
         R = self.numerics.resync_every
-        assert k_start % R == 0, "a member-layout launch must start at a resync step"
+        assert not self.recurrence or k_start % R == 0, "a member-layout launch must start at a resync step"
         # the kernel holds steps in 32 bits: a period beyond 2^30 (> MAX_STEPS) resyncs only
         # at step 0 all the same
         tail = (k_start, n_seg, min(R, 1 << 30)) if self.recurrence else (k_start, n_seg)
@@ -336,9 +387,21 @@ class _LanesRun:
         self.dtheta = np.full(M, numerics.dtheta0, dtype=np_real)
         self.fallen = np.zeros(M, dtype=np.int32)
         self.spec = dict(model=numerics.model, method="recurrence", precision=numerics.precision,
-                         layout="lanes", block_dim=block_dim(arch, "lanes"))
+                         layout="lanes", block_dim=block_dim(arch, "lanes"), libm=libm_sines(arch))
         # the member arrays on the Taichi side, once: each segment packs and resynchronises the
         # standing members there (see _kernels.get_resync_kernel)
+        limit = _runtime.loop_limit()
+        if limit:  # a launch per segment: each must stay within the device's loop limit
+            batches = -(-M // LANES) + (_interp.K_MAX + 1) * np.unique(members.n_sines).size
+            spec = KernelSpec(points=_interp.POINTS, **self.spec)
+
+            k_max = int(self.k_of.max())
+
+            def cost(period):
+                return _lanes_kernels.loop_iterations(spec, period, int(members.n_sines.max()), batches, k_max)
+
+            if cost(numerics.resync_every) > LOOP_BUDGET * limit:
+                raise _loop_limit_error(numerics, cost(numerics.resync_every), limit, cost)
         ti = _runtime._ti()
         real = real_type(numerics.precision)
         self.device = tuple(_to_device(ti, arr, dtype) for arr, dtype in (
@@ -376,7 +439,7 @@ class _LanesRun:
         member[slot] = order
         t_u, t_v = (np.zeros(B * LANES) for _ in range(2))
         t_u[slot], t_v[slot] = (np.asarray(t, dtype=np.float64)[pack.sort] for t in (job.t_u, job.t_v))
-        get_resync_kernel(ws, members.amp.shape[1] > 1)(*self.device, member, t_u, t_v, B, n_max)
+        get_resync_kernel(ws, members.amp.shape[1] > 1, job.spec.libm)(*self.device, member, t_u, t_v, B, n_max)
         coarse = (pack.n_coarse,) if job.spec.points else ()
         w0 = np.zeros((B, LANES))
         th = np.zeros((B, LANES), dtype=self.theta.dtype)

@@ -52,16 +52,18 @@ def lanes_grain(arch: str, n_batches: int) -> int:
 
 #: Iterations per scheduling block of the parallel loop, by arch and layout.  On the CPU:
 #: 8 members (member/direct: small blocks balance the load when members fall early) and 64
-#: batches (lanes).  On CUDA a block is a thread block: 128 threads = 4 whole warps of 32 (a
-#: block of 8 would leave 24 of each warp's 32 lanes idle), small enough that a few blocks per
-#: SM still balance members that fall early.  block_dim never changes results.
-BLOCK_DIM = {("cpu", "member"): 8, ("cpu", "lanes"): 64, ("cuda", "member"): 128, ("cuda", "lanes"): 128}
+#: batches (lanes).  On a GPU a block is a thread block (CUDA) or workgroup (Vulkan): 128
+#: threads = 4 whole warps of 32 (a block of 8 would leave 24 of each warp's 32 lanes idle),
+#: small enough that a few blocks per SM still balance members that fall early.  block_dim
+#: never changes results.
+BLOCK_DIM = {("cpu", "member"): 8, ("cpu", "lanes"): 64, ("gpu", "member"): 128, ("gpu", "lanes"): 128}
 
 
 def block_dim(arch: str, layout: str) -> int:
-    """The parallel loop's block size for ``arch`` ("cpu", "cuda") and ``layout`` ("lanes";
-    "member", which the direct method also uses); see :data:`BLOCK_DIM`."""
-    return BLOCK_DIM[("cuda" if arch == "cuda" else "cpu", layout)]
+    """The parallel loop's block size for ``arch`` ("cpu", "cuda", "vulkan") and ``layout``
+    ("lanes"; "member", which the direct method also uses); see :data:`BLOCK_DIM` (a Vulkan
+    workgroup is a CUDA thread block's counterpart)."""
+    return BLOCK_DIM[("cpu" if arch == "cpu" else "gpu", layout)]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -93,6 +95,12 @@ class KernelSpec:
         half steps in between is interpolated through P coarse points (see ``_interp``): in the
         lanes layout for every member of the launch; in the member layout the kernel of the
         members with K > 0 of its N (those with K = 0 have the kernel with ``points`` = 0).
+    libm : bool
+        The float64 sines (the excitation's a_i sin(omega_i t + phi_i), the nonlinear sine's
+        far range) are libm's: on the CPU.  False on every other arch: the package's own
+        (``_sin.phase_sine``), since Vulkan's SPIR-V has no 64-bit sine, and CUDA runs the same
+        kernels as Vulkan.  That sine is the only difference between the CPU's kernels and
+        the GPUs'.
     """
 
     model: str
@@ -104,6 +112,7 @@ class KernelSpec:
     n_interpolated: tuple = ()
     amp_per_term: bool = False
     points: int = 0
+    libm: bool = True
 
     def __post_init__(self):
         if self.layout not in ("lanes", "member"):
@@ -139,10 +148,11 @@ def get_lanes_kernel(spec: KernelSpec, workspace):
     return kernel
 
 
-def get_resync_kernel(workspace, amp_per_term: bool):
-    """The kernel that packs members into the lanes workspace and resynchronises their sines."""
-    key = ("resync", amp_per_term)
+def get_resync_kernel(workspace, amp_per_term: bool, libm: bool = True):
+    """The kernel that packs members into the lanes workspace and resynchronises their sines
+    (``libm`` as in :class:`KernelSpec`)."""
+    key = ("resync", amp_per_term, libm)
     kernel = workspace.kernels.get(key)
     if kernel is None:
-        kernel = workspace.kernels[key] = _lanes_kernels.build_resync(workspace, amp_per_term)
+        kernel = workspace.kernels[key] = _lanes_kernels.build_resync(workspace, amp_per_term, libm)
     return kernel

@@ -8,15 +8,34 @@ SIMD lane.
 """
 
 from . import _runtime
-from ._tifuncs import lane_funcs, propagator, real_type, step_funcs, term_sums
+from ._sin import phase_sine
+from ._tifuncs import GRID_THREADS, lane_funcs, propagator, real_type, step_funcs, term_sums
 
-__all__ = ["build_resync", "build_summed", "build_interpolated"]
+__all__ = ["build_resync", "build_summed", "build_interpolated", "loop_iterations"]
 
 
-def build_resync(ws, amp_per_term: bool):
-    """The kernel that fills U, V and C of ``ws`` for the members in each lane."""
+def loop_iterations(spec, steps: int, n_terms: int, batches: int, k_max: int) -> int:
+    """An upper bound on the loop iterations one thread of a lanes launch of ``steps`` steps runs
+    off the CPU (one thread per batch, batches of up to ``n_terms`` terms and K <= ``k_max``;
+    counted as in ``_member_kernels.loop_iterations``).  The threads of a SIMD group on a GPU
+    run their loops together, so a loop runs whenever one of them needs it: with batches of
+    other K in a group, the interpolation of a new interval (2 K loops of P) may come at
+    every step."""
+    half = n_terms // 2 + 3  # two_sums: its two loops over the terms
+    if spec.points:
+        P = spec.points
+        per_row = steps * (2 * k_max * (P + 1) + half + 5) + P * (half + 2) + 2
+    else:
+        per_row = steps * (half + 1) + n_terms + 3
+    return -(-batches // GRID_THREADS) * (per_row + 1)
+
+
+def build_resync(ws, amp_per_term: bool, libm: bool = True):
+    """The kernel that fills U, V and C of ``ws`` for the members in each lane (``libm``: the
+    sines are libm's, else ``_sin.phase_sine``'s own)."""
     ti = _runtime._ti()
     real = real_type(ws.precision)
+    sine = phase_sine(libm)
     L = ws.lanes
     U, V, C = ws.u, ws.v, ws.c2
     pt = 1 if amp_per_term else 0  # amplitude column stride
@@ -46,8 +65,8 @@ def build_resync(ws, amp_per_term: bool):
                 m = member[b * L + q]
                 if m >= 0:
                     a = amp[m, i * pt]
-                    u[q] = ti.cast(a * ti.sin(omega[m, i] * t_u[b * L + q] + phi[m, i]), real)
-                    v[q] = ti.cast(a * ti.sin(omega[m, i] * t_v[b * L + q] + phi[m, i]), real)
+                    u[q] = ti.cast(a * sine(omega[m, i] * t_u[b * L + q] + phi[m, i]), real)
+                    v[q] = ti.cast(a * sine(omega[m, i] * t_v[b * L + q] + phi[m, i]), real)
                     c[q] = c2[m, i]
             U[b, i] = u
             V[b, i] = v
@@ -63,7 +82,7 @@ def build_summed(spec, ws):
     L = ws.lanes
     U = ws.u
     vec = ti.types.vector(L, real)
-    rk4, _ = step_funcs(spec.model == "linear")
+    rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm)
     two_sums = term_sums(ws, real)
     load, advance, store = lane_funcs(L, real)
     block_dim = spec.block_dim
@@ -155,7 +174,7 @@ def _interval_funcs(spec, ws, real):
     vec = ti.types.vector(ws.lanes, real)
     linear = spec.model == "linear"
     prop = propagator()
-    rk4, _ = step_funcs(linear)
+    rk4, _ = step_funcs(linear, libm=spec.libm)
 
     @ti.func
     def interpolate(b, pos, k, m):

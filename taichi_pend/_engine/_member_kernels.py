@@ -30,9 +30,28 @@ thread's slot, coalesced across a warp.
 """
 
 from . import _runtime
-from ._tifuncs import real_type, step_funcs
+from ._sin import phase_sine
+from ._tifuncs import GRID_THREADS, real_type, step_funcs
 
-__all__ = ["build_recurrence", "build_direct"]
+__all__ = ["build_recurrence", "build_direct", "loop_iterations"]
+
+
+def loop_iterations(spec, steps: int, resync_every: int, n_terms: int, rows: int) -> int:
+    """An upper bound on the loop iterations one thread of a launch runs (every loop of the
+    kernel counted, each entry with one iteration more than it runs), for ``steps`` steps from
+    a resync step, members of up to ``n_terms`` terms and ``rows`` members in the launch; see
+    ``_devices.LOOP_LIMITS`` for the device that needs it."""
+    if spec.method == "direct":
+        # per step: the step loop, and f at two half steps, each a loop over the terms
+        per_row = steps * (2 * (n_terms + 1) + 1) + n_terms + 3
+    else:
+        # per segment: the segment loop, the resync's loop over the terms, the window's P
+        # coarse points; per step the step loop and, interpolated, one coarse point (two
+        # iterations of its loop), K >= 1
+        segments = -(-steps // resync_every) + 1
+        per_step = 3 if spec.points else 1
+        per_row = per_step * steps + segments * (n_terms + spec.points + 6) + 2
+    return -(-rows // GRID_THREADS) * (per_row + 1)
 
 
 def _store_funcs():
@@ -55,6 +74,7 @@ def _term_funcs(spec, real, N):
     ``load``: them from the scratch into the register vectors u, v."""
     ti = _runtime._ti()
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
+    sine = phase_sine(spec.libm)
 
     @ti.func
     def resync(t, m, t_u, t_v, omega: ti.template(), phi: ti.template(), amp: ti.template(),
@@ -67,8 +87,8 @@ def _term_funcs(spec, real, N):
         i = 0
         while i < N:
             a = amp[m, i * pt]
-            u0[i, t] = ti.cast(a * ti.sin(omega[m, i] * t_u + phi[m, i]), real)
-            v0[i, t] = ti.cast(a * ti.sin(omega[m, i] * t_v + phi[m, i]), real)
+            u0[i, t] = ti.cast(a * sine(omega[m, i] * t_u + phi[m, i]), real)
+            v0[i, t] = ti.cast(a * sine(omega[m, i] * t_v + phi[m, i]), real)
             i += 1
 
     @ti.func
@@ -85,7 +105,7 @@ def _summed_body(spec, N):
     recurrence (K = 0); its per-term state in registers."""
     ti = _runtime._ti()
     real = real_type(spec.precision)
-    rk4, has_fallen = step_funcs(spec.model == "linear", real)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
     store = _store_funcs()
     resync, load = _term_funcs(spec, real, N)
 
@@ -138,7 +158,7 @@ def _interpolated_body(spec, N):
     P = spec.points
     half = P // 2
     left = half - 1  # window index of the interval's first node
-    rk4, has_fallen = step_funcs(spec.model == "linear", real)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
     store = _store_funcs()
     resync, load = _term_funcs(spec, real, N)
 
@@ -273,15 +293,16 @@ def _direct_body(spec):
     ti = _runtime._ti()
     real = real_type(spec.precision)
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
-    rk4, has_fallen = step_funcs(spec.model == "linear", real)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
     store = _store_funcs()
+    sine = phase_sine(spec.libm)
 
     @ti.func
     def direct_f(m, n, t, omega: ti.template(), phi: ti.template(), amp: ti.template()):
         # in float64 (the phases omega_i t reach ~1e4 rad), rounded to the real type
         s = 0.0
         for i in range(n):
-            s += amp[m, i * pt] * ti.sin(omega[m, i] * t + phi[m, i])
+            s += amp[m, i * pt] * sine(omega[m, i] * t + phi[m, i])
         return ti.cast(s, real)
 
     @ti.func

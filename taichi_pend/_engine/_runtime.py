@@ -20,13 +20,25 @@ import threading
 import warnings
 
 from .._validation import check_choice, check_positive_int
+from . import _devices
 
-__all__ = ["init", "ensure_init", "runtime_info", "ARCHS"]
+__all__ = ["init", "ensure_init", "runtime_info", "ARCHS", "GPU_ARCHS"]
 
-ARCHS = ("auto", "cpu", "cuda", "gpu")
+ARCHS = ("auto", "cpu", "cuda", "vulkan", "gpu")
+#: the archs a runtime can be on other than "cpu": one thread per member (the member layout)
+GPU_ARCHS = ("cuda", "vulkan")
+#: Taichi backends that taichi-pend does not run on, with the reason said to whoever asks
+UNTESTED_ARCHS = {
+    "metal": "Metal has no 64-bit floats, which every kernel needs for its phases",
+    "opengl": "OpenGL compute shaders are not tested here; use arch='vulkan' on the same GPU",
+    "gles": "OpenGL ES has no 64-bit floats, which every kernel needs for its phases",
+    "dx11": "DirectX 11 is not tested here; use arch='vulkan' on the same GPU",
+    "dx12": "DirectX 12 is not tested here; use arch='vulkan' on the same GPU",
+    "amdgpu": "Taichi's AMDGPU backend is not tested here; use arch='vulkan' on the same GPU",
+}
 
 _state = {"arch": None, "asked": "auto", "threads": None, "verbose": False, "epoch": 0, "workspaces": {},
-          "thread": None}
+          "thread": None, "device": None}
 _pool = {"executor": None, "ident": None}
 _QUIET_LOCK = threading.RLock()  # one redirection of sys.stdout at a time (see _quiet)
 _POOL_LOCK = threading.Lock()  # one Taichi thread per process (see _pool_call)
@@ -65,10 +77,15 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
 
     Parameters
     ----------
-    arch : {"auto", "cpu", "cuda", "gpu"}
-        ``"auto"`` uses a CUDA GPU when one is usable and the CPU otherwise; ``"cuda"`` and
-        ``"gpu"`` require a CUDA GPU (float64 kernels need CUDA; Vulkan/Metal lack it) and raise
-        ``RuntimeError`` when none is there rather than silently falling back.
+    arch : {"auto", "cpu", "cuda", "vulkan", "gpu"}
+        ``"auto"`` uses a CUDA GPU when one is usable and the CPU otherwise (never a Vulkan
+        device: ask for one).  ``"cuda"`` and ``"vulkan"`` require that backend; ``"gpu"`` takes
+        CUDA, else a Vulkan GPU, but not a software Vulkan device (Mesa's lavapipe runs on the
+        CPU, slower than ``"cpu"``: ``"vulkan"`` still runs on it).  A Vulkan device needs 64-bit
+        floats and integers (shaderFloat64, shaderInt64) for the kernels' phases, in either
+        precision.  What cannot be had raises ``RuntimeError`` saying what to do, rather than
+        silently falling back; Metal, OpenGL and Taichi's other backends raise ``ValueError``
+        (not supported).
     threads : int, optional
         CPU worker threads (default: all cores).  Results do not depend on it.
     offline_cache : bool
@@ -80,8 +97,10 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
     Returns
     -------
     str
-        ``"cpu"`` or ``"cuda"``.
+        ``"cpu"``, ``"cuda"`` or ``"vulkan"`` (:func:`runtime_info` names the device).
     """
+    if isinstance(arch, str) and arch.lower() in UNTESTED_ARCHS:
+        raise ValueError(f"arch={arch!r} is not supported: {UNTESTED_ARCHS[arch.lower()]}; use one of {ARCHS}")
     check_choice("arch", arch, ARCHS)
     if threads is not None:
         check_positive_int("threads", threads)
@@ -90,18 +109,18 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
     previous = _state["verbose"]
     _state["verbose"] = bool(verbose)
     try:
-        used = _start(arch, threads=threads, offline_cache=offline_cache, verbose=verbose)
+        device = _start(arch, threads=threads, offline_cache=offline_cache, verbose=verbose)
     except BaseException:
         _state["verbose"] = previous  # a failed init changes no setting
         raise
-    _state.update(arch=used, asked=arch, threads=threads, epoch=_state["epoch"] + 1, workspaces={},
-                  thread=threading.get_ident())
-    return used
+    _state.update(arch=device.arch, asked=arch, threads=threads, epoch=_state["epoch"] + 1, workspaces={},
+                  thread=threading.get_ident(), device=device)
+    return device.arch
 
 
-def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> str:
-    """``ti.init`` on CUDA (for ``arch`` "auto", "cuda", "gpu"), else or as a fallback of "auto"
-    on the CPU; returns the arch used."""
+def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> _devices.Device:
+    """``ti.init`` on the backend ``arch`` asks for (see :func:`init`), falling back from CUDA
+    to the CPU for "auto" only; returns the device used."""
     ti = _ti()
     for ws in _state["workspaces"].values():
         ws.kernels.clear()  # their SNode trees die with the old runtime
@@ -112,21 +131,69 @@ def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> str:
         kwargs["log_level"] = "info"
         if _state.pop("our_log_level", False) and os.environ.get("TI_LOG_LEVEL") == "error":
             del os.environ["TI_LOG_LEVEL"]  # else Taichi warns that "the environment's" level is overridden
+    cuda_error = None
     if arch in ("auto", "cuda", "gpu"):
         try:
             with warnings.catch_warnings(), _quiet(not verbose):
                 warnings.simplefilter("ignore")
                 ti.init(arch=ti.cuda, enable_fallback=False, **kwargs)
-            return "cuda"
+            return _devices.cuda_device()
         except Exception as exc:  # Taichi raises RuntimeError or its own types here
-            if arch != "auto":
+            if arch == "cuda":
                 raise RuntimeError(
-                    f"arch={arch!r} asked for a CUDA GPU but none is usable ({exc}); "
-                    "use arch='cpu' or arch='auto'"
+                    f"arch='cuda' asked for a CUDA GPU but none is usable ({exc}); "
+                    "use arch='cpu', 'vulkan' or 'auto'"
                 ) from exc
+            cuda_error = exc
+    if arch in ("vulkan", "gpu"):
+        return _start_vulkan(ti, arch, kwargs, verbose, cuda_error)
     with _quiet(not verbose):
         ti.init(arch=ti.cpu, **kwargs)
-    return "cpu"
+    return _devices.cpu_device()
+
+
+#: How to get a Vulkan device where there is none
+VULKAN_HELP = ("install a Vulkan driver for the GPU (on Debian and Ubuntu the packages libvulkan1 "
+               "and mesa-vulkan-drivers, or the GPU vendor's driver) and check it with "
+               "'vulkaninfo --summary' (package vulkan-tools)")
+
+
+def _start_vulkan(ti, arch: str, kwargs: dict, verbose: bool, cuda_error) -> _devices.Device:
+    """``ti.init`` on Vulkan after checking the device Taichi will pick (see :func:`init`)."""
+    device = _devices.vulkan_device()
+    if arch == "gpu" and (device is None or device.software):
+        found = "no Vulkan device" if device is None else f"only the software Vulkan device {device.name!r}"
+        raise RuntimeError(
+            f"arch='gpu' found no GPU: CUDA is not usable ({cuda_error}) and there is {found}; "
+            + ("use arch='vulkan' to run on it anyway (slower than arch='cpu'), or arch='cpu'"
+               if device is not None else f"use arch='cpu', or {VULKAN_HELP}"))
+    if device is None:
+        raise RuntimeError(f"arch='vulkan' found no Vulkan device with a compute queue; use arch='cpu', or "
+                           f"{VULKAN_HELP}")
+    if not device.float64:
+        raise RuntimeError(
+            f"arch='vulkan': the device {device.name!r} has no 64-bit floats or integers (shaderFloat64, "
+            "shaderInt64), which every taichi-pend kernel needs for the phases omega_i t, in float32 "
+            "too; use arch='cpu', or a device that has them (TI_VISIBLE_DEVICE=i picks Vulkan device i)")
+    # Mesa's drivers warn on every start when XDG_RUNTIME_DIR is unset (their shader cache)
+    os.environ.setdefault("XDG_RUNTIME_DIR", _private_runtime_dir())
+    try:
+        with warnings.catch_warnings(), _quiet(not verbose):
+            warnings.simplefilter("ignore")
+            ti.init(arch=ti.vulkan, enable_fallback=False, **kwargs)
+    except Exception as exc:
+        raise RuntimeError(f"arch={arch!r}: Taichi could not start Vulkan on {device.name!r} ({exc}); "
+                           f"use arch='cpu', or {VULKAN_HELP}") from exc
+    return device
+
+
+def _private_runtime_dir() -> str:
+    """A folder of this user's alone, for XDG_RUNTIME_DIR where it is unset."""
+    import tempfile
+
+    path = os.path.join(tempfile.gettempdir(), f"taichi-pend-runtime-{os.getuid() if hasattr(os, 'getuid') else 0}")
+    os.makedirs(path, mode=0o700, exist_ok=True)
+    return path
 
 
 def _usable_here() -> bool:
@@ -179,12 +246,29 @@ def workspaces() -> dict:
     return _state["workspaces"]
 
 
+def loop_limit() -> int | None:
+    """Loop iterations after which the current device ends a kernel thread's loops, silently
+    (``_devices.LOOP_LIMITS``: Mesa's llvmpipe), or None."""
+    device = _state["device"]
+    return device.loop_limit if device is not None else None
+
+
 def runtime_info() -> dict:
-    """Arch, thread setting, Taichi version and an epoch that changes at every (re-)init."""
+    """Arch, device, thread setting, Taichi version and an epoch that changes at every (re-)init.
+
+    ``device``: the device's name (the CPU's model on the CPU), ``device_kind`` ("CPU",
+    "discrete GPU", ...), ``software_device``: a GPU interface implemented on the CPU (Mesa's
+    lavapipe); all None before the first init.
+    """
     ti = _ti()
+    device = _state["device"]
     return {
         "arch": _state["arch"],
+        "device": device.name if device else None,
+        "device_kind": device.kind if device else None,
+        "software_device": device.software if device else None,
         "threads": _state["threads"],
         "epoch": _state["epoch"],
         "taichi_version": ".".join(map(str, ti.__version__)),
     }
+

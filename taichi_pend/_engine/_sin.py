@@ -1,5 +1,6 @@
-"""The restoring term g(theta) of the equation of motion as a Taichi function: theta for the
-paper's linearised Eq. (General), sin(theta) for the nonlinear model.
+"""The package's own sines as Taichi functions: the restoring term g(theta) of the equation of
+motion (theta for the paper's linearised Eq. (General), sin(theta) for the nonlinear model), and
+the float64 sine of the excitation's phases off the CPU (:func:`phase_sine`).
 
 The nonlinear model's sine is a branch-free polynomial, not libm's ``sin``: a libm call is a
 scalar call per lane (64 calls per RK4 step of a 16-lane batch, in the kernels' LLVM IR), which
@@ -16,15 +17,27 @@ Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested
   within ~1e-10 of a nonzero multiple of pi, where sin theta itself is that small);
 * float32, |theta| <= 4096 rad:  |g - sin theta| <= 2 ulp(sin theta) + 1e-10 |k|.
 
-Beyond these ranges g is libm's sine (``ti.sin``) for the whole lane vector (or scalar).  The RK4
-stages stay far inside the ranges (see ``restoring_func``).
+Beyond these ranges g is libm's sine (``ti.sin``) for the whole lane vector (or scalar) on the
+CPU, and off the CPU (``libm=False``) :func:`phase_sine`'s reduction in float64.  The RK4 stages
+stay far inside the ranges (see ``restoring_func``).
+
+The excitation's sines a_i sin(omega_i t + phi_i) are float64: phases reach MAX_OMEGA_DT
+MAX_STEPS ~ 2^27.7 rad.  On the CPU they are libm's; off the CPU (Vulkan's SPIR-V has no 64-bit
+sine, and CUDA runs the same code so that what the Vulkan tests check is what a CUDA user runs)
+:func:`phase_sine`, with
+
+* |x| <= PHASE_RANGE = 2^28 rad:  |s - sin x| <= 2 ulp(sin x) + 2^-75
+
+(a reduction by the nearest multiple of pi in three parts, exact for |k| < 2^27, and the float64
+polynomial above; tested in ``tests/test_sin.py`` on every arch the tests have).
 
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
 
 from . import _runtime
 
-__all__ = ["restoring_func", "SIN_COEFFICIENTS", "PI_PARTS", "INV_PI"]
+__all__ = ["restoring_func", "phase_sine", "SIN_COEFFICIENTS", "PI_PARTS", "PHASE_PI_PARTS", "PHASE_RANGE",
+           "INV_PI"]
 
 #: q(y) = sum_k c_k y^k of sin(r) ~ r (1 + y q(y)), y = r^2, |r| <= pi/2: the minimax
 #: coefficients of the relative error (``scripts/sin_coefficients.py --degree 7`` and ``3``).
@@ -56,6 +69,15 @@ PI_PARTS = {
     "float32": (3.140625, 0.0009676535846665502),
 }
 INV_PI = 0.3183098861837907
+#: pi = C1 + C2 + C3 for phase_sine: C1 and C2 with 25 and 24 significant bits (pi and the rest
+#: rounded towards zero), so that k C1 and k C2 are exact for |k| < 2^27 (|x| < 2^28 rad); C3
+#: the rest rounded (C1 + C2 + C3 - pi = -3e-33)
+PHASE_PI_PARTS = (3.1415926218032837, 3.1786509424591713e-08, 1.2246467991473532e-16)
+#: |x| up to which phase_sine's bound holds: above every phase omega t + phi a kernel forms
+#: (MAX_OMEGA_DT (MAX_STEPS + the interpolation's look-back) + pi < 2.2e8 rad; see _config)
+PHASE_RANGE = 2.0**28
+#: the low mantissa bits of k in phase_sine that are zero for an integer |k| < 2^27 (26 of them)
+_PHASE_ZERO_BITS = (1 << 25) - 1
 #: Below this |theta| the nearest multiple of pi is k = 0 in either precision (theta / pi + 1/2
 #: < 0.98), so the reduction leaves theta unchanged and is skipped when every lane is below it.
 NO_REDUCTION = 1.5
@@ -88,9 +110,80 @@ def _constants(ti, real, th):
     return rt, it, SIN_COEFFICIENTS[key], PI_PARTS[key], _BITS[key]
 
 
-def restoring_func(linear: bool, real=None):
+def _sin_core(ti, real):
+    """``sin_core(r)``: the polynomial on the reduced argument r, |r| <= pi/2, in the real type
+    ``real`` (None: that of the argument)."""
+
+    @ti.func
+    def sin_core(r):
+        rt, it, cs, parts, masks = ti.static(_constants(ti, real, r))
+        y = r * r
+        top = ti.static(len(cs) - 1)
+        q = ti.cast(cs[top], rt) * y + ti.cast(cs[top - 1], rt)  # Horner
+        for j in ti.static(range(top - 2, -1, -1)):
+            q = q * y + ti.cast(cs[j], rt)
+        return r + (r * y) * q
+
+    return sin_core
+
+
+def _flip_by_parity(ti):
+    """``flip(s, k)``: (-1)^k s for an integer-valued float64 k, |k| < 2^51, without a branch:
+    the last mantissa bit of k + 1.5 2^52 is the parity of k; moved to the sign bit it flips s."""
+
+    @ti.func
+    def flip(s, k):
+        parity = ti.bit_cast(k + ti.cast(1.5 * 2.0**52, ti.f64), ti.i64) << 63
+        return ti.bit_cast(ti.bit_cast(s, ti.i64) ^ parity, ti.f64)
+
+    return flip
+
+
+def phase_sine(libm: bool = True):
+    """``sine(x)``: sin x of a float64 phase x = omega t + phi, scalar.
+
+    ``libm``: libm's sine (``ti.sin``), the CPU's.  Otherwise the package's own, for every arch
+    off the CPU (Vulkan's SPIR-V has no 64-bit sine; CUDA runs the same code)::
+
+        sin x = (-1)^k sin(r),  k = floor(x / pi + 1/2),  r = ((x - k C1) - k C2) - k C3,
+
+    with pi = C1 + C2 + C3 (``PHASE_PI_PARTS``; k C1 and k C2 exact for |k| < 2^27) and sin(r)
+    the float64 polynomial of ``SIN_COEFFICIENTS``.  Bound for |x| <= ``PHASE_RANGE`` (2^28 rad,
+    above every phase a kernel forms): |sine(x) - sin x| <= 2 ulp(sin x) + 2^-75.  Beyond it the
+    reduction loses bits; no kernel goes there.
+    """
+    ti = _runtime._ti()
+    if libm:
+        @ti.func
+        def libm_sine(x):
+            return ti.sin(x)
+
+        return libm_sine
+    sin_core = _sin_core(ti, ti.f64)
+    flip = _flip_by_parity(ti)
+    c1, c2, c3 = PHASE_PI_PARTS
+
+    @ti.func
+    def own_sine(x):
+        k = ti.floor(x * ti.cast(INV_PI, ti.f64) + 0.5)
+        # Fast math (CUDA's and the CPU's LLVM pipelines reassociate) could regroup the chain
+        # x - k C1 - k C2 - k C3 into x - (k C1 + k C2 + k C3), which loses the reduction (seen
+        # on the CPU once inlined in a lane vector).  So each partial difference is passed on
+        # OR-ed with bits of k that are zero for every integer |k| < 2^27 but that no compiler
+        # can prove zero: the same value, outside the chain.  x - k C1 and t - k C2 are exact
+        # (k C1, k C2 exact; Sterbenz), the last difference rounds once (or is fused: better).
+        zero = ti.bit_cast(k, ti.i64) & ti.i64(_PHASE_ZERO_BITS)
+        t = ti.bit_cast(ti.bit_cast(x - k * c1, ti.i64) | zero, ti.f64)
+        t = ti.bit_cast(ti.bit_cast(t - k * c2, ti.i64) | zero, ti.f64)
+        return flip(sin_core(t - k * c3), k)
+
+    return own_sine
+
+
+def restoring_func(linear: bool, real=None, *, libm: bool = True):
     """``restoring(th)``: g(theta), for scalars or lane vectors of the real type ``real``
-    (None: the type of the argument).
+    (None: the type of the argument).  ``libm``: beyond the polynomial's range, libm's sine
+    (the CPU); else :func:`phase_sine`'s own (off the CPU, where it is never reached either).
 
     g(theta) = theta for the linear model (returned as it is: its results do not change), and
     for the nonlinear model
@@ -124,17 +217,25 @@ def restoring_func(linear: bool, real=None):
 
         return identity
 
+    # the polynomial on the reduced argument (sin_scalar's after its reduction; alone for
+    # |theta| < NO_REDUCTION, where the reduction leaves theta as it is)
+    sin_core = _sin_core(ti, real)
+    far_sine = phase_sine(libm)
+
     @ti.func
-    def sin_core(r):
-        # the polynomial on the reduced argument r, |r| <= pi/2 (sin_scalar's after its
-        # reduction; alone for |theta| < NO_REDUCTION, where the reduction leaves theta as it is)
-        rt, it, cs, parts, masks = ti.static(_constants(ti, real, r))
-        y = r * r
-        top = ti.static(len(cs) - 1)
-        q = ti.cast(cs[top], rt) * y + ti.cast(cs[top - 1], rt)  # Horner
-        for j in ti.static(range(top - 2, -1, -1)):
-            q = q * y + ti.cast(cs[j], rt)
-        return r + (r * y) * q
+    def far(th):
+        # beyond the polynomial's range: libm's sine on the CPU, else the phase sine in float64
+        out = th
+        if ti.static(libm):
+            out = ti.sin(th)
+        else:
+            rt, _ = ti.static(_range_of(ti, real, th))
+            if ti.static(th.ptr.is_tensor()):
+                for q in ti.static(range(th.get_shape()[0])):
+                    out[q] = ti.cast(far_sine(ti.cast(th[q], ti.f64)), rt)
+            else:
+                out = ti.cast(far_sine(ti.cast(th, ti.f64)), rt)
+        return out
 
     @ti.func
     def sin_scalar(th):
@@ -173,11 +274,11 @@ def restoring_func(linear: bool, real=None):
                 for q in ti.static(range(th.get_shape()[0])):
                     out[q] = sin_scalar(th[q])
                 if (ti.abs(th) > ti.cast(limit, rt)).any():
-                    out = ti.sin(th)
+                    out = far(th)
         else:
             out = sin_scalar(th)
             if ti.abs(th) > ti.cast(limit, rt):
-                out = ti.sin(th)
+                out = far(th)
         return out
 
     return poly_sin

@@ -13,10 +13,13 @@ import numpy as np
 from . import _runtime
 from ._sin import restoring_func
 
-__all__ = ["HALF_PI", "real_type", "numpy_real", "fall_threshold", "propagator", "step_funcs", "term_sums",
-           "lane_funcs"]
+__all__ = ["HALF_PI", "GRID_THREADS", "real_type", "numpy_real", "fall_threshold", "propagator", "step_funcs",
+           "term_sums", "lane_funcs"]
 
 HALF_PI = math.pi / 2
+#: Threads of a Vulkan launch of a parallel loop with a run-time bound (Taichi's SPIR-V code
+#: generator, kMaxNumThreadsGridStrideLoop): each thread takes every GRID_THREADS-th iteration.
+GRID_THREADS = 1 << 17
 #: The largest float32 below pi/2: for a float32 theta, |theta| > this exactly when |theta| > pi/2
 #: in float64 (float32(pi/2) lies above pi/2), so the fall pre-test can stay in float32.
 _HALF_PI_BELOW_F32 = float(np.nextafter(np.float32(HALF_PI), np.float32(0.0)))
@@ -51,9 +54,17 @@ def arith_type(real, x=None):
 
 
 def fall_threshold(real) -> float:
-    """The fall pre-test's bound on |theta| in the real type ``real``: pi/2 in float64, and in
-    float32 the largest float32 below pi/2, which makes ``|theta| > bound`` the same test as
-    float64's ``|theta| > pi/2`` for every float32 theta."""
+    """The fall test's bound on |theta| in the real type ``real``.
+
+    A member falls at the first step after which cos(theta) < 0.  theta moves continuously and
+    by less than pi/4 a step (``_config.MAX_THETA_STEP`` and the resolution checks), from
+    |theta0| < pi/2, so that first step lands in (pi/2, 3pi/2), where cos(theta) < 0 is exactly
+    |theta| > pi/2.  That test is made without a cosine, in the real type: float64's pi/2
+    (fl(pi/2) lies below pi/2, with no float64 between them, so |theta| > fl(pi/2) is
+    |theta| > pi/2), and in float32 the largest float32 below pi/2 (float32(pi/2) lies above
+    pi/2), for which the same holds.  It decides as the sign of libm's cos(theta) does, for every
+    theta of either type in [0, 3pi/2) (``tests/test_engine.py``).  No cosine: Vulkan has no 64-bit
+    one and its 32-bit one is accurate to 2^-11 only."""
     ti = _runtime._ti()
     return _HALF_PI_BELOW_F32 if real == ti.f32 else HALF_PI
 
@@ -87,14 +98,14 @@ def propagator(real=None):
     return propagator
 
 
-def step_funcs(linear: bool, real=None):
+def step_funcs(linear: bool, real=None, *, libm: bool = True):
     """The RK4 step and the survival test as Taichi functions (scalars or lane vectors), their
     arithmetic in the real type ``real`` (None: the type of the arguments, ``dt`` of the step
-    and ``th`` of the test; see :func:`arith_type`)."""
+    and ``th`` of the test; see :func:`arith_type`); ``libm`` as in ``_sin.restoring_func``."""
     ti = _runtime._ti()
     prop = propagator(real)
 
-    restoring = restoring_func(linear, real)
+    restoring = restoring_func(linear, real, libm=libm)
 
     @ti.func
     def rk4(th, p, w0, f0, f1, f2, dt):
@@ -128,13 +139,11 @@ def step_funcs(linear: bool, real=None):
 
     @ti.func
     def has_fallen(th) -> ti.i32:
-        # cos(theta) < 0, with a cheap |theta| > pi/2 pre-test: theta moves continuously and
-        # cannot jump over (pi/2, 3pi/2) within one step, so the first hit is the same step.
+        # cos(theta) < 0 at the first step past pi/2: |theta| > pi/2 (see fall_threshold)
         rt, bound = ti.static(arith_type(real, th))
         out = 0
         if ti.abs(th) > ti.cast(bound, rt):
-            if ti.cos(th) < 0:
-                out = 1
+            out = 1
         return out
 
     return rk4, has_fallen
@@ -209,16 +218,15 @@ def lane_funcs(lanes: int, real):
 
     @ti.func
     def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):
-        # lanes whose theta has cos < 0 (pre-tested by |theta| > pi/2) fall at ``step``;
+        # standing lanes past pi/2 (cos(theta) < 0: see fall_threshold) fall at ``step``;
         # n_alive counts those still standing
         bound = ti.cast(half_pi, real)
         if ((ti.abs(th) > bound) & (alive != 0)).any():
             for lane in ti.static(range(L)):
                 if alive[lane] != 0 and ti.abs(th[lane]) > bound:
-                    if ti.cos(th[lane]) < 0:
-                        alive[lane] = 0
-                        fell_at[lane] = step
-                        n_alive -= 1
+                    alive[lane] = 0
+                    fell_at[lane] = step
+                    n_alive -= 1
 
     @ti.func
     def advance(th: ti.template(), p: ti.template(), th_new, p_new, alive: ti.template(),

@@ -12,7 +12,7 @@ import numpy as np
 
 from .._analysis._stats import wilson_interval
 from .._config import UNITS, Grid, Numerics, RunOptions, keyword_signature, route_keywords
-from .._engine import _runtime, fixed_bytes, member_bytes, members_that_fit
+from .._engine import GPU_ARCHS, _runtime, fixed_bytes, member_bytes, members_that_fit
 from .._version import __version__
 from ._checkpoint import Checkpoint
 from ._chunks import ChunkTask, add_resume_note, run_chunk, run_on_executor, split_cells
@@ -28,12 +28,12 @@ __all__ = ["scan", "scan_fingerprint", "default_max_memory"]
 #: reallocates the workspace or compiles its kernels again after an earlier, smaller call; a
 #: chunk (the unit that is checkpointed, sent to a worker and counted by the progress bar) then
 #: takes seconds.
-CUDA_CHUNK_MEMBERS = 1 << 20
+GPU_CHUNK_MEMBERS = 1 << 20
 
 
 def default_chunk_members(plan) -> int:
-    """Members per chunk unless ``chunk_members`` says otherwise (see ``CUDA_CHUNK_MEMBERS``)."""
-    return CUDA_CHUNK_MEMBERS if plan.arch == "cuda" else members_that_fit(len(plan.n_values))
+    """Members per chunk unless ``chunk_members`` says otherwise (see ``GPU_CHUNK_MEMBERS``)."""
+    return GPU_CHUNK_MEMBERS if plan.arch in GPU_ARCHS else members_that_fit(len(plan.n_values))
 
 
 def _free_gpu_memory() -> int | None:
