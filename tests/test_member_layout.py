@@ -190,8 +190,8 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
 
 def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatch):
     # 1e5 float32 steps resynchronise 2000 times (every 50 steps): in the kernel, so the host
-    # makes at most MEMBER_LAUNCHES launch rounds and computes no sines (it used to make 2000
-    # launches, each after NumPy sines of every term and an upload)
+    # makes at most MEMBER_LAUNCHES launch rounds and computes no sines (not 2000 launches,
+    # each after NumPy sines of every term and an upload)
     force_interpolation(monkeypatch, False)
     rng = np.random.default_rng(8)
     M, N = 8, 3

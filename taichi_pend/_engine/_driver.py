@@ -31,8 +31,10 @@ __all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES",
 #: standing ones, so that a warp does not keep running for one standing member among 31 fallen
 #: ones.  More rounds re-pack more often but wait on the host more (each round ends with a
 #: device-to-host copy of the fall steps); 16 keep the idle part of a warp below ~1/16 of the
-#: run for falls spread over the horizon, at 16 host round trips (a 1e5-step float32 run used
-#: to make 2000, one per segment of 50 steps).  Results do not depend on it.
+#: run for falls spread over the horizon, at 16 host round trips (one round per segment would
+#: make 2000 of them in a 1e5-step float32 run, whose segments are 50 steps).  On a device that
+#: ends loops early (llvmpipe) the rounds are shorter (:func:`member_stride`).  Results do not
+#: depend on it.
 MEMBER_LAUNCHES = 16
 LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers of float64)
 LAYOUTS = ("lanes", "member")

@@ -20,11 +20,11 @@ move the same bytes per term and step (3 loads, 2 stores) through global memory 
 spill's interleaved layout and caching, and its index arithmetic is extra work; what does cut
 the traffic is touching the terms less often, which the interpolated excitation does (the
 terms advance once per coarse point, every K steps, instead of twice per step: 2K times fewer
-accesses, K = 5 in Fig. 1).  Not measured (no GPU was available); if a GPU shows the spills
-dominate, the next step is time blocking (terms outer, a block of coarse points inner, in
-registers), not a field.  The resync's sine loop is not unrolled (one libdevice ``sin`` call
-site per body instead of 2N), and writes its values to a (Nmax, rows) scratch indexed by the
-thread's slot, coalesced across a warp.
+accesses, K = 5 in Fig. 1).  On a GPU this is not measured; if the spills dominate there, the
+next step is time blocking (terms outer, a block of coarse points inner, in registers), not a
+field.  The resync's sine loop is not unrolled (one sine call site per body instead of 2N: off
+the CPU the sine is ``_sin.phase_sine``, a polynomial), and writes its values to a (Nmax, rows)
+scratch indexed by the thread's slot, coalesced across a warp.
 
 (No ``from __future__ import annotations`` here: Taichi reads the kernel annotations.)
 """

@@ -7,7 +7,7 @@ scalar call per lane (64 calls per RK4 step of a 16-lane batch, in the kernels' 
 no vectoriser can pack.  The polynomial is additions, multiplications, one ``floor`` and
 integer bit operations, which LLVM's SLP vectoriser packs across the lanes of a batch
 (``_lanes_kernels``); one branch per lane vector, never taken in an RK4 stage, hands a lane
-vector beyond the polynomial's range to libm (BENCHMARKS.md, "Fifth session").
+vector beyond the polynomial's range to libm (BENCHMARKS.md, "The nonlinear model's sine").
 
 Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested in
 ``tests/test_sin.py`` with hypothesis against long-double ``numpy.sin`` and ``math.sin``):
@@ -263,7 +263,7 @@ def restoring_func(linear: bool, real=None, *, libm: bool = True):
         # range (never in an RK4 stage: see above).  The branch is not
         # for accuracy alone: its join gives LLVM's SLP vectoriser one root per sine, which it
         # packs across the lanes; without it the unrolled stages of a 16-lane step form one
-        # tree too deep to vectorise, and stayed scalar (BENCHMARKS.md, "Fifth session").
+        # tree too deep to vectorise, and stays scalar (BENCHMARKS.md, "The nonlinear model's sine").
         rt, limit = ti.static(_range_of(ti, real, th))
         out = th
         if ti.static(th.ptr.is_tensor()):
