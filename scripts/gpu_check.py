@@ -381,10 +381,9 @@ def panel_rows(arch: str, size: dict, models, layout: str | None):
 
 
 def device_name() -> str:
-    """The device the runtime runs on, as ``tp.runtime_info`` names it."""
-    info = _runtime.runtime_info()
-    kind = "a software device on the CPU" if info["software_device"] else info["device_kind"]
-    return f"{info['device']}, {kind}"
+    """The device the runtime runs on, as the engine describes it."""
+    device = _runtime.current_device()
+    return device.describe() if device is not None else f"{_runtime.runtime_info()['arch']}: device not named"
 
 
 def parse(argv):

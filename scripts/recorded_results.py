@@ -107,21 +107,12 @@ def machine() -> str:
     """This machine as the record describes it: CPU model and vector extensions, platform,
     NumPy and Taichi versions."""
     import taichi_pend as tp
+    from taichi_pend._engine._devices import cpu_device, cpu_features
 
-    model, flags = platform.processor() or "unknown CPU", set()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            key, _, value = line.partition(":")
-            if key.strip() == "model name":
-                model = value.strip()
-            elif key.strip() == "flags":
-                flags = set(value.split())
-                break
-    except OSError:
-        pass
+    flags = cpu_features()
     vector = [f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags]
     info = tp.runtime_info()
-    return (f"{model} ({' '.join(vector) or 'vector extensions unknown'}), {platform.machine()} "
+    return (f"{cpu_device().name} ({' '.join(vector) or 'vector extensions unknown'}), {platform.machine()} "
             f"{platform.system()}, {os.cpu_count()} CPUs; NumPy {np.__version__}, Taichi {info['taichi_version']}")
 
 
@@ -207,15 +198,25 @@ def case_numerics(case: str) -> tuple[str, int]:
     return "float64", 100_000  # the reproduce data: default numerics, no angles recorded
 
 
-def explained_fall(tau_a, theta_a, tau_b, theta_b, rtol: float) -> np.ndarray:
-    """Whether each member's two survival times are equal, or differ the way rounding can make
-    them differ: the run that fell first fell with |theta| within ``rtol`` max(|theta|, theta0)
-    of pi/2, so the other run, within that distance of it up to that step, may have stood.
-    (Arrays of one shape; a member standing at the end in both has equal times.)"""
-    tau_a, tau_b = np.asarray(tau_a), np.asarray(tau_b)
-    first = np.where(tau_a <= tau_b, np.asarray(theta_a), np.asarray(theta_b))
+def explained_fall(tau_a, theta_a, tau_b, theta_b, rtol: float, n_steps: int) -> np.ndarray:
+    """Whether each member's two runs end alike (the same survival time and fate), or differ the
+    way rounding can make them differ: the run that fell first fell with |theta| within ``rtol``
+    max(|theta|, theta0) of pi/2, so the other run, within that distance of it up to that step,
+    may have stood.  A fall at the last step has tau = n_steps too: the fate is told by the
+    angle (past pi/2).  Arrays of one shape."""
+    tau_a, tau_b, theta_a, theta_b = (np.asarray(x) for x in (tau_a, tau_b, theta_a, theta_b))
+    fell_a, fell_b = (fell_of(t, th, n_steps) for t, th in ((tau_a, theta_a), (tau_b, theta_b)))
+    a_first = (tau_a < tau_b) | ((tau_a == tau_b) & fell_a)
+    first = np.where(a_first, theta_a, theta_b)
     margin = np.abs(first) - np.pi / 2
-    return (tau_a == tau_b) | ((margin >= 0) & (margin <= rtol * np.maximum(np.abs(first), THETA0)))
+    alike = (tau_a == tau_b) & (fell_a == fell_b)
+    return alike | ((margin >= 0) & (margin <= rtol * np.maximum(np.abs(first), THETA0)))
+
+
+def fell_of(tau, theta, n_steps: int) -> np.ndarray:
+    """Whether each member fell: before the last step (tau < n_steps), or at it (|theta| past
+    pi/2: a standing member ends within pi/2)."""
+    return (np.asarray(tau) < n_steps) | (np.abs(np.asarray(theta)) > np.pi / 2)
 
 
 def _angles_agree(a, b, rtol):
@@ -252,11 +253,12 @@ def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
     precision, n_steps = case_numerics(case)
     rtol = angle_tolerance(precision, n_steps)
     problems = []
-    same = None  # members whose survival times are equal
+    same = None  # members whose survival times (and, where the angles tell it, fates) are equal
     if "tau" in rec:
         same = rec["tau"] == cur["tau"]
         if precision == "float32" and "theta" in rec:
-            ok = explained_fall(rec["tau"], rec["theta"], cur["tau"], cur["theta"], rtol)
+            same &= fell_of(rec["tau"], rec["theta"], n_steps) == fell_of(cur["tau"], cur["theta"], n_steps)
+            ok = explained_fall(rec["tau"], rec["theta"], cur["tau"], cur["theta"], rtol, n_steps)
             if not ok.all():
                 problems.append(f"{case}/tau: {int(np.sum(~ok))} members fall at other steps without a fall "
                                 f"decided within {rtol:.1e} of pi/2 (float32, {n_steps} steps)")
@@ -264,7 +266,7 @@ def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
             problems.append(f"{case}/tau: differs ({int(np.sum(~same))} elements; {precision} survival times "
                             "are the same on every CPU)")
     if "theta" in rec:
-        # the angles of members that fall at other steps are of other steps: not compared
+        # the angles of members that end otherwise are of other steps: not compared
         near = _angles_agree(rec["theta"], cur["theta"], rtol) | (False if same is None else ~same)
         if not near.all():
             worst = float(np.max(np.abs(rec["theta"] - cur["theta"]) / np.maximum(np.abs(rec["theta"]), THETA0)))
@@ -278,16 +280,17 @@ def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
             if not np.array_equal(a, b):
                 problems.append(f"{case}/{name}: differs ({int(np.sum(a != b))} elements)")
             continue
-        # float32: a cell's count moves by at most its members that fall at other steps, and
-        # <tau> (a fraction of n_steps) by what their times move
-        moved = np.sum(~same, axis=-1)
+        # float32: a cell's count moves by at most its members that end otherwise, p with it,
+        # and <tau> (a fraction of n_steps) by what their times move
         n_runs = same.shape[-1]
+        moved = np.sum(~same, axis=-1)
         if name == "mean_tau":
-            bound = np.sum(np.abs(rec["tau"] - cur["tau"]), axis=-1) / (n_runs * n_steps) + 1e-12
+            off = np.abs(a - b) > np.sum(np.abs(rec["tau"] - cur["tau"]), axis=-1) / (n_runs * n_steps) + 1e-12
         else:
-            bound = moved / (n_runs if name == "p" else 1)
-        if np.any(np.abs(a - b) > bound):
-            problems.append(f"{case}/{name}: moves more than the members that fall at other steps explain")
+            scale = n_runs if name == "p" else 1
+            off = np.abs(np.rint(a * scale) - np.rint(b * scale)) > moved
+        if np.any(off):
+            problems.append(f"{case}/{name}: moves more than the members that end otherwise explain")
     return problems
 
 

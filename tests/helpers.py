@@ -10,6 +10,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+import taichi_pend as tp
+from taichi_pend._engine import _driver, integrate, prepare_members
+from taichi_pend._engine._interp import member_steps
+from taichi_pend._engine._reference import simulate_reference
+
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
@@ -108,3 +113,89 @@ def load_script(name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+# path: (layout, which members interpolate f); "N20": only the N = 20 ones (K = 5 at
+# omega_max dt = 0.06), so one lanes batch mixes interpolated and summed members
+KERNEL_PATHS = {
+    "lanes-interp": ("lanes", True),
+    "lanes-summed": ("lanes", False),
+    "lanes-mixed": ("lanes", lambda n: n == 20),
+    "member": ("member", False),
+    "member-interp": ("member", True),
+    "member-mixed": ("member", lambda n: n == 20),
+    "direct": (None, False),
+}
+
+
+def compare_with_reference(monkeypatch, path, ensemble, *, amp=None, n_steps=3000, expect_fall=(0.15, 0.95),
+                           **numerics):
+    """Run ``ensemble`` (from ``random_ensemble``) through the kernel of ``path`` and the
+    reference; assert equal survival times and fates and final angles within 1e-9.
+
+    ``amp``: (M, Nmax) per-term amplitudes instead of the ensemble's one per member (the unused
+    columns of a ragged member are handed to the kernel as they are, to the reference zeroed).
+    """
+    omega, phi, amplitude, w0, n_sines = ensemble
+    layout, use = KERNEL_PATHS[path]
+    force_interpolation(monkeypatch, use)
+    numerics = tp.Numerics(n_steps=n_steps, method="direct" if layout is None else "recurrence",
+                           **{"resync_every": 700, "theta0": 0.3, **numerics})
+    members = prepare_members(omega, phi, amplitude if amp is None else amp, w0, n_sines)
+    k = member_steps(omega, n_sines, numerics)
+    wanted = np.asarray(use(n_sines) if callable(use) else np.full(len(n_sines), use))
+    assert np.all((k > 0) == wanted), f"{path}: interpolation not forced, K {np.unique(k)}"
+    res = integrate(members, numerics, layout=layout or "lanes")
+    # both layouts interpolate f for the members whose K > 0, as the reference does
+    ref_amp = ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * (amplitude[:, None] if amp is None
+                                                                              else amp)
+    fallen, theta, _ = simulate_reference(omega, phi, ref_amp, w0, numerics, n_sines=n_sines)
+    ref_tau = np.where(fallen > 0, fallen, n_steps)
+    lo, hi = expect_fall
+    assert lo < res.fell.mean() < hi, f"{path}: fell fraction {res.fell.mean()} is uninformative"
+    bad = np.flatnonzero(res.tau != ref_tau)
+    assert bad.size == 0, (
+        f"{path}: {bad.size} members differ, e.g. m={bad[:3]} kernel tau={res.tau[bad[:3]]} "
+        f"reference {ref_tau[bad[:3]]}"
+    )
+    np.testing.assert_array_equal(res.fell, fallen > 0)
+    np.testing.assert_allclose(res.theta, theta, rtol=1e-9, atol=1e-12, err_msg=f"{path}: final angles differ")
+    return res
+
+
+def record_member_launches(monkeypatch, calls=None):
+    """Wrap the member kernels: record each launch round as (n_rows, rows, k_start, n_run), the
+    rows of its launches joined in launch order (the recurrence launches one kernel per (N,
+    scheme) in a round, the direct method one, each in pieces of at most GRID_THREADS rows
+    where the device has a loop limit); ``calls`` (a list) receives ((spec, rows), k_start) of
+    every single launch."""
+    launches = []
+    real = _driver.get_advance_kernel
+
+    def get(spec):
+        kernel = real(spec)
+
+        def launch(rows, row0, n_rows, *tail):
+            # the recurrence's last arguments are (k_start, n_run, resync_every, dt), the direct
+            # method's (k_start, n_run, dt)
+            k_start, n_run = tail[-4:-2] if spec.method == "recurrence" else tail[-3:-1]
+            args = (row0, n_rows, *tail)
+            mine = rows.to_numpy()[row0:row0 + n_rows].copy()
+            if calls is not None:
+                calls.append(((spec, mine), k_start))
+            if launches and launches[-1][2] == k_start:  # another (N, scheme) of the same round
+                launches[-1][0] += n_rows
+                launches[-1][1] = np.concatenate([launches[-1][1], mine])
+            else:
+                launches.append([n_rows, mine, k_start, n_run])
+            return kernel(rows, *args)
+
+        return launch
+
+    monkeypatch.setattr(_driver, "get_advance_kernel", get)
+    return launches
+
+
+def no_kernel(*args, **kwargs):
+    """A kernel factory that fails: for tests that bad input is refused before any kernel."""
+    raise AssertionError("a kernel was built before the input was checked")

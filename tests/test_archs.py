@@ -6,15 +6,13 @@ device: ``tests/test_vulkan.py``.)"""
 
 import numpy as np
 import pytest
-import test_kernel_vs_reference as kvr
-import test_member_layout as tml
-from helpers import random_ensemble
+from helpers import compare_with_reference, no_kernel, random_ensemble, record_member_launches
 
 import taichi_pend as tp
 from taichi_pend._cli import main as cli
 from taichi_pend._engine import _devices, _driver, _runtime, integrate, prepare_members
 from taichi_pend._engine._member_kernels import loop_iterations
-from taichi_pend._engine._tifuncs import HALF_PI, fall_threshold
+from taichi_pend._engine._tifuncs import HALF_PI, lane_funcs, step_funcs
 
 SOFTWARE = _devices.Device(arch="vulkan", name="llvmpipe (LLVM 15.0.6, 256 bits)", kind="CPU", software=True,
                            loop_limit=65535)
@@ -37,9 +35,23 @@ def _cuda_usable() -> bool:
 
 
 def test_auto_never_takes_a_vulkan_device(monkeypatch, back_on_the_cpu):
-    hardware = _devices.Device(arch="vulkan", name="A GPU", kind="discrete GPU")
-    monkeypatch.setattr(_devices, "vulkan_device", lambda: hardware)
+    def asked():
+        raise AssertionError("arch='auto' looked for a Vulkan device")
+
+    monkeypatch.setattr(_devices, "vulkan_device", asked)
     assert tp.init("auto") in ("cpu", "cuda")
+
+
+def test_a_failed_init_leaves_no_dead_runtime_behind(monkeypatch, back_on_the_cpu):
+    # ti.init tears the running runtime down before it fails: afterwards nothing may use it,
+    # and the next integration starts Taichi again
+    omega, phi, amp, w0, n = random_ensemble(2, M=8, n_values=(3,))
+    before = tp.simulate(omega, phi, amp, w0, n_sines=n, n_steps=500, theta0=0.3)
+    monkeypatch.setattr(_devices, "vulkan_device", lambda: SOFTWARE)
+    with pytest.raises(RuntimeError):
+        tp.init("cuda" if not _cuda_usable() else "vulkan")
+    assert _runtime.runtime_info()["arch"] is None
+    np.testing.assert_array_equal(tp.simulate(omega, phi, amp, w0, n_sines=n, n_steps=500, theta0=0.3), before)
 
 
 def test_gpu_refuses_a_software_vulkan_device(monkeypatch, back_on_the_cpu):
@@ -85,26 +97,60 @@ def test_info_without_a_file_names_the_devices(capsys, monkeypatch, back_on_the_
     assert "--arch vulkan cannot start: arch='vulkan' found no Vulkan device" in capsys.readouterr().out
 
 
+def _fall_tests(dtype):
+    """has_fallen (scalars: the member layout) and the lanes' check_falls (lane vectors) on
+    ``theta`` through a kernel: 1 where a member falls."""
+    ti = _runtime._ti()
+    real = ti.f64 if dtype is np.float64 else ti.f32
+    _, has_fallen = step_funcs(True, real)
+    _, advance, _ = lane_funcs(16, real)
+    vec = ti.types.vector(16, real)
+
+    @ti.kernel
+    def apply(th: ti.types.ndarray(dtype=real, ndim=1), scalar: ti.types.ndarray(dtype=ti.i32, ndim=1),
+              lanes: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+        for b in range(th.shape[0] // 16):
+            x = vec(0.0)
+            for q in ti.static(range(16)):
+                x[q] = th[b * 16 + q]
+                scalar[b * 16 + q] = has_fallen(th[b * 16 + q])
+            keep = vec(0.0)
+            p = vec(0.0)
+            alive = ti.Vector([1] * 16, ti.i32)
+            fell_at = ti.Vector.zero(ti.i32, 16)
+            n_alive = 16
+            advance(keep, p, x, p, alive, fell_at, n_alive, 7)
+            for q in ti.static(range(16)):
+                lanes[b * 16 + q] = 1 if fell_at[q] == 7 else 0
+
+    def run(theta):
+        scalar, lanes = np.zeros(theta.size, np.int32), np.zeros(theta.size, np.int32)
+        apply(theta, scalar, lanes)
+        return scalar, lanes
+
+    return run
+
+
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_the_fall_test_decides_as_the_cosine(dtype):
-    # |theta| > fall_threshold is cos(theta) < 0 for every theta of the type in [0, 3 pi / 2)
-    bound = dtype(fall_threshold(_runtime._ti().f64 if dtype is np.float64 else _runtime._ti().f32))
+    # the kernels' |theta| > bound is cos(theta) < 0 for every theta of the type in [0, 3 pi / 2)
     rng = np.random.default_rng(0)
     near = []
     for centre in (HALF_PI, 3 * HALF_PI):
-        x = dtype(centre)
-        for _ in range(200):
-            near.append(x)
-            x = np.nextafter(x, dtype(0))
-        x = dtype(centre)
-        for _ in range(200):
-            near.append(x)
-            x = np.nextafter(x, dtype(10))
+        for direction in (0.0, 10.0):
+            x = dtype(centre)
+            for _ in range(200):
+                near.append(x)
+                x = np.nextafter(x, dtype(direction))
     theta = np.concatenate([np.array(near, dtype=dtype), rng.uniform(0, 3 * HALF_PI, 20000).astype(dtype)])
     theta = theta[theta.astype(np.float64) < 3 * HALF_PI]
     theta = np.concatenate([theta, -theta])
-    cos_negative = np.cos(theta.astype(np.longdouble)) < 0
-    np.testing.assert_array_equal(np.abs(theta) > bound, cos_negative)
+    theta = np.ascontiguousarray(theta[: theta.size // 16 * 16])
+    cos_negative = (np.cos(theta.astype(np.longdouble)) < 0).astype(np.int32)
+    scalar, lanes = _fall_tests(dtype)(theta)
+    np.testing.assert_array_equal(scalar, cos_negative)
+    np.testing.assert_array_equal(lanes, cos_negative)
+    assert 0.2 < cos_negative.mean() < 0.8
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
@@ -112,7 +158,7 @@ def test_the_fall_test_decides_as_the_cosine(dtype):
 def test_the_gpu_kernels_own_sine_equals_the_reference_on_the_cpu(monkeypatch, model, path):
     # the kernels every GPU arch runs (the own float64 sine instead of libm's), compiled here
     monkeypatch.setattr(_driver, "libm_sines", lambda arch: False)
-    kvr.compare(monkeypatch, path, random_ensemble(1, n_values=(1, 4, 20)), model=model)
+    compare_with_reference(monkeypatch, path, random_ensemble(1, n_values=(1, 4, 20)), model=model)
 
 
 def _ensemble(seed=3):
@@ -128,7 +174,7 @@ def test_a_loop_limit_splits_launches_and_changes_no_result(monkeypatch, method)
     limit = 9000 if method == "direct" else 1500
     monkeypatch.setattr(_runtime, "loop_limit", lambda: limit)
     calls = []
-    launches = tml._recording(monkeypatch, calls)
+    launches = record_member_launches(monkeypatch, calls)
     capped = integrate(members, numerics, layout="member")
     np.testing.assert_array_equal(capped.tau, free.tau)
     np.testing.assert_array_equal(capped.theta, free.theta)
@@ -144,10 +190,18 @@ def test_a_loop_limit_splits_launches_and_changes_no_result(monkeypatch, method)
 
 def test_a_segment_beyond_a_loop_limit_is_refused_before_any_kernel(monkeypatch):
     monkeypatch.setattr(_runtime, "loop_limit", lambda: 9000)
-    monkeypatch.setattr(_driver, "get_advance_kernel", tml._no_kernel)
-    with pytest.raises(ValueError, match=r"resync_every=10000: .*ends a thread's loops after 9000.*"
-                                         r"use resync_every <= (\d+) there"):
+    real = _driver.get_advance_kernel
+    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
+    with pytest.raises(ValueError, match=r"ends a kernel thread's loops after 9000 iterations, silently, and one "
+                                         r"resync segment of resync_every=10000 steps here runs up to \d+: "
+                                         r"use resync_every <= (\d+) there") as refused:
         integrate(_ensemble(), tp.Numerics(n_steps=20_000, theta0=0.3), layout="member")
+    fits = int(refused.value.args[0].split("resync_every <= ")[1].split()[0])
+    # the suggested period fits, one step more does not
+    monkeypatch.setattr(_driver, "get_advance_kernel", real)
+    integrate(_ensemble(), tp.Numerics(n_steps=2 * fits, resync_every=fits, theta0=0.3), layout="member")
+    with pytest.raises(ValueError, match="resync segment"):
+        integrate(_ensemble(), tp.Numerics(n_steps=2 * fits + 2, resync_every=fits + 1, theta0=0.3), layout="member")
 
 
 def test_the_loop_bounds_grow_with_every_loop():

@@ -7,75 +7,30 @@ tested does not depend on the tuned cost constants of ``_engine._interp``.
 
 import numpy as np
 import pytest
-from helpers import force_interpolation, ragged_amp, random_ensemble
+from helpers import KERNEL_PATHS, compare_with_reference, ragged_amp, random_ensemble
 
 import taichi_pend as tp
 from taichi_pend._engine import integrate, prepare_members
-from taichi_pend._engine._interp import member_steps, steps_per_point
+from taichi_pend._engine._interp import steps_per_point
 from taichi_pend._engine._reference import simulate_reference
 
-# path: (layout, which members interpolate f); "N20": only the N = 20 ones (K = 5 at
-# omega_max dt = 0.06), so one lanes batch mixes interpolated and summed members
-PATHS = {
-    "lanes-interp": ("lanes", True),
-    "lanes-summed": ("lanes", False),
-    "lanes-mixed": ("lanes", lambda n: n == 20),
-    "member": ("member", False),
-    "member-interp": ("member", True),
-    "member-mixed": ("member", lambda n: n == 20),
-    "direct": (None, False),
-}
 CASES = [
     (seed, model, path, n_values)
     for seed in (0, 1, 2)
     for model in ("linear", "nonlinear")
-    for path in PATHS
+    for path in KERNEL_PATHS
     for n_values in ((20,), (1, 4, 20))
     if not (path.endswith("-mixed") and n_values == (20,))
 ]
 
 
-def compare(monkeypatch, path, ensemble, *, amp=None, n_steps=3000, expect_fall=(0.15, 0.95), **numerics):
-    """Run ``ensemble`` (from ``random_ensemble``) through the kernel of ``path`` and the
-    reference; assert equal survival times and fates and final angles within 1e-9.
-
-    ``amp``: (M, Nmax) per-term amplitudes instead of the ensemble's one per member (the unused
-    columns of a ragged member are handed to the kernel as they are, to the reference zeroed).
-    """
-    omega, phi, amplitude, w0, n_sines = ensemble
-    layout, use = PATHS[path]
-    force_interpolation(monkeypatch, use)
-    numerics = tp.Numerics(n_steps=n_steps, method="direct" if layout is None else "recurrence",
-                           **{"resync_every": 700, "theta0": 0.3, **numerics})
-    members = prepare_members(omega, phi, amplitude if amp is None else amp, w0, n_sines)
-    k = member_steps(omega, n_sines, numerics)
-    wanted = np.asarray(use(n_sines) if callable(use) else np.full(len(n_sines), use))
-    assert np.all((k > 0) == wanted), f"{path}: interpolation not forced, K {np.unique(k)}"
-    res = integrate(members, numerics, layout=layout or "lanes")
-    # both layouts interpolate f for the members whose K > 0, as the reference does
-    ref_amp = ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * (amplitude[:, None] if amp is None
-                                                                              else amp)
-    fallen, theta, _ = simulate_reference(omega, phi, ref_amp, w0, numerics, n_sines=n_sines)
-    ref_tau = np.where(fallen > 0, fallen, n_steps)
-    lo, hi = expect_fall
-    assert lo < res.fell.mean() < hi, f"{path}: fell fraction {res.fell.mean()} is uninformative"
-    bad = np.flatnonzero(res.tau != ref_tau)
-    assert bad.size == 0, (
-        f"{path}: {bad.size} members differ, e.g. m={bad[:3]} kernel tau={res.tau[bad[:3]]} "
-        f"reference {ref_tau[bad[:3]]}"
-    )
-    np.testing.assert_array_equal(res.fell, fallen > 0)
-    np.testing.assert_allclose(res.theta, theta, rtol=1e-9, atol=1e-12, err_msg=f"{path}: final angles differ")
-    return res
-
-
 @pytest.mark.parametrize("seed,model,path,n_values", CASES,
                          ids=[f"seed{s}-{m}-{p}-N{'_'.join(map(str, n))}" for s, m, p, n in CASES])
 def test_kernel_equals_reference(monkeypatch, seed, model, path, n_values):
-    compare(monkeypatch, path, random_ensemble(seed, n_values=n_values), model=model)
+    compare_with_reference(monkeypatch, path, random_ensemble(seed, n_values=n_values), model=model)
 
 
-@pytest.mark.parametrize("path", list(PATHS))
+@pytest.mark.parametrize("path", list(KERNEL_PATHS))
 def test_per_term_amplitudes_equal_reference(monkeypatch, path):
     # (M, N) amplitudes a_mi, differing term by term, through every kernel; the unused
     # columns of the ragged members hold amplitudes the kernels must ignore
@@ -83,7 +38,7 @@ def test_per_term_amplitudes_equal_reference(monkeypatch, path):
     amplitude = ensemble[2]
     rng = np.random.default_rng(50)
     amp = amplitude[:, None] * rng.uniform(0.0, 2.0, (amplitude.size, 20))
-    compare(monkeypatch, path, ensemble, amp=amp)
+    compare_with_reference(monkeypatch, path, ensemble, amp=amp)
 
 
 @pytest.mark.parametrize("path", ["lanes-interp", "lanes-mixed", "lanes-summed", "member", "member-interp"])
@@ -94,7 +49,7 @@ def test_segments_shorter_than_or_not_a_multiple_of_k(monkeypatch, path, resync_
     # interval; 703 = 140 K + 3, and 2110 = 3 * 703 + 1 steps leave a last segment of one step
     ensemble = random_ensemble(6, n_values=(1, 4, 20))
     assert steps_per_point([ensemble[0].max() * 1e-4], 1e-10)[0] == 5, "the case needs K = 5"
-    compare(monkeypatch, path, ensemble, n_steps=n_steps, resync_every=resync_every)
+    compare_with_reference(monkeypatch, path, ensemble, n_steps=n_steps, resync_every=resync_every)
 
 
 def test_thread_count_does_not_matter():

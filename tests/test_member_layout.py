@@ -10,7 +10,7 @@ depend on the tuned cost constants of ``_engine._interp``.
 
 import numpy as np
 import pytest
-from helpers import band, force_interpolation, ragged_amp, random_ensemble
+from helpers import band, force_interpolation, no_kernel, ragged_amp, random_ensemble, record_member_launches
 
 import taichi_pend as tp
 from taichi_pend._engine import _driver, _runtime, integrate, prepare_members
@@ -95,40 +95,6 @@ def test_resync_periods_that_divide_nothing(monkeypatch, scheme, resync_every, n
     assert_equal_to_reference(f"R={resync_every}", res, fallen, theta, n_steps, expect_fall=expect)
 
 
-def _recording(monkeypatch, calls=None):
-    """Wrap the member kernels: record each launch round as (n_rows, rows, k_start, n_run), the
-    rows of its launches joined in launch order (the recurrence launches one kernel per (N,
-    scheme) in a round, the direct method one); ``calls`` (a list) receives ((spec, rows),
-    k_start) of every single launch."""
-    launches = []
-    real = _driver.get_advance_kernel
-
-    def get(spec):
-        kernel = real(spec)
-
-        def launch(rows, *args):
-            if spec.method == "recurrence":
-                row0, n_rows, tail = args[0], args[1], args[2:]
-                k_start, n_run = tail[-4], tail[-3]
-            else:
-                row0, n_rows, tail = 0, args[0], args[1:]
-                k_start, n_run = tail[-3], tail[-2]
-            mine = rows.to_numpy()[row0:row0 + n_rows].copy()
-            if calls is not None:
-                calls.append(((spec, mine), k_start))
-            if launches and launches[-1][2] == k_start:  # another (N, scheme) of the same round
-                launches[-1][0] += n_rows
-                launches[-1][1] = np.concatenate([launches[-1][1], mine])
-            else:
-                launches.append([n_rows, mine, k_start, n_run])
-            return kernel(rows, *args)
-
-        return launch
-
-    monkeypatch.setattr(_driver, "get_advance_kernel", get)
-    return launches
-
-
 @pytest.mark.parametrize("method", ["recurrence", "direct"])
 def test_standing_members_are_repacked_between_launches(monkeypatch, method):
     # each launch hands the kernel exactly the members still standing, sorted by (N, K) (one
@@ -138,7 +104,7 @@ def test_standing_members_are_repacked_between_launches(monkeypatch, method):
     numerics = tp.Numerics(n_steps=3000, resync_every=70, theta0=0.3, method=method)
     members = prepare_members(omega, phi, amp, w0, n_sines)
     calls = []
-    launches = _recording(monkeypatch, calls)
+    launches = record_member_launches(monkeypatch, calls)
     res = integrate(members, numerics, layout="member")
     assert 0.3 < res.fell.mean() < 0.95, f"uninformative: fell {res.fell.mean()}"
     k = member_steps(omega, n_sines, numerics)
@@ -174,7 +140,7 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
     members = prepare_members(omega, phi, amp, w0, n_sines)
     numerics = tp.Numerics(n_steps=3000, resync_every=70, theta0=0.3, model=model)
     out, counts = {}, {}
-    launches = _recording(monkeypatch)
+    launches = record_member_launches(monkeypatch)
     for wanted in (1, 16, 10**6):
         monkeypatch.setattr(_driver, "MEMBER_LAUNCHES", wanted)
         launches.clear()
@@ -199,7 +165,7 @@ def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatc
     members = prepare_members(omega, rng.uniform(-np.pi, np.pi, (M, N)), 1.0, np.ones(M))
     numerics = tp.Numerics(precision="float32")
     assert numerics.n_steps == 100_000 and numerics.resync_every == 50
-    launches = _recording(monkeypatch)
+    launches = record_member_launches(monkeypatch)
     real_sin = np.sin
     calls = []
 
@@ -291,17 +257,13 @@ def test_float32_propagator_computes_in_float32(real):
                                   err_msg="float32 propagator entries that are no float32")
 
 
-def _no_kernel(*args, **kwargs):
-    raise AssertionError("a kernel was built before the input was checked")
-
-
 @pytest.mark.parametrize("call, match", [
     (lambda m: integrate(m, tp.Numerics(n_steps=50), n_values=(20,), layout="member"), r"n_sines.*\[4\].*n_values"),
     (lambda m: integrate(m, tp.Numerics(n_steps=50), layout="members"), r"layout='members'"),
 ], ids=["n-not-compiled", "bad-layout"])
 def test_bad_input_is_refused_before_any_kernel(monkeypatch, call, match):
-    monkeypatch.setattr(_driver, "get_advance_kernel", _no_kernel)
-    monkeypatch.setattr(_driver, "get_lanes_kernel", _no_kernel)
+    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
+    monkeypatch.setattr(_driver, "get_lanes_kernel", no_kernel)
     omega, phi, amp, w0, _ = random_ensemble(2, M=8, n_values=(20,))
     members = prepare_members(omega, phi, amp, w0, np.array([4, 4, 4, 4, 20, 20, 20, 20]))
     with pytest.raises(ValueError, match=match):

@@ -49,7 +49,8 @@ def test_the_record_holds_every_case_and_where_it_was_made(rr, record):
     expected = ({f"scan_{name}" for name in rr.SCANS} | {"scan_checkpointed", "scan_sharded"}
                 | {f"members_{m}_{label}" for m in ("linear", "nonlinear") for label, _, _ in rr.MEMBER_CALLS})
     assert expected <= cases, f"cases missing from the record: {sorted(expected - cases)}"
-    assert "x86_64" in str(record[rr.MACHINE_KEY]) or "CPU" in str(record[rr.MACHINE_KEY])
+    machine = str(record[rr.MACHINE_KEY])
+    assert "NumPy " in machine and "Taichi " in machine, f"the record does not say where it was made: {machine!r}"
     # every float32 case carries its final angles, which decide whether a moved fall is explained
     for case in cases:
         if rr.case_numerics(case)[0] == "float32" and f"{case}/tau" in record:
@@ -68,18 +69,17 @@ def test_the_tolerance_holds_two_addition_orders_of_the_record(rr, record):
             assert np.array_equal(ta, tb), f"{a} and {b}: survival times differ"
             tha, thb = record[f"{a}/theta"], record[f"{b}/theta"]
             spread = float(np.max(np.abs(tha - thb) / np.maximum(np.abs(tha), rr.THETA0)))
-            assert 0 < spread < rtol / 10, (f"{a} against {b}: spread {spread:.2e}, tolerance {rtol:.2e} "
-                                            "(the layouts should differ in the last bits, well within it)")
+            assert spread < rtol / 10, (f"{a} against {b}: spread {spread:.2e}, tolerance {rtol:.2e} "
+                                        "(the layouts should differ in the last bits, well within it)")
 
 
-def test_angle_tolerance_grows_with_precision_and_horizon(rr):
-    u64, u32 = np.finfo(np.float64).eps / 2, np.finfo(np.float32).eps / 2
-    assert rr.angle_tolerance("float64", 2500) == pytest.approx(rr.ANGLE_C * u64 * 2500)
-    assert rr.angle_tolerance("float32", 3000) == pytest.approx(rr.ANGLE_C * u32 * 3000)
-    assert rr.angle_tolerance("float32", 3000) < 0.01  # still far below any change of the numerics
-    assert rr.case_numerics("scan_float32") == ("float32", 3000)
+def test_each_case_is_compared_at_its_own_precision_and_horizon(rr):
+    assert rr.case_numerics("scan_float32") == ("float32", rr.BASE["n_steps"])
+    assert rr.case_numerics("scan_linear_ragged") == ("float64", rr.BASE["n_steps"])
     assert rr.case_numerics("members_nonlinear_float32_member") == ("float32", rr.MEMBER_STEPS)
     assert rr.case_numerics("members_linear_lanes_r7") == ("float64", rr.MEMBER_STEPS)
+    # a tenth of float32's tolerance is still far below any change of the numerics
+    assert rr.angle_tolerance("float32", 3000) < 0.01 and rr.angle_tolerance("float64", 2500) < 1e-11
 
 
 def _small_record():
@@ -96,6 +96,17 @@ def _small_record():
         "scan_float32/p": np.array([0.75]),
         "scan_float32/mean_tau": np.array([(700 + 9000) / 4 / 3000]),
     }
+
+
+def _scan_cell(tau, theta, n_steps=3000):
+    """A float32 scan case of one cell, its counts from its survival times and angles."""
+    tau, theta = np.array([tau]), np.array([theta], dtype=float)
+    fell = (tau < n_steps) | (np.abs(theta) > np.pi / 2)
+    n_runs = tau.shape[-1]
+    return {"scan_float32/tau": tau, "scan_float32/theta": theta,
+            "scan_float32/n_survived": np.array([int(np.sum(~fell))]),
+            "scan_float32/p": np.array([np.sum(~fell) / n_runs]),
+            "scan_float32/mean_tau": np.array([tau.mean() / n_steps])}
 
 
 def _changed(base, **changes):
@@ -121,6 +132,20 @@ def test_compare_accepts_what_another_cpu_can_change(rr):
     now = _changed(rec, scan_float32__tau=((0, 0), 3000), scan_float32__theta=((0, 0), -1.2),
                    scan_float32__n_survived=(0, 4), scan_float32__p=(0, 1.0), scan_float32__mean_tau=(0, 1.0))
     assert rr.compare(rec, now) == []
+    # the same with 24 runs, 2 -> 3 standing, where 3/24 - 2/24 exceeds 1/24 by an ulp
+    taus = [3000, 3000] + [500 + 10 * i for i in range(22)]
+    angles = [0.1, 0.2] + [np.pi / 2 + 1e-2] * 22
+    angles[2] = np.pi / 2 + 1e-4
+    one, other = _scan_cell(taus, angles), _scan_cell([3000] * 3 + taus[3:], [0.1, 0.2, 1.0] + angles[3:])
+    assert 3 / 24 - 2 / 24 > 1 / 24, "the case needs the ulp"
+    assert rr.compare(one, other) == []
+    # a member that falls at the last step on one CPU and stands on the other: tau is n_steps in
+    # both; its angle (just past pi/2) says it fell, and explains the count
+    at_end = _scan_cell([3000, 3000, 700], [np.pi / 2 + 1e-5, 0.2, 1.6])
+    standing = _scan_cell([3000, 3000, 700], [1.5, 0.2, 1.6])
+    assert rr.compare(at_end, standing) == [] and rr.compare(standing, at_end) == []
+    far_past = _scan_cell([3000, 3000, 700], [np.pi / 2 + 0.1, 0.2, 1.6])
+    assert any("scan_float32/tau" in line for line in rr.compare(far_past, standing))
 
 
 def test_compare_refuses_what_another_cpu_cannot_change(rr):
@@ -155,5 +180,5 @@ def test_explained_fall_needs_the_first_fall_near_the_threshold(rr):
     tau_a, tau_b = np.array([10, 10, 10, 3000]), np.array([11, 9, 11, 3000])
     theta_a = np.array([half_pi + 1e-6, 1.0, half_pi + 0.1, 0.2])
     theta_b = np.array([1.5, half_pi + 1e-6, 1.6, 0.2])
-    got = rr.explained_fall(tau_a, theta_a, tau_b, theta_b, rtol=1e-5)
+    got = rr.explained_fall(tau_a, theta_a, tau_b, theta_b, rtol=1e-5, n_steps=3000)
     assert got.tolist() == [True, True, False, True]

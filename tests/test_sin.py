@@ -247,12 +247,13 @@ def test_skipping_the_reduction_changes_no_bit(dtype):
 PHASE_ULPS, PHASE_ABS = 2.0, 2.0**-75
 
 
-def evaluate_phase(x):
-    """The own float64 phase sine of ``x`` (float64 array) through a kernel on the current arch."""
+def evaluate_phase(x, libm=False):
+    """The kernels' float64 phase sine of ``x`` (float64 array) through a kernel on the current
+    arch: the own one, or with ``libm`` libm's."""
     ti = _runtime._ti()
-    key = ("phase", _runtime._state["epoch"])
+    key = ("phase", libm, _runtime._state["epoch"])
     if key not in _KERNELS:
-        sine = phase_sine(libm=False)
+        sine = phase_sine(libm=libm)
 
         @ti.kernel
         def apply(x: ti.types.ndarray(dtype=ti.f64, ndim=1), y: ti.types.ndarray(dtype=ti.f64, ndim=1)):
@@ -302,19 +303,9 @@ def test_the_phase_sine_within_its_bound_anywhere_in_range(x):
 
 
 def test_the_phase_sine_with_libm_is_libm():
-    # on the CPU the kernels keep libm's sine (results bit for bit those before the own sine)
-    ti = _runtime._ti()
-    sine = phase_sine(libm=True)
-
-    @ti.kernel
-    def apply(x: ti.types.ndarray(dtype=ti.f64, ndim=1), y: ti.types.ndarray(dtype=ti.f64, ndim=1)):
-        for i in range(x.shape[0]):
-            y[i] = sine(x[i])
-
+    # on the CPU the kernels keep libm's sine: the C library's, which math.sin calls too
     x = phase_arguments(4000, seed=1)
-    y = np.empty_like(x)
-    apply(x, y)
-    np.testing.assert_array_equal(y, np.sin(x))
+    np.testing.assert_array_equal(evaluate_phase(x, libm=True), np.array([math.sin(v) for v in x]))
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])

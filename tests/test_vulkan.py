@@ -13,9 +13,8 @@ import os
 
 import numpy as np
 import pytest
-import test_kernel_vs_reference as kvr
 import test_member_layout as tml
-from helpers import band, random_ensemble
+from helpers import KERNEL_PATHS, band, compare_with_reference, no_kernel, random_ensemble, record_member_launches
 
 import taichi_pend as tp
 from taichi_pend._engine import _driver, _runtime, integrate, prepare_members
@@ -49,13 +48,13 @@ def test_the_runtime_names_the_vulkan_device(vulkan):
 # the member layout member by member against the float64 reference (both models, ragged N,
 # summed / interpolated / mixed, per-term amplitudes), and the other kernels as well
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
-@pytest.mark.parametrize("path", list(kvr.PATHS))
+@pytest.mark.parametrize("path", list(KERNEL_PATHS))
 def test_every_kernel_equals_the_reference(vulkan, monkeypatch, model, path):
     # the lanes layout (the CPU's) resynchronises every 100 steps here: on a GPU its batches of
     # other K make every step's loops as long as the longest's, and llvmpipe ends a thread's
     # loops after 65,535 iterations (test_a_segment_beyond_the_loop_limit_is_refused...)
     resync = {"resync_every": 100} if path.startswith("lanes") else {}
-    kvr.compare(monkeypatch, path, random_ensemble(0, n_values=(1, 4, 20)), model=model, **resync)
+    compare_with_reference(monkeypatch, path, random_ensemble(0, n_values=(1, 4, 20)), model=model, **resync)
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
@@ -90,13 +89,13 @@ def test_launches_stay_within_the_loop_limit(vulkan, monkeypatch):
     if not limit:
         pytest.skip(f"{vulkan['device']} does not end loops early")
     calls = []
-    launches = tml._recording(monkeypatch, calls)
-    res = kvr.compare(monkeypatch, "direct", random_ensemble(0, n_values=(20,)), resync_every=3000)
+    launches = record_member_launches(monkeypatch, calls)
+    res = compare_with_reference(monkeypatch, "direct", random_ensemble(0, n_values=(20,)), resync_every=3000)
     assert len(launches) > 1, "the run was not split"
     assert loop_iterations(calls[0][0][0], 3000, 3000, 20, 48) > limit, "the case needs a run beyond the limit"
     for n_rows, _, k_start, n_run in launches:
         need = loop_iterations(calls[0][0][0], n_run, 3000, 20, n_rows)
-        assert need <= limit, f"the launch at step {k_start} runs up to {need} loop iterations"
+        assert need <= _driver.LOOP_BUDGET * limit, f"the launch at step {k_start} runs up to {need} loop iterations"
     assert res.fell.any()
 
 
@@ -104,12 +103,12 @@ def test_a_segment_beyond_the_loop_limit_is_refused_before_any_kernel(vulkan, mo
     limit = _runtime.loop_limit()
     if not limit:
         pytest.skip(f"{vulkan['device']} does not end loops early")
-    monkeypatch.setattr(_driver, "get_advance_kernel", tml._no_kernel)
+    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
     omega, phi, amp, w0, n = random_ensemble(0, n_values=(20,))
     members = prepare_members(omega, phi, amp, w0, n)
-    with pytest.raises(ValueError, match=r"resync_every=1000000: .* use resync_every <= \d+"):
+    with pytest.raises(ValueError, match=r"resync_every=1000000 steps .* use resync_every <= \d+"):
         integrate(members, tp.Numerics(n_steps=2_000_000, resync_every=1_000_000), layout="member")
-    with pytest.raises(ValueError, match=r"resync_every=10000: .* use resync_every <= \d+"):
+    with pytest.raises(ValueError, match=r"resync_every=10000 steps .* use resync_every <= \d+"):
         integrate(members, tp.Numerics(n_steps=20_000), layout="lanes")  # float64's default period
 
 
@@ -219,3 +218,4 @@ def test_a_thousand_ragged_members_over_1e5_steps_fall_as_on_the_cpu(vulkan, mod
     assert differ.size == 0, f"{model}: {differ.size} of {M} survival times differ, e.g. {differ[:5]}"
     rel = np.abs(gpu.theta - cpu.theta) / np.maximum(np.abs(cpu.theta), np.pi / 180)
     print(f"{model}: final angles within {rel.max():.2e} relative")
+    assert rel.max() < 1e-8, f"{model}: final angles {rel.max():.2e} apart (measured 1.2e-9)"

@@ -10,7 +10,7 @@ import functools
 import os
 
 from .._engine._devices import vulkan_devices
-from .._engine._runtime import ARCHS, init, requested, runtime_info
+from .._engine._runtime import ARCHS, current_device, init, requested, runtime_info
 from .._version import __version__
 
 __all__ = ["add_runtime_options", "job_threads", "runtime_summary", "start_runtime", "thread_count",
@@ -82,19 +82,18 @@ def runtime_summary(args) -> tuple[str, bool]:
     started = True
     try:
         start_runtime(args)
-        info = runtime_info()
-        kind = "a software device on the CPU" if info["software_device"] else info["device_kind"]
-        threads = f", {info['threads']} threads" if info["arch"] == "cpu" else ""
-        where = f"runs on {info['arch']}: {info['device']} ({kind}{threads})"
+        device = current_device()
+        threads = f", {runtime_info()['threads'] or job_threads()} threads" if device.arch == "cpu" else ""
+        where = f"runs on {device.describe()}{threads}"
     except RuntimeError as exc:
-        info, where, started = runtime_info(), f"cannot start: {exc}", False
+        where, started = f"cannot start: {exc}", False
+    info = runtime_info()
     lines = [f"taichi-pend {__version__}, Taichi {info['taichi_version']}, Python {platform.python_version()}",
              f"--arch {args.arch} {where}"]
     devices = vulkan_devices()
     for device, score in devices:
-        usable = "" if score and device.float64 else ", not usable (no compute queue or no 64-bit floats)"
-        lines.append(f"Vulkan device: {device.name} "
-                     f"({'a software device on the CPU' if device.software else device.kind}{usable})")
+        usable = "" if score and device.float64 else "; not usable: no compute queue or no 64-bit floats"
+        lines.append(f"Vulkan device {device.describe()}{usable}")
     if not devices:
         lines.append("Vulkan devices: none (no Vulkan loader or driver)")
     return "\n".join(lines), started

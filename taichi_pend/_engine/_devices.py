@@ -13,7 +13,8 @@ import os
 import platform
 from pathlib import Path
 
-__all__ = ["Device", "LOOP_LIMITS", "cpu_device", "cuda_device", "vulkan_device", "vulkan_devices"]
+__all__ = ["Device", "LOOP_LIMITS", "cpu_device", "cpu_features", "cuda_device", "vulkan_device",
+           "vulkan_devices"]
 
 #: VkPhysicalDeviceType, as the Vulkan specification numbers it
 _DEVICE_TYPES = {0: "other", 1: "integrated GPU", 2: "discrete GPU", 3: "virtual GPU", 4: "CPU"}
@@ -24,8 +25,8 @@ _LOADER_NAMES = ("libvulkan.so.1", "libvulkan.so", "vulkan-1.dll", "libvulkan.1.
 #: Devices (by the start of their name) that end a kernel thread's loops after this many
 #: iterations in all, silently.  Mesa's llvmpipe (lavapipe's compiler, gallivm) keeps one
 #: counter per shader invocation, shared by every loop and not reset when a loop is entered
-#: again (LP_MAX_TGSI_LOOP_ITERATIONS, 65535): measured here, a direct-method launch of 1500 steps
-#: at N = 20 (43 iterations a step, 64,500 in all) matched the CPU, one of 1600 (68,800) did not.
+#: again (LP_MAX_TGSI_LOOP_ITERATIONS, 65535): on lavapipe a direct-method launch of 1500 steps at
+#: N = 20 (43 iterations a step, 64,500 in all) matched the CPU, one of 1600 (68,800) did not.
 #: The engine keeps each launch below it (``_driver``).
 LOOP_LIMITS = {"llvmpipe": 65535}
 
@@ -35,12 +36,14 @@ class Device:
     """The device kernels run on.
 
     arch : "cpu", "cuda" or "vulkan";  name : as its driver says ("llvmpipe (LLVM 15.0.6, 256
-    bits)", a GPU's model, the CPU's model);  kind : "CPU", "discrete GPU", "integrated GPU",
-    "virtual GPU", "other";  software : a GPU interface implemented on the CPU (Mesa's lavapipe,
-    SwiftShader), slower than the CPU backend;  float64 : 64-bit floats and integers in kernels
+    bits)", a GPU's model, the CPU's model);  kind : "CPU", "GPU" (CUDA), "discrete GPU",
+    "integrated GPU", "virtual GPU", "other" (Vulkan's device types);  software : a GPU
+    interface implemented on the CPU (Mesa's lavapipe, SwiftShader), slower than the CPU
+    backend;  float64 : 64-bit floats and integers in kernels
     (Vulkan's shaderFloat64 and shaderInt64), which every kernel needs for its phases;
     loop_limit : loop iterations after which the device ends every loop of a kernel thread,
-    silently (:data:`LOOP_LIMITS`), or None.
+    silently (:data:`LOOP_LIMITS`), or None;  memory : bytes of its largest device-local
+    memory heap (Vulkan), or None where not asked.
     """
 
     arch: str
@@ -49,6 +52,7 @@ class Device:
     software: bool = False
     float64: bool = True
     loop_limit: int | None = None
+    memory: int | None = None
 
     def describe(self) -> str:
         """One line: ``vulkan: llvmpipe (LLVM 15.0.6, 256 bits), a software device on the CPU``."""
@@ -57,18 +61,30 @@ class Device:
         return f"{self.arch}: {self.name} ({what}{extra})"
 
 
-def cpu_device() -> Device:
-    """The host CPU, by its model name (``/proc/cpuinfo`` on Linux, else ``platform``)."""
-    name = platform.processor() or platform.machine() or "unknown CPU"
+def _cpuinfo() -> dict:
+    """The first processor's entries of ``/proc/cpuinfo`` (Linux), else {}."""
+    out = {}
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            key, _, value = line.partition(":")
-            if key.strip() == "model name":
-                name = value.strip()
-                break
+            key, sep, value = line.partition(":")
+            if not sep and out:
+                break  # the end of the first processor
+            out.setdefault(key.strip(), value.strip())
     except OSError:
         pass
+    return out
+
+
+def cpu_device() -> Device:
+    """The host CPU, by its model name (``/proc/cpuinfo`` on Linux, else ``platform``)."""
+    name = _cpuinfo().get("model name") or platform.processor() or platform.machine() or "unknown CPU"
     return Device(arch="cpu", name=name, kind="CPU")
+
+
+def cpu_features() -> set[str]:
+    """The host CPU's feature flags (``/proc/cpuinfo``: "avx2", "avx512f", ...), empty where
+    they cannot be read.  Taichi's CPU backend compiles for them (LLVM, the host's CPU)."""
+    return set(_cpuinfo().get("flags", "").split())
 
 
 def cuda_device() -> Device:
@@ -101,12 +117,22 @@ class _InstanceInfo(ctypes.Structure):
 
 
 class _Properties(ctypes.Structure):
-    # the head of VkPhysicalDeviceProperties; the rest (limits, sparse properties: 548 bytes)
-    # is room for the driver to write into
+    # the head of VkPhysicalDeviceProperties; the rest (limits, sparse properties: about 530
+    # bytes) is room for the driver to write into
     _fields_ = [("apiVersion", ctypes.c_uint32), ("driverVersion", ctypes.c_uint32),
                 ("vendorID", ctypes.c_uint32), ("deviceID", ctypes.c_uint32), ("deviceType", ctypes.c_int),
                 ("deviceName", ctypes.c_char * 256), ("pipelineCacheUUID", ctypes.c_uint8 * 16),
                 ("rest", ctypes.c_uint8 * 1024)]
+
+
+class _MemoryProperties(ctypes.Structure):
+    # VkPhysicalDeviceMemoryProperties: 32 memory types (flags, heap index), 16 heaps (size,
+    # flags, padded to 16 bytes)
+    _fields_ = [("memoryTypeCount", ctypes.c_uint32), ("memoryTypes", ctypes.c_uint32 * 64),
+                ("memoryHeapCount", ctypes.c_uint32), ("memoryHeaps", ctypes.c_uint64 * 32)]
+
+
+_HEAP_DEVICE_LOCAL = 0x1
 
 
 class _QueueFamily(ctypes.Structure):
@@ -155,13 +181,19 @@ def vulkan_devices() -> list[tuple[Device, int]]:
             families = (_QueueFamily * n_families.value)()
             lib.vkGetPhysicalDeviceQueueFamilyProperties(ctypes.c_void_p(handle), ctypes.byref(n_families), families)
             compute = any(f.queueFlags & _QUEUE_COMPUTE_BIT for f in families)
+            mem = _MemoryProperties()
+            lib.vkGetPhysicalDeviceMemoryProperties(ctypes.c_void_p(handle), ctypes.byref(mem))
+            heaps = [(mem.memoryHeaps[2 * i], mem.memoryHeaps[2 * i + 1] & 0xFFFFFFFF)
+                     for i in range(min(mem.memoryHeapCount, 16))]
+            local = [size for size, flags in heaps if flags & _HEAP_DEVICE_LOCAL]
             kind = _DEVICE_TYPES.get(props.deviceType, "other")
             score = (1000 * compute + 100 * bool(features[_WIDE_LINES]) + 500 * (props.deviceType == 1)
                      + 1000 * (props.deviceType == 2) + 100 * ((props.apiVersion >> 12) & 0x3FF))
             name = props.deviceName.decode(errors="replace")
             device = Device(arch="vulkan", name=name, kind=kind, software=props.deviceType == 4,
                             float64=bool(features[_SHADER_FLOAT64]) and bool(features[_SHADER_INT64]),
-                            loop_limit=next((v for k, v in LOOP_LIMITS.items() if name.startswith(k)), None))
+                            loop_limit=next((v for k, v in LOOP_LIMITS.items() if name.startswith(k)), None),
+                            memory=int(max(local)) if local else None)
             found.append((device, score if compute else 0))
     finally:
         lib.vkDestroyInstance(instance, None)

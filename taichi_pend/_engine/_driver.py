@@ -19,7 +19,8 @@ from .._config import Numerics, keyword_signature, route_keywords
 from . import _interp, _lanes_kernels, _member_kernels, _runtime, _workspace
 from ._kernels import KernelSpec, block_dim, get_advance_kernel, get_lanes_kernel, get_resync_kernel, lanes_grain
 from ._members import MemberResult, Members, prepare_members
-from ._tifuncs import numpy_real, real_type
+from ._sin import PHASE_RANGE
+from ._tifuncs import GRID_THREADS, numpy_real, real_type
 from ._workspace import get_workspace
 
 __all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES", "MEMBER_LAUNCHES",
@@ -105,6 +106,8 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
         raise ValueError(f"layout={layout!r} is not one of {LAYOUTS}; leave it out for the arch's default")
     _runtime.ensure_init()
     arch = _runtime.runtime_info()["arch"]
+    if not libm_sines(arch):
+        _check_phase_range(members, numerics)
     if layout is None:
         layout = "lanes" if arch == "cpu" else "member"
     if numerics.method == "recurrence" and layout == "lanes":
@@ -121,8 +124,8 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
 
 def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
     """Call ``run.segment(k_start, n_seg)`` (which returns the members still standing) for
-    launches of ``run.stride`` steps (a multiple of resync_every) until none stands or n_steps
-    are done; ``progress`` counts n_members steps per step, the steps the fallen members skip
+    launches of ``run.stride`` steps (for the recurrence a multiple of resync_every) until none
+    stands or n_steps are done; ``progress`` counts n_members steps per step, the steps the fallen members skip
     included."""
     done = 0
     standing = n_members
@@ -146,6 +149,20 @@ def launch_steps(n_steps: int, resync_every: int, launches: int | None = None) -
     return resync_every * max(1, -(-segments // launches))
 
 
+def _check_phase_range(members: Members, numerics: Numerics) -> None:
+    """Refuse phases omega_i t + phi_i beyond ``_sin.PHASE_RANGE``, where the kernels' own sine
+    (every arch but the CPU) no longer holds its bound: only phases phi far outside [-pi, pi]
+    reach it (omega dt <= MAX_OMEGA_DT and n_steps <= MAX_STEPS keep omega t below 2.2e8 rad)."""
+    cols = np.arange(members.phi.shape[1])[None, :] < members.n_sines[:, None]
+    phi = float(np.max(np.abs(np.where(cols, members.phi, 0.0))))
+    look_back = (_interp.POINTS // 2 + 1) * _interp.K_MAX  # the interpolation's resync starts before k
+    reach = members.max_omega() * numerics.dt * (numerics.n_steps + look_back) + phi
+    if reach > PHASE_RANGE:
+        raise ValueError(f"phi up to {phi:.4g} rad: the phases omega_i t + phi_i reach {reach:.4g} rad, beyond "
+                         f"the {PHASE_RANGE:.4g} rad over which the GPU kernels' sine holds its bound; give phi "
+                         "in [-pi, pi] (phi mod 2 pi is the same excitation) or use arch='cpu'")
+
+
 def libm_sines(arch: str) -> bool:
     """Whether the kernels on ``arch`` take their float64 sines from libm: on the CPU only; every
     GPU arch runs the package's own (see :class:`KernelSpec`, ``libm``)."""
@@ -157,42 +174,61 @@ def libm_sines(arch: str) -> bool:
 LOOP_BUDGET = 0.9
 
 
-def _loop_limit_error(numerics: Numerics, need: int, limit: int, segment_cost) -> ValueError:
-    """The error of a launch that cannot stay within the device's loop limit: ``segment_cost(R)``
-    is what the shortest launch costs with resync period R."""
-    device = _runtime.runtime_info()["device"]
+def _fit_in_loop_limit(cost, unit: int, longest: int, limit: int) -> int | None:
+    """The most steps, ``longest`` or a multiple of ``unit`` below it, whose ``cost(steps)``
+    stays within :data:`LOOP_BUDGET` of ``limit``; None if not even ``unit`` does.  ``cost``
+    is non-decreasing in the steps."""
     budget = int(LOOP_BUDGET * limit)
-    periods = [r for r in (2**k for k in range(31)) if segment_cost(r) <= budget]
-    fix = (f"use resync_every <= {max(periods)} there (results move in their last bits with it), or arch='cpu'"
-           if periods else "use arch='cpu'")
-    return ValueError(f"resync_every={numerics.resync_every}: the shortest launch runs up to {need} loop "
-                      f"iterations per thread, and {device} ends a thread's loops after {limit}, silently; "
-                      f"{fix}")
+    if cost(min(unit, longest)) > budget:
+        return None
+    if cost(longest) <= budget:
+        return longest
+    lo, hi = 1, longest // unit  # in units: lo fits; the largest that does
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if cost(mid * unit) <= budget else (lo, mid - 1)
+    return lo * unit
+
+
+def _loop_limit_error(numerics: Numerics, method: str, need: int, limit: int, period_cost) -> ValueError:
+    """A run the device's loop limit cannot hold: its shortest launch needs ``need`` loop
+    iterations; ``period_cost(R)`` is that with resync period R (None for the direct method,
+    whose cost does not depend on it)."""
+    device = _runtime.runtime_info()["device"]
+    head = f"{device} ends a kernel thread's loops after {limit} iterations, silently, and "
+    if period_cost is None:
+        return ValueError(head + f"one step of method='direct' here runs {need}: use method='recurrence' or "
+                          "arch='cpu'")
+    fits = _fit_in_loop_limit(lambda r: period_cost(r), 1, numerics.resync_every, limit)
+    fix = (f"use resync_every <= {fits} there (results move in their last bits with it), or arch='cpu'"
+           if fits else "use arch='cpu'")
+    return ValueError(head + f"one resync segment of resync_every={numerics.resync_every} steps here runs up to "
+                      f"{need}: {fix}")
 
 
 def member_stride(spec: KernelSpec, numerics: Numerics, members: Members, limit: int | None) -> int:
     """Steps per launch of the one-thread-per-member kernels: :func:`launch_steps`, and where
     the device ends loops after ``limit`` iterations (llvmpipe), short enough that every launch
     stays within :data:`LOOP_BUDGET` of it (the recurrence in whole resync segments, the
-    direct method any length).  Raises ``ValueError`` before any kernel where even one
-    segment is too long."""
+    direct method any length; a launch holds at most GRID_THREADS rows there, one a thread).
+    Raises ``ValueError`` before any kernel where even the shortest launch is too long."""
     R = numerics.resync_every
     stride = launch_steps(numerics.n_steps, R)
     if not limit:
         return stride
-    budget = int(LOOP_BUDGET * limit)
     n = int(members.n_sines.max())
+    rows = min(members.size, GRID_THREADS)
 
     def cost(steps, period=R):
-        return _member_kernels.loop_iterations(spec, steps, period, n, members.size)
+        return _member_kernels.loop_iterations(spec, steps, period, n, rows)
 
-    unit = 1 if spec.method == "direct" else R  # a launch starts at a resync step
-    if cost(unit) > budget:
-        raise _loop_limit_error(numerics, cost(unit), limit, lambda r: cost(r, r))
-    # cost is affine in the steps: the largest whole number of units within the budget
-    per_unit = cost(2 * unit) - cost(unit)
-    fit = unit * (1 + (budget - cost(unit)) // max(per_unit, 1))
-    return max(unit, min(stride, fit))
+    direct = spec.method == "direct"
+    unit = 1 if direct else min(R, numerics.n_steps)  # a launch starts at a resync step
+    fit = _fit_in_loop_limit(cost, unit, stride, limit)
+    if fit is None:
+        raise _loop_limit_error(numerics, spec.method, cost(unit), limit,
+                                None if direct else (lambda r: cost(min(r, numerics.n_steps), r)))
+    return fit
 
 
 def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray) -> KernelSpec:
@@ -260,8 +296,11 @@ class _MemberRun:
         ti = _runtime._ti()
         self.numerics = numerics
         self.recurrence = spec.method == "recurrence"
-        # steps per launch round first: a device's loop limit may refuse the run (before any kernel)
-        self.stride = member_stride(spec, numerics, members, _runtime.loop_limit())
+        # steps per launch round first: a device's loop limit may refuse the run (before any
+        # kernel); where it holds, a launch takes one row a thread
+        limit = _runtime.loop_limit()
+        self.stride = member_stride(spec, numerics, members, limit)
+        self.max_rows = GRID_THREADS if limit else max(1, members.size)
         # the direct method: one kernel for every member; the recurrence: one per (N, scheme)
         # present (see _member_kernels.build_recurrence), built here, before the first launch
         if self.recurrence:
@@ -309,11 +348,14 @@ class _MemberRun:
         if self.recurrence:  # a launch per (N, scheme), each on its range of the sorted rows
             group = self.group[order]
             bounds = np.r_[np.flatnonzero(np.diff(group, prepend=-1)), order.size]  # where groups begin
-            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
-                self.kernels[int(group[lo])](self.d_rows, int(lo), int(hi - lo), *self.fixed, *tail,
-                                             self.numerics.dt)
+            ranges = [(int(lo), int(hi), self.kernels[int(group[lo])]) for lo, hi in zip(bounds[:-1], bounds[1:],
+                                                                                         strict=True)]
         else:
-            self.kernel(self.d_rows, order.size, *self.fixed, *tail, self.numerics.dt)
+            ranges = [(0, order.size, self.kernel)]
+        for lo, hi, kernel in ranges:
+            for start in range(lo, hi, self.max_rows):  # one launch, or pieces a thread each
+                kernel(self.d_rows, start, min(hi, start + self.max_rows) - start, *self.fixed, *tail,
+                       self.numerics.dt)
         self.fallen = self.d_fallen.to_numpy()
         return int(np.count_nonzero(self.fallen == 0))
 
@@ -400,10 +442,11 @@ class _LanesRun:
             k_max = int(self.k_of.max())
 
             def cost(period):
-                return _lanes_kernels.loop_iterations(spec, period, int(members.n_sines.max()), batches, k_max)
+                steps = min(period, numerics.n_steps)
+                return _lanes_kernels.loop_iterations(spec, steps, int(members.n_sines.max()), batches, k_max)
 
             if cost(numerics.resync_every) > LOOP_BUDGET * limit:
-                raise _loop_limit_error(numerics, cost(numerics.resync_every), limit, cost)
+                raise _loop_limit_error(numerics, "recurrence", cost(numerics.resync_every), limit, cost)
         ti = _runtime._ti()
         real = real_type(numerics.precision)
         self.device = tuple(_to_device(ti, arr, dtype) for arr, dtype in (

@@ -39,8 +39,11 @@ __all__ = ["build_recurrence", "build_direct", "loop_iterations"]
 def loop_iterations(spec, steps: int, resync_every: int, n_terms: int, rows: int) -> int:
     """An upper bound on the loop iterations one thread of a launch runs (every loop of the
     kernel counted, each entry with one iteration more than it runs), for ``steps`` steps from
-    a resync step, members of up to ``n_terms`` terms and ``rows`` members in the launch; see
-    ``_devices.LOOP_LIMITS`` for the device that needs it."""
+    a resync step, members of up to ``n_terms`` terms and ``rows`` members in the launch (a
+    thread takes every GRID_THREADS-th of them); see ``_devices.LOOP_LIMITS`` for the device
+    that needs it.  The threads of a SIMD group run a loop while any of them needs it: the
+    per-step counts hold for every thread whatever the others do (each loop runs at most once
+    a step, for at most ``n_terms`` terms)."""
     if spec.method == "direct":
         # per step: the step loop, and f at two half steps, each a loop over the terms
         per_row = steps * (2 * (n_terms + 1) + 1) + n_terms + 3
@@ -340,12 +343,12 @@ def build_direct(spec):
     nd_real_1 = ti.types.ndarray(dtype=real, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
-    # The arguments repeat advance_recurrence's (build_recurrence, which also takes row0: each
-    # of its kernels advances one range of the rows) on purpose: a kernel's parameters are its
-    # Python signature, which two kernels cannot share.
+    # The arguments repeat advance_recurrence's (build_recurrence) on purpose: a kernel's
+    # parameters are its Python signature, which two kernels cannot share.
     @ti.kernel
     def advance_direct(
-        rows: nd_i32_1,  # (>= n_rows,) the members to advance, in thread order
+        rows: nd_i32_1,  # (>= row0 + n_rows,) the members to advance, in thread order
+        row0: ti.i32,  # this launch's first row: thread t advances rows[row0 + t]
         n_rows: ti.i32,  # members in this launch
         omega: nd_f64_2,  # (M, Nmax) angular frequencies omega_i, rad/s
         phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
@@ -361,7 +364,7 @@ def build_direct(spec):
     ):
         ti.loop_config(block_dim=block_dim)
         for t in range(n_rows):
-            m = rows[t]
+            m = rows[row0 + t]
             if fallen[m] == 0:
                 body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), n_sines[m], theta, dtheta, fallen,
                      k_start, n_run, dt)

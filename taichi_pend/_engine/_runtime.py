@@ -120,10 +120,13 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
 
 def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> _devices.Device:
     """``ti.init`` on the backend ``arch`` asks for (see :func:`init`), falling back from CUDA
-    to the CPU for "auto" only; returns the device used."""
+    to the CPU for "auto" only; returns the device used.
+
+    A Taichi error is kept as its message only, and raised as ours outside the ``except``
+    block: its traceback holds objects of the runtime ``ti.init`` has just torn down, which
+    must be freed before Taichi starts again (freed later, a kernel of the next runtime crashed
+    the process)."""
     ti = _ti()
-    for ws in _state["workspaces"].values():
-        ws.kernels.clear()  # their SNode trees die with the old runtime
     kwargs = dict(default_fp=ti.f64, offline_cache=offline_cache, unrolling_limit=0)
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
@@ -133,23 +136,33 @@ def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> _device
             del os.environ["TI_LOG_LEVEL"]  # else Taichi warns that "the environment's" level is overridden
     cuda_error = None
     if arch in ("auto", "cuda", "gpu"):
+        _forget_runtime()
         try:
             with warnings.catch_warnings(), _quiet(not verbose):
                 warnings.simplefilter("ignore")
                 ti.init(arch=ti.cuda, enable_fallback=False, **kwargs)
             return _devices.cuda_device()
         except Exception as exc:  # Taichi raises RuntimeError or its own types here
-            if arch == "cuda":
-                raise RuntimeError(
-                    f"arch='cuda' asked for a CUDA GPU but none is usable ({exc}); "
-                    "use arch='cpu', 'vulkan' or 'auto'"
-                ) from exc
-            cuda_error = exc
+            cuda_error = f"{type(exc).__name__}: {exc}"
+        if arch == "cuda":
+            raise RuntimeError(f"arch='cuda' asked for a CUDA GPU but none is usable ({cuda_error}); "
+                               "use arch='cpu', 'vulkan' or 'auto'")
     if arch in ("vulkan", "gpu"):
         return _start_vulkan(ti, arch, kwargs, verbose, cuda_error)
+    _forget_runtime()
     with _quiet(not verbose):
         ti.init(arch=ti.cpu, **kwargs)
     return _devices.cpu_device()
+
+
+def _forget_runtime() -> None:
+    """Before a ``ti.init``, which tears the current runtime down whether or not it succeeds:
+    nothing of it may be used again (its workspaces' fields and compiled kernels die with it),
+    and until an init succeeds there is no runtime (:func:`ensure_init` starts one, and the
+    epoch moves on with it)."""
+    for ws in _state["workspaces"].values():
+        ws.kernels.clear()
+    _state.update(arch=None, device=None, workspaces={})
 
 
 #: How to get a Vulkan device where there is none
@@ -172,28 +185,21 @@ def _start_vulkan(ti, arch: str, kwargs: dict, verbose: bool, cuda_error) -> _de
                            f"{VULKAN_HELP}")
     if not device.float64:
         raise RuntimeError(
-            f"arch='vulkan': the device {device.name!r} has no 64-bit floats or integers (shaderFloat64, "
+            f"arch={arch!r}: the Vulkan device {device.name!r} has no 64-bit floats or integers (shaderFloat64, "
             "shaderInt64), which every taichi-pend kernel needs for the phases omega_i t, in float32 "
             "too; use arch='cpu', or a device that has them (TI_VISIBLE_DEVICE=i picks Vulkan device i)")
-    # Mesa's drivers warn on every start when XDG_RUNTIME_DIR is unset (their shader cache)
-    os.environ.setdefault("XDG_RUNTIME_DIR", _private_runtime_dir())
+    _forget_runtime()
+    error = None
     try:
         with warnings.catch_warnings(), _quiet(not verbose):
             warnings.simplefilter("ignore")
             ti.init(arch=ti.vulkan, enable_fallback=False, **kwargs)
-    except Exception as exc:
-        raise RuntimeError(f"arch={arch!r}: Taichi could not start Vulkan on {device.name!r} ({exc}); "
-                           f"use arch='cpu', or {VULKAN_HELP}") from exc
+    except Exception as exc:  # kept as its message: see _start
+        error = f"{type(exc).__name__}: {exc}"
+    if error is not None:
+        raise RuntimeError(f"arch={arch!r}: Taichi could not start Vulkan on {device.name!r} ({error}); "
+                           f"use arch='cpu', or {VULKAN_HELP}")
     return device
-
-
-def _private_runtime_dir() -> str:
-    """A folder of this user's alone, for XDG_RUNTIME_DIR where it is unset."""
-    import tempfile
-
-    path = os.path.join(tempfile.gettempdir(), f"taichi-pend-runtime-{os.getuid() if hasattr(os, 'getuid') else 0}")
-    os.makedirs(path, mode=0o700, exist_ok=True)
-    return path
 
 
 def _usable_here() -> bool:
@@ -246,6 +252,11 @@ def workspaces() -> dict:
     return _state["workspaces"]
 
 
+def current_device() -> _devices.Device | None:
+    """The device the runtime runs on (None before the first init, or after a failed one)."""
+    return _state["device"]
+
+
 def loop_limit() -> int | None:
     """Loop iterations after which the current device ends a kernel thread's loops, silently
     (``_devices.LOOP_LIMITS``: Mesa's llvmpipe), or None."""
@@ -258,7 +269,8 @@ def runtime_info() -> dict:
 
     ``device``: the device's name (the CPU's model on the CPU), ``device_kind`` ("CPU",
     "discrete GPU", ...), ``software_device``: a GPU interface implemented on the CPU (Mesa's
-    lavapipe); all None before the first init.
+    lavapipe), ``device_memory``: bytes of a Vulkan device's largest device-local heap (else
+    None); all None before the first init.
     """
     ti = _ti()
     device = _state["device"]
@@ -267,6 +279,7 @@ def runtime_info() -> dict:
         "device": device.name if device else None,
         "device_kind": device.kind if device else None,
         "software_device": device.software if device else None,
+        "device_memory": device.memory if device else None,
         "threads": _state["threads"],
         "epoch": _state["epoch"],
         "taichi_version": ".".join(map(str, ti.__version__)),

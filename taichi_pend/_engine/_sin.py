@@ -71,12 +71,13 @@ PI_PARTS = {
 INV_PI = 0.3183098861837907
 #: pi = C1 + C2 + C3 for phase_sine: C1 and C2 with 25 and 24 significant bits (pi and the rest
 #: rounded towards zero), so that k C1 and k C2 are exact for |k| < 2^27 (|x| < 2^28 rad); C3
-#: the rest rounded (C1 + C2 + C3 - pi = -3e-33)
+#: the rest rounded (C1 + C2 + C3 - pi = 3e-33)
 PHASE_PI_PARTS = (3.1415926218032837, 3.1786509424591713e-08, 1.2246467991473532e-16)
 #: |x| up to which phase_sine's bound holds: above every phase omega t + phi a kernel forms
 #: (MAX_OMEGA_DT (MAX_STEPS + the interpolation's look-back) + pi < 2.2e8 rad; see _config)
 PHASE_RANGE = 2.0**28
-#: the low mantissa bits of k in phase_sine that are zero for an integer |k| < 2^27 (26 of them)
+#: low mantissa bits of k in phase_sine that are zero for an integer |k| < 2^27 (the low 25 of
+#: its at least 26 zero bits)
 _PHASE_ZERO_BITS = (1 << 25) - 1
 #: Below this |theta| the nearest multiple of pi is k = 0 in either precision (theta / pi + 1/2
 #: < 0.98), so the reduction leaves theta unchanged and is skipped when every lane is below it.
@@ -171,7 +172,8 @@ def phase_sine(libm: bool = True):
         # on the CPU once inlined in a lane vector).  So each partial difference is passed on
         # OR-ed with bits of k that are zero for every integer |k| < 2^27 but that no compiler
         # can prove zero: the same value, outside the chain.  x - k C1 and t - k C2 are exact
-        # (k C1, k C2 exact; Sterbenz), the last difference rounds once (or is fused: better).
+        # (k C1, k C2 exact, and each difference lies on the grid of its operands, within
+        # range), the last difference rounds once (or is fused: better).
         zero = ti.bit_cast(k, ti.i64) & ti.i64(_PHASE_ZERO_BITS)
         t = ti.bit_cast(ti.bit_cast(x - k * c1, ti.i64) | zero, ti.f64)
         t = ti.bit_cast(ti.bit_cast(t - k * c2, ti.i64) | zero, ti.f64)

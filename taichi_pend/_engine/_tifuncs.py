@@ -57,14 +57,15 @@ def fall_threshold(real) -> float:
     """The fall test's bound on |theta| in the real type ``real``.
 
     A member falls at the first step after which cos(theta) < 0.  theta moves continuously and
-    by less than pi/4 a step (``_config.MAX_THETA_STEP`` and the resolution checks), from
-    |theta0| < pi/2, so that first step lands in (pi/2, 3pi/2), where cos(theta) < 0 is exactly
-    |theta| > pi/2.  That test is made without a cosine, in the real type: float64's pi/2
-    (fl(pi/2) lies below pi/2, with no float64 between them, so |theta| > fl(pi/2) is
-    |theta| > pi/2), and in float32 the largest float32 below pi/2 (float32(pi/2) lies above
-    pi/2), for which the same holds.  It decides as the sign of libm's cos(theta) does, for every
-    theta of either type in [0, 3pi/2) (``tests/test_engine.py``).  No cosine: Vulkan has no 64-bit
-    one and its 32-bit one is accurate to 2^-11 only."""
+    by far less than pi a step (the first step by at most pi/4, ``_config.MAX_THETA_STEP``; the
+    resolution checks keep dt small against the motion), from |theta0| < pi/2, so that first
+    step lands in (pi/2, 3pi/2), where cos(theta) < 0 is exactly |theta| > pi/2.  That test is
+    made without a cosine, in the real type: float64's pi/2 (fl(pi/2) lies below pi/2, with no
+    float64 between them, so |theta| > fl(pi/2) is |theta| > pi/2), and in float32 the largest
+    float32 below pi/2 (float32(pi/2) lies above pi/2), for which the same holds.  It decides as
+    the sign of libm's cos(theta) does, for every theta of either type in [0, 3pi/2)
+    (``tests/test_archs.py``).  No cosine: Vulkan has no 64-bit one and its 32-bit one is
+    accurate to 2^-11 only."""
     ti = _runtime._ti()
     return _HALF_PI_BELOW_F32 if real == ti.f32 else HALF_PI
 

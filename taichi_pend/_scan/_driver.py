@@ -46,17 +46,21 @@ def _free_gpu_memory() -> int | None:
 
 
 def default_max_memory() -> int:
-    """A quarter of the RAM available now (bytes), at least 256 MiB; on CUDA also at most half
-    the GPU memory free now."""
+    """A quarter of the RAM available now (bytes), at least 256 MiB; on a GPU also at most half
+    its memory (CUDA: free now; Vulkan: its largest device-local heap)."""
     try:
         avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         avail = 4 << 30
     budget = max(256 << 20, avail // 4)
-    if _runtime.requested()[0] == "cuda":
+    arch = _runtime.requested()[0]
+    gpu = None
+    if arch == "cuda":
         gpu = _free_gpu_memory()
-        if gpu:
-            budget = min(budget, max(256 << 20, gpu // 2))
+    elif arch == "vulkan":
+        gpu = _runtime.runtime_info()["device_memory"]
+    if gpu:
+        budget = min(budget, max(256 << 20, gpu // 2))
     return budget
 
 

@@ -39,7 +39,7 @@ class ScanPlan:
     cells: dict
     a_c: np.ndarray
     amp: np.ndarray
-    #: where the kernels run ("cpu", "cuda"; "auto" when executor workers decide): part of the
+    #: where the kernels run ("cpu", "cuda", "vulkan"; "auto" when executor workers decide): part of the
     #: fingerprint, since CPU and GPU agree only statistically, not bit for bit
     arch: str = "auto"
 
