@@ -15,7 +15,8 @@ from taichi_pend._engine import _driver, integrate, prepare_members
 from taichi_pend._engine._interp import member_steps
 from taichi_pend._engine._reference import simulate_reference
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "scripts"
 
 
 def forbid_kernels(monkeypatch, message: str = "a kernel ran before validation finished"):
@@ -105,6 +106,17 @@ def ragged_amp(amplitude, n_sines, n_max):
     """(M, Nmax) amplitudes with the unused columns of a ragged ensemble zeroed."""
     cols = np.arange(n_max)[None, :] < np.asarray(n_sines)[:, None]
     return np.where(cols, np.asarray(amplitude)[:, None], 0.0)
+
+
+def load_benchmark(name: str):
+    """``benchmarks/<name>.py`` imported as ``benchmarks.<name>``, as ``python -m
+    benchmarks.<name>`` runs it from the repository's root (its ``main(argv)`` is what the
+    tests call)."""
+    import importlib
+
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    return importlib.import_module(f"benchmarks.{name}")
 
 
 def load_script(name: str):

@@ -1,37 +1,27 @@
-"""The Numba benchmark peers match the NumPy reference, and scripts/benchmark.py runs end to end."""
+"""The Numba benchmark peers match the NumPy reference, and benchmarks/benchmark.py runs end to end."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import load_benchmark
 
 from taichi_pend import Numerics
 from taichi_pend._engine._reference import simulate_reference
 
 pytest.importorskip("numba")
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "benchmark.py"
 IMPLEMENTATIONS = {"taichi-interpolated", "taichi-recurrence", "taichi-member-recurrence", "taichi-direct",
                    "numba-best-interpolated", "numba-best-recurrence", "numba-naive-direct"}
 
 
 @pytest.fixture(scope="module")
 def bench():
-    """scripts/benchmark.py loaded as a module (it puts the repository root on sys.path)."""
-    spec = importlib.util.spec_from_file_location("taichi_pend_benchmark_script", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    try:
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        del sys.modules[spec.name]
+    """benchmarks/benchmark.py, imported as ``python -m benchmarks.benchmark`` runs it."""
+    return load_benchmark("benchmark")
 
 
 @pytest.mark.parametrize("n", [1, 7, 33])

@@ -1,12 +1,12 @@
-"""scripts/large_scan.py runs at a tiny size and reports what it measured (no timing asserts)."""
+"""benchmarks/large_scan.py runs at a tiny size and reports what it measured (no timing asserts)."""
 
 import json
 
-from helpers import load_script
+from helpers import load_benchmark
 
 
 def test_large_scan_quick(tmp_path, capsys):
-    mod = load_script("large_scan")
+    mod = load_benchmark("large_scan")
     out = tmp_path / "large.json"
     mod.main(["--quick", "--json", str(out)])
     report = json.loads(out.read_text())

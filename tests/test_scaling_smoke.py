@@ -1,12 +1,12 @@
-"""scripts/scaling.py runs at a tiny size and reports the work it measured (no timing asserts)."""
+"""benchmarks/scaling.py runs at a tiny size and reports the work it measured (no timing asserts)."""
 
 import json
 
-from helpers import load_script
+from helpers import load_benchmark
 
 
 def test_scaling_quick(tmp_path, capsys):
-    mod = load_script("scaling")
+    mod = load_benchmark("scaling")
     out = tmp_path / "scaling.json"
     mod.main(["--quick", "--json", str(out)])
     report = json.loads(out.read_text())

@@ -41,10 +41,12 @@ checks, host/runtime copies, one kernel launch per ``resync_every`` steps).
 
 Usage::
 
-    python scripts/benchmark.py                        # 4096 members x 20000 steps, N = 1, 10, 100
-    python scripts/benchmark.py --quick                # smoke test: N = 1, 10, tiny sizes
-    python scripts/benchmark.py --n-sines 100 --falling --json out.json
-    python scripts/benchmark.py --models both          # linear and nonlinear rows side by side
+    python -m benchmarks.benchmark                     # 4096 members x 20000 steps, N = 1, 10, 100
+    python -m benchmarks.benchmark --quick             # smoke test: N = 1, 10, tiny sizes
+    python -m benchmarks.benchmark --n-sines 100 --falling --json out.json
+    python -m benchmarks.benchmark --models both       # linear and nonlinear rows side by side
+
+(from the repository's root, where ``benchmarks`` is importable).
 """
 
 from __future__ import annotations
@@ -63,12 +65,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # run as a script: make the repository's packages importable
-    sys.path.insert(0, str(ROOT))
+import taichi_pend
 
-import taichi_pend  # noqa: E402
-from benchmarks import numba_peers  # noqa: E402
+from . import numba_peers
 
 OMEGA_MIN, OMEGA_MAX = 300.0, 600.0  # rad/s
 #: the package's defaults (dt = 1e-4 s, theta0 = 1 degree, dtheta0 = 0, ...): every timed

@@ -2,7 +2,7 @@
 process, so its peak RSS is its own), and on one scan the overhead of checkpointing and of the
 Dask path against the plain in-process path (ratios first).
 
-    python scripts/large_scan.py [--quick] [--sizes 1e5,1e6,3e6] [--json large_scan.json]
+    python -m benchmarks.large_scan [--quick] [--sizes 1e5,1e6,3e6] [--json large_scan.json]
 
 The scan: omega_min in {100, ..., 290}, omega_max in {400, ..., 590} (400 cells), N = 10,
 l = g = 9.8 m, A = A_c, dt = 1e-4 s, tau_max = 1e4 steps (--n-steps); n_runs sets the size.

@@ -5,7 +5,7 @@ ratio of time to the sweep's first row next to the ratio of work, counted in ter
 member-steps) and writes JSON.  The N sweep shows the affine cost a + b N per member-step: the
 RK4 step, the interpolation and the survival test are paid once per step, the terms N times.
 
-    python scripts/scaling.py [--quick] [--json scaling.json]
+    python -m benchmarks.scaling [--quick] [--json scaling.json]
 """
 
 from __future__ import annotations
