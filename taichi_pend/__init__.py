@@ -6,7 +6,7 @@ perturbative critical amplitude A_c = sqrt(2 g omega_max omega_min / (N l)) of d
 Fernandes.  Nothing initialises Taichi at import; see :func:`init`.
 """
 
-from ._analysis._amplitudes import p_of_amplitude
+from ._analysis._amplitudes import p_of_amplitude, verified_fraction
 from ._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from ._analysis._fits import BoltzmannFit, boltzmann, fit_boltzmann, numerical_critical_amplitude
 from ._analysis._plotting import (
@@ -19,14 +19,15 @@ from ._analysis._plotting import (
     plot_vs_ratio,
 )
 from ._analysis._stats import wilson_interval
-from ._config import Grid, Numerics, RunOptions
+from ._config import Grid, Numerics, RunOptions, Search
 from ._engine import MemberResult, simulate
 from ._engine._runtime import init, runtime_info
+from ._paper._reproduce import experiment_config
 from ._physics import critical_amplitude
-from ._scan._driver import scan
 from ._scan._io import load, save
 from ._scan._shards import merge_shards
-from ._scan._thresholds import Search, thresholds
+from ._scan._survival import scan
+from ._scan._thresholds import thresholds
 from ._version import __version__
 
 __all__ = [
@@ -40,6 +41,7 @@ __all__ = [
     "boltzmann",
     "boltzmann_intervals",
     "critical_amplitude",
+    "experiment_config",
     "fit_boltzmann",
     "init",
     "load",
@@ -59,5 +61,6 @@ __all__ = [
     "simulate",
     "thresholds",
     "threshold_intervals",
+    "verified_fraction",
     "wilson_interval",
 ]

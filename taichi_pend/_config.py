@@ -6,11 +6,13 @@
   the problem, g, the ensemble size and the seed.
 * :class:`RunOptions`: how a scan is run (memory, chunking, checkpoint, shard, executor,
   progress) and whether it keeps every member's survival time.
+* :class:`Search`: how :func:`taichi_pend.thresholds` searches each member's critical amplitude
+  (bracket, rtol, coarse), with the codes of ``bracket_status`` in its result.
 
-Their fields drive everything else: the keyword arguments of :func:`taichi_pend.scan` and
-:func:`taichi_pend.simulate` (:func:`route_keywords`, :func:`keyword_signature`), the keys of a
-TOML scan file (``toml`` in a field's metadata), the attributes of a result and its config
-fingerprint.  A new option is one field.
+Their fields drive everything else: the keyword arguments of :func:`taichi_pend.scan`,
+:func:`taichi_pend.thresholds` and :func:`taichi_pend.simulate` (:func:`route_keywords`,
+:func:`keyword_signature`), the keys of a TOML scan file (``toml`` in a field's metadata), the
+attributes of a result and its config fingerprint.  A new option is one field.
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ import numpy as np
 from ._physics import PROBLEMS
 from ._validation import check_choice, check_positive, check_positive_int, check_seed
 
-__all__ = ["Grid", "Numerics", "RunOptions", "MODELS", "METHODS", "PRECISIONS", "MAX_OMEGA_DT",
-           "MAX_STIFFNESS_DT", "MAX_EXCITATION_TOL", "MAX_STEPS", "MAX_THETA_STEP", "GRID_AXES",
-           "UNITS", "keyword_signature", "parse_shard", "route_keywords"]
+__all__ = ["Grid", "Numerics", "RunOptions", "Search", "BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "MODELS",
+           "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT", "MAX_EXCITATION_TOL", "MAX_STEPS",
+           "MAX_THETA_STEP", "GRID_AXES", "UNITS", "keyword_signature", "parse_shard", "route_keywords"]
 
 MODELS = ("linear", "nonlinear")
 METHODS = ("recurrence", "direct")
@@ -403,6 +405,60 @@ def parse_shard(spec) -> tuple[int, int]:
         raise ValueError(f"shard={i}/{n}: need n >= 1 and 0 <= i < n (shards are numbered 0..n-1)")
     return i, n
 
+
+# --- the search of a member's critical amplitude ---------------------------------------------
+
+#: ``bracket_status`` of a member in a :func:`taichi_pend.thresholds` result: its threshold lies
+#: below the search bracket (it stands at the bracket's bottom), inside it (``A_star`` is its
+#: value), or above it (it falls at the bracket's top).
+BELOW, INSIDE, ABOVE = -1, 0, 1
+#: ``bracket_status`` of the members of a cell that another shard computes.
+NOT_COMPUTED = -2
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Search:
+    """How :func:`taichi_pend.thresholds` searches each member's critical amplitude (also the keys
+    ``bracket``, ``rtol`` and ``coarse`` of a ``taichi-pend thresholds`` TOML file, and attributes
+    of its result).
+
+    Parameters
+    ----------
+    bracket : (float, float)
+        Smallest and largest A / A_c searched, 0 <= low < high (dimensionless; default (0, 3)).
+    rtol : float
+        Relative width to which each threshold is bisected, 0 < rtol < 0.1 (default 1e-3).
+    coarse : int
+        Intervals of the coarse pass, >= 2 (default 16): fall windows narrower than
+        (high - low) / coarse above a member's threshold are not seen.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, the value and the valid range.
+    """
+
+    bracket: tuple = dataclasses.field(default=(0.0, 3.0), metadata=_toml("pair"))
+    rtol: float = dataclasses.field(default=1e-3, metadata=_toml("number"))
+    coarse: int = dataclasses.field(default=16, metadata=_toml("int"))
+
+    def __post_init__(self):
+        bracket = self.bracket
+        try:
+            low, high = (float(b) for b in bracket)
+        except (TypeError, ValueError):
+            raise ValueError(f"bracket={bracket!r}: give (low, high) with 0 <= low < high, in units of A_c") from None
+        if not (np.isfinite(low) and np.isfinite(high) and 0.0 <= low < high):
+            raise ValueError(f"bracket={bracket!r}: give (low, high) with 0 <= low < high, in units of A_c")
+        object.__setattr__(self, "bracket", (low, high))
+        if isinstance(self.rtol, bool) or not isinstance(self.rtol, (int, float, np.floating)) \
+                or not 0.0 < self.rtol < 0.1:
+            raise ValueError(f"rtol={self.rtol!r} must lie in (0, 0.1); e.g. 1e-3")
+        object.__setattr__(self, "rtol", float(self.rtol))
+        coarse = self.coarse
+        if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or coarse < 2:
+            raise ValueError(f"coarse={coarse!r} must be an integer >= 2")
+        object.__setattr__(self, "coarse", int(coarse))
 
 
 # --- keyword arguments from the fields -------------------------------------------------------

@@ -85,7 +85,7 @@ def _tied_diagram():
 
 def test_diagram_summary_names_a_maximal_cell(tmp_path, monkeypatch, capsys):
     fake = lambda **kwargs: _tied_diagram()  # noqa: E731
-    monkeypatch.setattr("taichi_pend._scan._driver.scan", fake)  # what the diagram command calls
+    monkeypatch.setattr("taichi_pend._scan._survival.scan", fake)  # what the diagram command calls
     assert main(["diagram", "--quick", "--n-sines", "2", "--arch", "cpu", "--out", str(tmp_path / "d.png")]) == 0
     out = capsys.readouterr().out
     assert "p_max at omega_min=100, omega_max=500" in out, out

@@ -36,7 +36,7 @@ def count_cells(monkeypatch):
         done.extend(task.cells.tolist())
         return real(task, progress)
 
-    monkeypatch.setattr("taichi_pend._scan._driver.run_chunk", counting)
+    monkeypatch.setattr("taichi_pend._scan._survival.run_chunk", counting)
     return done
 
 

@@ -68,7 +68,7 @@ def test_updating_the_precision_of_a_given_numerics_updates_its_resync_default()
                                     dict(resync_every=7), dict(excitation_tol=1e-11), dict(n_runs=13),
                                     dict(g=9.81), dict(seed=5), dict(keep_tau=True), dict(length=0.06)])
 def test_every_input_that_changes_results_changes_the_fingerprint(change):
-    from taichi_pend._scan._driver import scan_fingerprint
+    from taichi_pend._scan._survival import scan_fingerprint
 
     base = dict(**GRID, n_steps=50)
     assert scan_fingerprint(**base) == scan_fingerprint(**base)

@@ -16,14 +16,14 @@ from taichi_pend._analysis._fits import critical_amplitude_sweep  # noqa: E402
 from taichi_pend._cli._main import main  # noqa: E402
 from taichi_pend._config import Numerics  # noqa: E402
 from taichi_pend._paper import _data, _reproduce  # noqa: E402
-from taichi_pend._scan import _driver, _io  # noqa: E402
+from taichi_pend._scan import _io, _survival  # noqa: E402
 
 
 def _small_experiments(monkeypatch):
     """Shrink the scan of every experiment to 200 steps and 2 runs per cell, in its config (so
     the scan fingerprint that keys the cache sees it), and count the scans that run."""
     calls = []
-    real_scan = _driver.scan
+    real_scan = _survival.scan
 
     def counting_scan(**kwargs):
         calls.append(kwargs)
@@ -32,7 +32,7 @@ def _small_experiments(monkeypatch):
     def shrunk(config):
         return lambda quick, model: {**config(quick, model), "n_steps": 200, "n_runs": 2}
 
-    monkeypatch.setattr("taichi_pend._scan._driver.scan", counting_scan)
+    monkeypatch.setattr("taichi_pend._scan._survival.scan", counting_scan)
     for name, exp in list(_reproduce.EXPERIMENTS.items()):
         monkeypatch.setitem(_reproduce.EXPERIMENTS, name, dataclasses.replace(exp, config=shrunk(exp.config)))
     return calls
@@ -54,7 +54,7 @@ def test_quick_fig1_fig2_cli(tmp_path, capsys, monkeypatch):
     def no_scan(**kwargs):
         raise AssertionError("recomputed a cached experiment")
 
-    monkeypatch.setattr("taichi_pend._scan._driver.scan", no_scan)
+    monkeypatch.setattr("taichi_pend._scan._survival.scan", no_scan)
     _reproduce.reproduce(only=["fig2"], out_dir=str(out), quick=True)
 
 
@@ -202,7 +202,7 @@ def test_cache_key_is_the_scans_own_config_fingerprint(tmp_path, monkeypatch):
     # a file that tp.scan wrote with the same configuration is the experiment's data
     path = tmp_path / "other" / "data" / "fig4-linear-quick.nc"
     path.parent.mkdir(parents=True)
-    _io.save(_driver.scan(**_reproduce.EXPERIMENTS["fig4"].config(True, "linear")), str(path))
+    _io.save(_survival.scan(**_reproduce.EXPERIMENTS["fig4"].config(True, "linear")), str(path))
     assert len(calls) == 2
     again = _reproduce.compute("table1", quick=True, model="linear", out_dir=str(tmp_path / "other"))
     assert len(calls) == 2, "a cache with the experiment's config_fingerprint was recomputed"

@@ -13,7 +13,7 @@ import xarray as xr  # noqa: E402
 
 import taichi_pend as tp  # noqa: E402
 from taichi_pend._config import Numerics  # noqa: E402
-from taichi_pend._paper import _reproduce, _thresholds  # noqa: E402
+from taichi_pend._paper import _fig5_thresholds, _reproduce  # noqa: E402
 from taichi_pend._paper._data import PAPER_FIG5A  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore:Covariance of the parameters could not be estimated")
@@ -62,11 +62,11 @@ def test_quick_thresholds_files_report_and_cache(tmp_path, monkeypatch):
 
 
 def test_members_are_those_of_fig5a():
-    cfg = _thresholds.thresholds_config(True, "linear")
+    cfg = _fig5_thresholds.thresholds_config(True, "linear")
     fig5 = _reproduce.EXPERIMENTS["fig5a"].config(True, "linear")
     for key in ("omega_min", "omega_max", "length", "seed", "model"):
         assert cfg[key] == fig5[key], key
-    full = _thresholds.thresholds_config(False, "linear")
+    full = _fig5_thresholds.thresholds_config(False, "linear")
     assert full["n_runs"] == 1000 and full["n_sines"] == list(range(10, 101, 10))
 
 
@@ -76,7 +76,7 @@ def test_the_experiments_bracket_keeps_every_threshold_below_its_top():
     # default search puts at or below 1.5 A_c (it stands at every coarse amplitude above) has
     # the same threshold, status and verification bit for bit; a member above 1.5 A_c is
     # marked above the experiment's bracket.
-    cfg = _thresholds.thresholds_config(True, "nonlinear")
+    cfg = _fig5_thresholds.thresholds_config(True, "nonlinear")
     assert (tuple(cfg["bracket"]), cfg["coarse"]) == ((0.0, 1.5), 8)
     cfg = dict(cfg, n_runs=24)
     ours = tp.thresholds(**cfg)
@@ -90,15 +90,15 @@ def test_the_experiments_bracket_keeps_every_threshold_below_its_top():
 
 
 def test_cache_key_sees_config_version_and_numerics_defaults(monkeypatch):
-    cfg = _thresholds.thresholds_config(True, "linear")
-    key = _thresholds.fingerprint(cfg)
-    assert _thresholds.fingerprint(dict(cfg)) == key
-    assert _thresholds.fingerprint({**cfg, "n_runs": 41}) != key
+    cfg = _fig5_thresholds.thresholds_config(True, "linear")
+    key = _fig5_thresholds.fingerprint(cfg)
+    assert _fig5_thresholds.fingerprint(dict(cfg)) == key
+    assert _fig5_thresholds.fingerprint({**cfg, "n_runs": 41}) != key
     monkeypatch.setattr("taichi_pend._scan._plan.__version__", "0.0.0+another")  # what the fingerprint reads
-    other_version = _thresholds.fingerprint(cfg)
+    other_version = _fig5_thresholds.fingerprint(cfg)
     assert other_version != key
     monkeypatch.setitem(Numerics.__init__.__kwdefaults__, "excitation_tol", 1e-12)
-    assert _thresholds.fingerprint(cfg) not in (key, other_version)
+    assert _fig5_thresholds.fingerprint(cfg) not in (key, other_version)
 
 
 def test_model_both_states_the_verdict(tmp_path, monkeypatch):
@@ -135,17 +135,17 @@ def _fits(a0, low, high):
 ])
 def test_which_model_decides_on_the_intervals(monkeypatch, linear, nonlinear, expected):
     fake = {"linear": _fits(*linear), "nonlinear": _fits(*nonlinear)}
-    monkeypatch.setattr(_thresholds, "_analysis", lambda ds: {"unweighted": fake[ds],
+    monkeypatch.setattr(_fig5_thresholds, "_analysis", lambda ds: {"unweighted": fake[ds],
                                                                "binomially weighted": fake[ds]})
-    text = _thresholds.which_model(lambda m: m)
+    text = _fig5_thresholds.which_model(lambda m: m)
     assert f"unweighted: {expected}" in text, text
     assert f"binomially weighted: {expected}" in text, text
 
 
 def test_distance_is_in_half_widths_on_the_papers_side():
-    assert _thresholds._distance(12.0, 10.0, 9.0, 11.0) == pytest.approx(2.0)
-    assert _thresholds._distance(7.0, 10.0, 9.5, 14.0) == pytest.approx(6.0)
-    assert np.isinf(_thresholds._distance(12.0, 10.0, 9.0, 10.0))
+    assert _fig5_thresholds._distance(12.0, 10.0, 9.0, 11.0) == pytest.approx(2.0)
+    assert _fig5_thresholds._distance(7.0, 10.0, 9.5, 14.0) == pytest.approx(6.0)
+    assert np.isinf(_fig5_thresholds._distance(12.0, 10.0, 9.0, 10.0))
 
 
 def test_a_member_above_the_bracket_is_reported_not_a_nan():
@@ -154,7 +154,7 @@ def test_a_member_above_the_bracket_is_reported_not_a_nan():
     a_star = ds.A_star.values.copy()
     status[0, 3], a_star[0, 3] = 1, np.nan  # N = 10, run 3: falls at the top of the bracket
     ds = ds.assign(bracket_status=(ds.bracket_status.dims, status), A_star=(ds.A_star.dims, a_star))
-    rows = {r.split("|")[1].strip(): r for r in _thresholds.report(ds, "linear").splitlines()
+    rows = {r.split("|")[1].strip(): r for r in _fig5_thresholds.report(ds, "linear").splitlines()
             if r.startswith("| 10 |") or r.startswith("| 40 |")}
     assert "> 3 A_c (1 members fall at the bracket's top)" in rows["10"], rows["10"]
     assert "nan" not in rows["10"] and "bracket's top" not in rows["40"], rows

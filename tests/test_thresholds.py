@@ -38,7 +38,7 @@ def test_thresholds_agree_with_a_direct_scan_member_by_member():
         p_thr = float(p_th.p.isel(amplitude=k))
         tol = band(p_scan, p_thr, FAST["n_runs"], FAST["n_runs"], k=3.0)
         assert abs(p_scan - p_thr) <= tol, f"A = {r} A_c: p {p_scan:.3f} from the scan, {p_thr:.3f} from thresholds"
-    assert th.attrs["verified_fraction"] >= 0.95, th.attrs["verified_fraction"]
+    assert tp.verified_fraction(th) >= 0.95, tp.verified_fraction(th)
     # the members are the scan's: the median threshold lies where the scan's p crosses 1/2
     a0 = float(th.A0)
     crossing = np.interp(0.5, np.maximum.accumulate(sc.p.values), sc.A.values)

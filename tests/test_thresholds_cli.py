@@ -10,7 +10,6 @@ from helpers import forbid_kernels
 import taichi_pend as tp
 from taichi_pend._cli import main
 from taichi_pend._scan._scanfile import load_scan_file
-from taichi_pend._scan._thresholds import Search
 
 # l = 1 m falls unforced after ~1.7 s, within the 1.8 s horizon; tiny, to keep the suite light
 FILE = """\
@@ -102,7 +101,7 @@ def test_a_scan_file_refuses_the_search_keys(tmp_path):
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_an_interrupt_exits_128_plus_the_signal_and_says_how_to_resume(tmp_path, capsys, monkeypatch, signum):
-    from taichi_pend._cli import _scan_commands, _thresholds_command
+    from taichi_pend._cli import _jobs, _thresholds_command
 
     def killed(**kwargs):
         if signum == signal.SIGTERM:  # what the SIGTERM handler the command installs raises
@@ -114,12 +113,12 @@ def test_an_interrupt_exits_128_plus_the_signal_and_says_how_to_resume(tmp_path,
     err = capsys.readouterr().err
     assert f"interrupted by {signal.Signals(signum).name}; run the same command to resume" in err, err
     assert not (tmp_path / "th.nc").exists()
-    assert signal.getsignal(signal.SIGTERM) is not _scan_commands._raise_terminated, "handler left installed"
+    assert signal.getsignal(signal.SIGTERM) is not _jobs._raise_terminated, "handler left installed"
 
 
 def test_a_search_object_is_the_keywords(monkeypatch):
-    search = Search(bracket=[0.5, 1.5], rtol=0.01, coarse=4)
-    assert search.bracket == (0.5, 1.5) and Search() == Search(bracket=(0.0, 3.0), rtol=1e-3, coarse=16)
+    search = tp.Search(bracket=[0.5, 1.5], rtol=0.01, coarse=4)
+    assert search.bracket == (0.5, 1.5) and tp.Search() == tp.Search(bracket=(0.0, 3.0), rtol=1e-3, coarse=16)
     grid = {k: v for k, v in KW.items() if k not in ("bracket", "rtol", "coarse")}
     a = tp.thresholds(**{**grid, "omega_max": 600, "n_runs": 6}, search=search)
     b = tp.thresholds(**{**grid, "omega_max": 600, "n_runs": 6}, bracket=(0.5, 1.5), rtol=0.01, coarse=4)

@@ -12,7 +12,8 @@ import xarray as xr
 
 import taichi_pend as tp
 from taichi_pend._cli import main
-from taichi_pend._scan import _thresholds
+from taichi_pend._config import NOT_COMPUTED
+from taichi_pend._scan import _chunked_run, _thresholds
 
 # 6 cells x 10 runs; l = 1 m falls unforced within the 1.8 s horizon, so members have thresholds
 KW = dict(omega_min=300, omega_max=[550, 600, 650], n_sines=[5, 8], length=1.0, n_runs=10, seed=5, dt=3e-4,
@@ -34,20 +35,20 @@ def _assert_same(ds, ref):
     for name in PER_MEMBER + PER_CELL:
         np.testing.assert_array_equal(ds[name].values, ref[name].values, err_msg=name)  # NaN where NaN
     assert ds.attrs["config_fingerprint"] == ref.attrs["config_fingerprint"]
-    np.testing.assert_equal(ds.attrs["verified_fraction"], ref.attrs["verified_fraction"])
+    np.testing.assert_equal(tp.verified_fraction(ds), tp.verified_fraction(ref))
 
 
 @pytest.fixture
 def counted(monkeypatch):
     """Cells whose thresholds are searched (chunk by chunk) in this process."""
     seen = []
-    search = _thresholds._search_chunk
+    search = _thresholds._search_members
 
     def counting(task, *args):
         seen.extend(int(c) for c in task.cells)
         return search(task, *args)
 
-    monkeypatch.setattr(_thresholds, "_search_chunk", counting)
+    monkeypatch.setattr(_thresholds, "_search_members", counting)
     return seen
 
 
@@ -108,7 +109,7 @@ def test_shards_merge_to_the_unsharded_result(reference, counted):
     for i, part in enumerate(parts):
         assert part.attrs["shard"] == f"{i}/4"
         np.testing.assert_array_equal(part.computed.values.reshape(-1), np.arange(N_CELLS) % 4 == i)
-        assert np.all(part.bracket_status.values[~part.computed.values] == _thresholds.NOT_COMPUTED)
+        assert np.all(part.bracket_status.values[~part.computed.values] == NOT_COMPUTED)
     assert sorted(counted) == list(range(N_CELLS)), "each cell in exactly one shard"
     merged = tp.merge_shards(parts[::-1])
     assert "computed" not in merged and "shard" not in merged.attrs
@@ -136,7 +137,7 @@ def test_the_command_resumes_after_sigterm(tmp_path, capsys, monkeypatch, refere
     config, out = tmp_path / "th.toml", tmp_path / "th.nc"
     config.write_text(FILE)
     command = ["thresholds", str(config), "--out", str(out), "--arch", "cpu", "--quiet"]
-    search, cells = _thresholds._search_chunk, []
+    search, cells = _thresholds._search_members, []
 
     def killed_at_the_third_chunk(task, *args):
         if len(cells) == 2:
@@ -144,17 +145,17 @@ def test_the_command_resumes_after_sigterm(tmp_path, capsys, monkeypatch, refere
         cells.append(int(task.cells[0]))
         return search(task, *args)
 
-    monkeypatch.setattr(_thresholds, "_search_chunk", killed_at_the_third_chunk)
-    monkeypatch.setattr(_thresholds, "_cells_per_chunk", lambda plan, options: 1)
+    monkeypatch.setattr(_thresholds, "_search_members", killed_at_the_third_chunk)
+    monkeypatch.setattr(_chunked_run, "cells_per_chunk", lambda plan, options: 1)
     assert main(command) == 128 + signal.SIGTERM
     err = capsys.readouterr().err
     assert "interrupted by SIGTERM; run the same command to resume" in err, err
     assert "2 of 6 cells are saved in" in err, err
     assert not out.exists() and len(list(tmp_path.glob("th.nc.checkpoint/chunk-*.npz"))) == 2
 
-    monkeypatch.setattr(_thresholds, "_search_chunk", search)
+    monkeypatch.setattr(_thresholds, "_search_members", search)
     counted = []
-    monkeypatch.setattr(_thresholds, "_search_chunk", lambda task, *a: counted.append(task.cells.size)
+    monkeypatch.setattr(_thresholds, "_search_members", lambda task, *a: counted.append(task.cells.size)
                         or search(task, *a))
     assert main(command) == 0
     assert sum(counted) == 4, counted

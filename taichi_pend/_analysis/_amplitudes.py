@@ -1,18 +1,72 @@
-"""Survival probability at any amplitude from members' thresholds (:func:`taichi_pend.thresholds`)."""
+"""What members' thresholds (:func:`taichi_pend.thresholds`) say: p at any amplitude, the
+verified share, and the search bracket(s) of a result, including results that join searches of
+several brackets along ``n_sines`` (:func:`join_searches`, the format this module reads)."""
 
 from __future__ import annotations
 
+import hashlib
+import json
+
 import numpy as np
 
+from .._config import BELOW, INSIDE
 from ._stats import wilson_interval
 
-__all__ = ["bracket_text", "p_of_amplitude", "search_bracket"]
+__all__ = ["bracket_text", "combined_fingerprint", "join_searches", "p_of_amplitude", "search_bracket", "stands",
+           "verified_fraction"]
+
+
+def combined_fingerprint(fingerprints) -> str:
+    """The ``config_fingerprint`` of runs joined by :func:`join_searches`: the SHA-256 of theirs,
+    in order."""
+    return hashlib.sha256(json.dumps(list(fingerprints)).encode()).hexdigest()
+
+
+def join_searches(datasets):
+    """Thresholds of the same cells and runs for different N, each searched over its own
+    bracket, as one dataset along ``n_sines``.
+
+    The attributes the runs share are kept; ``bracket`` and ``coarse`` become the variables
+    ``bracket_low``, ``bracket_high`` (A / A_c) and ``coarse`` over ``n_sines`` (which
+    :func:`search_bracket` reads); ``config_fingerprint`` is :func:`combined_fingerprint` of the
+    runs'.
+    """
+    import xarray as xr
+
+    out = xr.concat(datasets, dim="n_sines", combine_attrs="drop_conflicts")
+    for name in ("bracket", "coarse"):
+        out.attrs.pop(name, None)  # kept by drop_conflicts where the runs agree: per N below
+    n = out.n_sines
+    out["bracket_low"] = xr.DataArray([float(d.attrs["bracket"][0]) for d in datasets], coords={"n_sines": n},
+                                      attrs={"long_name": "bottom of the search bracket", "units": "A_c"})
+    out["bracket_high"] = xr.DataArray([float(d.attrs["bracket"][1]) for d in datasets], coords={"n_sines": n},
+                                       attrs={"long_name": "top of the search bracket", "units": "A_c"})
+    out["coarse"] = xr.DataArray([int(d.attrs["coarse"]) for d in datasets], coords={"n_sines": n},
+                                 attrs={"long_name": "intervals of the coarse pass"})
+    out.attrs.update(config_fingerprint=combined_fingerprint(d.attrs["config_fingerprint"] for d in datasets),
+                     created=datasets[0].attrs["created"])
+    return out
+
+
+def verified_fraction(ds) -> float:
+    """The share of the members inside the search bracket that passed the verification of
+    :func:`taichi_pend.thresholds` (standing at A*(1 + 2 rtol), falling at A*(1 - 2 rtol));
+    NaN if no member lies inside.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A result of :func:`taichi_pend.thresholds` (its ``bracket_status`` and ``verified``), a
+        merge of its shards, or a join of several searches.
+    """
+    inside = ds.bracket_status.values == INSIDE
+    return float(ds.verified.values[inside].mean()) if inside.any() else float("nan")
 
 
 def search_bracket(ds):
     """(low, high): the search bracket of a thresholds dataset in units of A_c, as floats, or
     as DataArrays over ``n_sines`` where the dataset joins searches of several brackets (its
-    variables ``bracket_low`` and ``bracket_high``, as the reproduction's maps have them)."""
+    variables ``bracket_low`` and ``bracket_high``, see :func:`join_searches`)."""
     if "bracket_high" in ds and "bracket_low" in ds:
         return ds.bracket_low, ds.bracket_high
     if "bracket" not in ds.attrs:
@@ -33,11 +87,9 @@ def bracket_text(ds) -> str:
                      for n in low.n_sines.values)
 
 
-def _stands(status, a_star, A):
+def stands(status, a_star, A):
     """Whether a member stands at amplitude A (1/s^2; NumPy arrays or DataArrays, broadcast
     together): its threshold lies below the bracket, or inside it and at most A."""
-    from .._scan._thresholds import BELOW, INSIDE
-
     return (status == BELOW) | ((status == INSIDE) & (a_star <= A))
 
 
@@ -51,7 +103,7 @@ def p_of_amplitude(ds, A, *, confidence: float = 0.95):
     outside the search bracket count where that is known (those standing at its bottom stand at
     every A inside it, those falling at its top fall at every A inside it); outside the bracket
     p is NaN (that of each N where ``ds`` joins searches of several brackets, as its variables
-    ``bracket_low`` and ``bracket_high`` over ``n_sines`` say).
+    ``bracket_low`` and ``bracket_high`` over ``n_sines`` say: :func:`join_searches`).
 
     Parameters
     ----------
@@ -75,7 +127,7 @@ def p_of_amplitude(ds, A, *, confidence: float = 0.95):
         raise ValueError("A must be a finite number or a 1-D sequence of them (1/s^2)")
     amp = xr.DataArray(A, dims="amplitude", coords={"amplitude": A}, attrs={"units": "1/s^2"})
     low, high = search_bracket(ds)
-    n_survived = _stands(ds.bracket_status, ds.A_star, amp).sum("run")
+    n_survived = stands(ds.bracket_status, ds.A_star, amp).sum("run")
     n = int(ds.sizes["run"])
     inside = (amp >= low * ds.A_c) & (amp <= high * ds.A_c)
     p_low, p_high = wilson_interval(n_survived.values, n, confidence)

@@ -19,8 +19,8 @@ import warnings
 
 import numpy as np
 
-from .._scan._thresholds import ABOVE, BELOW
-from ._amplitudes import _stands, bracket_text, search_bracket
+from .._config import ABOVE, BELOW
+from ._amplitudes import bracket_text, search_bracket, stands
 from ._fits import fit_boltzmann
 
 __all__ = ["boltzmann_intervals", "threshold_intervals"]
@@ -262,10 +262,10 @@ def boltzmann_intervals(ds, A=None, *, amplitude_ratio=None, weighted: bool = Fa
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # covariance warnings of curve_fit: its errors are not used
         for c in range(n_cells):
-            stands = _stands(s[c][:, None], a[c][:, None], amps[c][None, :]).astype(float)  # (run, K)
-            p_point[c] = stands.mean(axis=0)
+            standing = stands(s[c][:, None], a[c][:, None], amps[c][None, :]).astype(float)  # (run, K)
+            p_point[c] = standing.mean(axis=0)
             point[c] = _fit(amps[c], p_point[c], weights)
-            reps = np.array([_fit(amps[c], p, weights) for p in counts @ stands / n_runs])  # (n_boot, 4)
+            reps = np.array([_fit(amps[c], p, weights) for p in counts @ standing / n_runs])  # (n_boot, 4)
             ok = np.all(np.isfinite(reps), axis=1)
             n_failed[c] = int((~ok).sum())
             if ok.sum() >= 2:

@@ -10,8 +10,9 @@ import numpy as np
 
 from ._fits import amplitude_dim, critical_amplitude_sweep
 
-__all__ = ["MAP_LABELS", "plot_collapse", "plot_critical_amplitude", "plot_diagram", "plot_diagrams",
-           "plot_p_vs_amplitude", "plot_threshold_map", "plot_vs_ratio", "ratio_norm"]
+__all__ = ["LABELS", "MAP_LABELS", "VALUE_LABELS", "a_c_formula", "plot_collapse", "plot_critical_amplitude",
+           "plot_diagram", "plot_diagrams", "plot_p_vs_amplitude", "plot_threshold_map", "plot_vs_ratio",
+           "ratio_norm"]
 
 LABELS = {
     "omega_min": r"$\omega_{\min}$ (rad/s)",
@@ -63,7 +64,7 @@ def _along(sub, dim, func):
     return sub.sortby(dim)
 
 
-def _a_c_formula(ds, *, times_sqrt_n: bool) -> str:
+def a_c_formula(ds, *, times_sqrt_n: bool) -> str:
     """The paper's Eq. (Critical_A_c) in TeX, for the problem of ``ds`` (omega0^2 = g/l or 1)."""
     pendulum = ds.attrs.get("problem", "pendulum") == "pendulum"
     top = r"2 g\omega_{\max}\omega_{\min}" if pendulum else r"2\omega_{\max}\omega_{\min}"
@@ -356,7 +357,7 @@ def plot_collapse(ds, ax=None, *, critical: bool = True):
             raise ValueError(f"N^1/2 A_c differs between the N of the dataset ({scaled_a_c}); plot one "
                              "frequency band and length at a time, or pass critical=False")
         drawn["A_c"] = ax.axvline(scaled_a_c[0], color="k", ls="--", lw=0.8,
-                                  label="perturbative " + _a_c_formula(ds, times_sqrt_n=True))
+                                  label="perturbative " + a_c_formula(ds, times_sqrt_n=True))
     ax.set_xlabel(LABELS["sqrtN_A"])
     ax.set_ylabel(LABELS["p"])
     ax.set_ylim(*P_LIMITS)
@@ -385,7 +386,7 @@ def plot_critical_amplitude(ds, ax=None):
     ax = _axes(ax)
     n, numerical, analytic = critical_amplitude_sweep(ds)
     (num_line,) = ax.loglog(n, numerical, "o", label="numerical (smallest A with p = 1)")
-    (ana_line,) = ax.loglog(n, analytic, "-", label="analytic " + _a_c_formula(ds, times_sqrt_n=False))
+    (ana_line,) = ax.loglog(n, analytic, "-", label="analytic " + a_c_formula(ds, times_sqrt_n=False))
     ax.set_xlabel(LABELS["n_sines"])
     ax.set_ylabel(LABELS["A_c"])
     return {"numerical": num_line, "analytic": ana_line}

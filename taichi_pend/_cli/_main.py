@@ -14,12 +14,13 @@ from .._analysis._plotting import plot_diagram
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
 from .._config import MODELS, Grid, Numerics
 from .._paper._reproduce import reproduce
-from .._scan import _driver
+from .._scan import _survival
 from .._scan._io import save
 from .._scan._progress import command_line_mode
 from .._version import __version__
 from ._options import add_runtime_options, start_runtime
-from ._scan_commands import add_commands
+from ._scan_commands import add_result_commands, add_scan_command
+from ._thresholds_command import add_thresholds_command
 
 __all__ = ["main"]
 
@@ -42,7 +43,7 @@ def _diagram(args) -> int:
     print(f"taichi-pend {__version__} on {arch}: {wmin.size}x{wmax.size} cells, N={args.n_sines}, "
           f"N_run={n_runs}, l={args.length} m, A=A_c, tau_max={args.n_steps}", flush=True)
     t0 = time.perf_counter()
-    ds = _driver.scan(omega_min=wmin, omega_max=wmax, n_sines=args.n_sines, length=args.length,
+    ds = _survival.scan(omega_min=wmin, omega_max=wmax, n_sines=args.n_sines, length=args.length,
                       n_runs=n_runs, seed=args.seed, n_steps=args.n_steps, model=args.model,
                       progress=command_line_mode())
     elapsed = time.perf_counter() - t0
@@ -103,7 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--recompute", action="store_true", help="ignore cached data")
     add_runtime_options(r)
     r.set_defaults(func=_reproduce)
-    add_commands(sub)
+    add_scan_command(sub)
+    add_thresholds_command(sub)
+    add_result_commands(sub)
     return parser
 
 

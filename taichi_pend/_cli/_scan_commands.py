@@ -1,110 +1,27 @@
-"""Command-line side of large scans: ``scan``, ``info``, ``plot``, ``merge``, ``slurm-template``
-(and ``thresholds``, in ``_thresholds_command``)."""
+"""Command-line side of large scans: ``scan`` (a job, see ``_jobs``), and ``info``, ``plot``,
+``merge`` and ``slurm-template`` on scan files and results."""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import shutil
-import signal
-import sys
-import time
 
 from .._analysis._overview import describe, plot_scan
 from .._engine._runtime import ARCHS
-from .._scan import _driver
+from .._scan import _survival
 from .._scan._io import load, save
-from .._scan._progress import command_line_mode
-from .._scan._scanfile import load_scan_file, parse_bytes
-from .._scan._shards import merge_shards, parse_shard, shard_from_env
-from .._version import __version__
-from ._options import add_runtime_options, runtime_summary, start_runtime, worker_initializer
+from .._scan._scanfile import load_scan_file
+from .._scan._shards import merge_shards
+from ._jobs import add_job_options, run_job
+from ._options import add_runtime_options, runtime_summary
 
-__all__ = ["add_commands"]
-
-
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM (a scheduler's wall-time kill, ``kill``) handled like Ctrl-C: finished chunks are
-    already on disk; the process stops between kernel segments."""
-
-    def __init__(self, signum):
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _raise_terminated(signum, frame):
-    raise _Terminated(signum)
-
-
-@contextlib.contextmanager
-def sigterm_interrupts():
-    """Within the block, SIGTERM raises :class:`_Terminated` (a KeyboardInterrupt), as Ctrl-C
-    does; the previous handler is restored on leaving."""
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def interrupted(exc: KeyboardInterrupt, advice: str) -> int:
-    """Report Ctrl-C or SIGTERM (``exc``, with the notes the run attached) on stderr with
-    ``advice``; return the exit status, 128 + the signal's number."""
-    signum = getattr(exc, "signum", signal.SIGINT)
-    for note in getattr(exc, "__notes__", []):
-        print(note, file=sys.stderr)
-    print(f"taichi-pend: interrupted by {signal.Signals(signum).name}; {advice}", file=sys.stderr)
-    return 128 + int(signum)
-
-
-def run_job(args, run, kwargs, *, describe: str = ""):
-    """The frame of ``scan`` and ``thresholds``: the shard (``--shard``, else SLURM's array
-    variables), the checkpoint (``--checkpoint``, default OUT.checkpoint, removed after success),
-    ``--workers`` processes, progress, the start line (``describe`` added to it), SIGTERM handled
-    like Ctrl-C, and the saved result.
-
-    ``run(**kwargs, checkpoint=, shard=, executor=, progress=)`` computes the Dataset.  Returns
-    ``(dataset, seconds)``, or ``(exit status, None)`` when interrupted.
-    """
-    if args.max_memory is not None:
-        kwargs["max_memory"] = parse_bytes(args.max_memory)
-    shard = parse_shard(args.shard) if args.shard else shard_from_env()
-    checkpoint = args.checkpoint or args.out + ".checkpoint"
-    executor = None
-    # with workers, each takes its share of the threads (they start with this process's setting)
-    arch = start_runtime(args, workers=args.workers)
-    if args.workers:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        executor = ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=worker_initializer(args))
-    progress = "off" if args.quiet else command_line_mode()
-    where = f"{args.workers} worker processes" if args.workers else arch
-    print(f"taichi-pend {__version__}: {args.config} on {where}{describe}"
-          f"{f', shard {shard[0]}/{shard[1]}' if shard else ''}; checkpoint {checkpoint}/ -> {args.out}",
-          flush=True)
-    t0 = time.perf_counter()
-    try:
-        with sigterm_interrupts():
-            ds = run(**kwargs, checkpoint=checkpoint, shard=shard, executor=executor, progress=progress)
-    except KeyboardInterrupt as exc:
-        return interrupted(exc, "run the same command to resume"), None
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=False, cancel_futures=True)
-    elapsed = time.perf_counter() - t0
-    save(ds, args.out)
-    if not args.checkpoint and not args.keep_checkpoint:
-        shutil.rmtree(checkpoint, ignore_errors=True)
-    return ds, elapsed
+__all__ = ["add_result_commands", "add_scan_command"]
 
 
 def _scan(args) -> int:
-    ds, elapsed = run_job(args, _driver.scan, load_scan_file(args.config))
+    ds, elapsed = run_job(args, _survival.scan, load_scan_file(args.config))
     if elapsed is None:
         return ds
-    n = int(ds["computed"].sum()) if "computed" in ds else ds.p.size
+    n = int(ds["computed"].sum()) if "computed" in ds else ds.A_c.size
     print(f"done in {elapsed:.1f} s: {n} cells x {ds.attrs['n_runs']} runs; wrote {args.out}")
     return 0
 
@@ -152,7 +69,7 @@ def _plot(args) -> int:
 def _merge(args) -> int:
     ds = merge_shards(args.shards)
     save(ds, args.out)
-    cells = ds.p.size if "p" in ds else ds.A0.size  # a scan, or thresholds
+    cells = ds.A_c.size  # per cell in a scan and in a thresholds run
     print(f"merged {len(args.shards)} shards ({cells} cells) into {args.out}")
     return 0
 
@@ -192,24 +109,18 @@ def _slurm_template(args) -> int:
     return 0
 
 
-def add_commands(sub) -> None:
-    """Register the large-scan subcommands on an argparse subparsers object."""
+def add_scan_command(sub) -> None:
+    """Register ``scan`` on an argparse subparsers object."""
     s = sub.add_parser("scan", help="run a scan described in a TOML file, checkpointed, to NetCDF")
     s.add_argument("config", help="scan description (TOML; see taichi_pend._scan._scanfile)")
-    s.add_argument("--out", required=True, help="NetCDF file to write")
-    s.add_argument("--checkpoint", default=None,
-                   help="checkpoint directory (default OUT.checkpoint, removed after success)")
-    s.add_argument("--keep-checkpoint", action="store_true", help="keep the default checkpoint after success")
-    s.add_argument("--shard", default=None,
-                   help="i/n: compute shard i of n (default from SLURM_ARRAY_TASK_ID/COUNT when set)")
-    s.add_argument("--workers", type=int, default=0, help="run chunks in K spawned worker processes")
-    s.add_argument("--max-memory", default=None, help="memory budget per process, e.g. 4GiB")
+    add_job_options(s)
     add_runtime_options(s)
-    s.add_argument("--quiet", action="store_true", help="no progress output")
     s.set_defaults(func=_scan)
-    from ._thresholds_command import add_thresholds_command  # it uses this module's signal handling
 
-    add_thresholds_command(sub)
+
+def add_result_commands(sub) -> None:
+    """Register ``info``, ``plot``, ``merge`` and ``slurm-template`` on an argparse subparsers
+    object."""
     i = sub.add_parser("info", help="dimensions, provenance and a summary of scan results; without a file, "
                        "the device each arch runs on")
     i.add_argument("files", nargs="*")

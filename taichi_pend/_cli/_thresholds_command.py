@@ -14,10 +14,11 @@ import itertools
 
 import numpy as np
 
+from .._config import ABOVE, BELOW, INSIDE
 from .._scan._scanfile import load_scan_file
-from .._scan._thresholds import ABOVE, BELOW, INSIDE, thresholds
+from .._scan._thresholds import thresholds
+from ._jobs import add_job_options, run_job
 from ._options import add_runtime_options
-from ._scan_commands import run_job
 
 __all__ = ["add_thresholds_command", "summary_lines"]
 
@@ -64,7 +65,7 @@ def _thresholds(args) -> int:
         return ds
     for line in summary_lines(ds):
         print(line)
-    n = int(ds["computed"].sum()) if "computed" in ds else ds.A0.size
+    n = int(ds["computed"].sum()) if "computed" in ds else ds.A_c.size
     print(f"done in {elapsed:.1f} s: {n} cells x {ds.attrs['n_runs']} runs; wrote {args.out}")
     return 0
 
@@ -75,14 +76,6 @@ def add_thresholds_command(sub) -> None:
                                           "to NetCDF")
     t.add_argument("config", help="the scan's TOML file without amplitude, plus bracket = [low, high] "
                                   "(x A_c), rtol and coarse")
-    t.add_argument("--out", required=True, help="NetCDF file to write")
-    t.add_argument("--max-memory", default=None, help="memory budget, e.g. 4GiB")
-    t.add_argument("--checkpoint", default=None, metavar="DIR",
-                   help="checkpoint directory (default OUT.checkpoint, removed after success)")
-    t.add_argument("--keep-checkpoint", action="store_true", help="keep the default checkpoint after success")
-    t.add_argument("--shard", default=None, metavar="i/n",
-                   help="compute shard i of n (default from SLURM_ARRAY_TASK_ID/COUNT when set)")
-    t.add_argument("--workers", type=int, default=0, metavar="K", help="run chunks in K spawned worker processes")
+    add_job_options(t)
     add_runtime_options(t)
-    t.add_argument("--quiet", action="store_true", help="no progress output")
     t.set_defaults(func=_thresholds)

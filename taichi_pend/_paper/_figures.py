@@ -17,10 +17,11 @@ from .._analysis._plotting import (
 )
 from ._data import boltzmann_fits
 
-__all__ = ["fig1", "fig2", "fig3", "fig4", "fig5a", "fig5b", "fig6", "no_figure"]
+__all__ = ["fig1", "fig2", "fig3", "fig4", "fig5a", "fig5b", "fig6", "no_figure", "save_figure"]
 
 
-def _save(fig, out_dir, stem) -> list:
+def save_figure(fig, out_dir, stem) -> list:
+    """``stem``.png and .pdf in ``out_dir``; closes ``fig`` and returns the two paths."""
     import matplotlib.pyplot as plt
 
     paths = []
@@ -41,7 +42,7 @@ def _diagram_panels(ds, dim, title, suptitle, stem, out_dir, ncols):
                              squeeze=False)
     plot_diagrams(ds, axes, dim=dim, title=title)
     fig.suptitle(suptitle)
-    return _save(fig, out_dir, stem)
+    return save_figure(fig, out_dir, stem)
 
 
 def _one_panel(draw, title, stem, out_dir, **legend):
@@ -52,7 +53,7 @@ def _one_panel(draw, title, stem, out_dir, **legend):
     draw(ax)
     ax.legend(**legend)
     ax.set_title(title)
-    return _save(fig, out_dir, stem)
+    return save_figure(fig, out_dir, stem)
 
 
 def fig1(ds, out_dir, model):

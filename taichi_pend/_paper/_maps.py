@@ -8,26 +8,24 @@ size), so the fraction of members with A*_r <= A_c must reproduce Fig. 1's survi
 A = A_c: :func:`agreement` checks it member count by member count.
 
 Each N is searched over its own bracket (:data:`SEARCH`), one ``tp.thresholds`` run per N,
-joined along ``n_sines`` by :func:`join` (the brackets become the variables ``bracket_low``,
-``bracket_high`` and ``coarse`` over ``n_sines``, which ``tp.p_of_amplitude`` and the bootstrap
-read).
+joined along ``n_sines`` by ``_analysis._amplitudes.join_searches`` (the brackets become the
+variables ``bracket_low``, ``bracket_high`` and ``coarse`` over ``n_sines``, which
+``tp.p_of_amplitude`` and the bootstrap read).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-
 import numpy as np
 
-from .._analysis._amplitudes import bracket_text
+from .._analysis._amplitudes import bracket_text, combined_fingerprint, join_searches, verified_fraction
 from .._analysis._bootstrap import threshold_intervals
 from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
-from .._scan._thresholds import ABOVE, BELOW, INSIDE, thresholds, thresholds_fingerprint, verified_fraction
+from .._config import ABOVE, BELOW, INSIDE
+from .._scan._thresholds import thresholds, thresholds_fingerprint
+from ._figures import save_figure
 
-__all__ = ["MAP_N", "RATIO_BINS", "SEARCH", "agreement", "figure", "fingerprint", "join", "maps_config", "report",
-           "run"]
+__all__ = ["MAP_N", "RATIO_BINS", "SEARCH", "agreement", "figure", "fingerprint", "maps_config", "report", "run"]
 
 #: The N of the maps (two of Fig. 1's).
 MAP_N = (10, 100)
@@ -57,47 +55,15 @@ def maps_config(quick: bool, model: str) -> dict:
     return {"parts": [dict(common, n_sines=[n], **SEARCH[n]) for n in MAP_N]}
 
 
-def _combined(fingerprints) -> str:
-    """The SHA-256 of the parts' config fingerprints, in order."""
-    return hashlib.sha256(json.dumps(list(fingerprints)).encode()).hexdigest()
-
-
 def fingerprint(cfg: dict) -> str:
     """Cache key of a run of ``cfg``: the combination of the ``config_fingerprint`` that
-    ``tp.thresholds`` records for each part, in order (what :func:`join` records)."""
-    return _combined(thresholds_fingerprint(**part) for part in cfg["parts"])
+    ``tp.thresholds`` records for each part, in order (what :func:`run` records)."""
+    return combined_fingerprint(thresholds_fingerprint(**part) for part in cfg["parts"])
 
 
 def run(parts, progress=None):
-    """``tp.thresholds`` of each part, joined along ``n_sines`` (:func:`join`)."""
-    return join([thresholds(**part, progress=progress) for part in parts])
-
-
-def join(datasets):
-    """Thresholds of the same cells and runs for different N, each searched over its own
-    bracket, as one dataset along ``n_sines``.
-
-    The attributes the runs share are kept; ``bracket`` and ``coarse`` become the variables
-    ``bracket_low``, ``bracket_high`` (A / A_c) and ``coarse`` over ``n_sines``;
-    ``verified_fraction`` is that of all members, ``config_fingerprint`` the combination of
-    the runs' (as :func:`fingerprint` computes it from their configurations).
-    """
-    import xarray as xr
-
-    out = xr.concat(datasets, dim="n_sines", combine_attrs="drop_conflicts")
-    for name in ("bracket", "coarse"):
-        out.attrs.pop(name, None)  # kept by drop_conflicts where the runs agree: per N below
-    n = out.n_sines
-    out["bracket_low"] = xr.DataArray([float(d.attrs["bracket"][0]) for d in datasets], coords={"n_sines": n},
-                                      attrs={"long_name": "bottom of the search bracket", "units": "A_c"})
-    out["bracket_high"] = xr.DataArray([float(d.attrs["bracket"][1]) for d in datasets], coords={"n_sines": n},
-                                       attrs={"long_name": "top of the search bracket", "units": "A_c"})
-    out["coarse"] = xr.DataArray([int(d.attrs["coarse"]) for d in datasets], coords={"n_sines": n},
-                                 attrs={"long_name": "intervals of the coarse pass"})
-    out.attrs.update(verified_fraction=verified_fraction(out.bracket_status.values, out.verified.values),
-                     config_fingerprint=_combined(d.attrs["config_fingerprint"] for d in datasets),
-                     created=datasets[0].attrs["created"])
-    return out
+    """``tp.thresholds`` of each part, joined along ``n_sines`` (``join_searches``)."""
+    return join_searches([thresholds(**part, progress=progress) for part in parts])
 
 
 def _top(ds, n) -> float:
@@ -108,8 +74,6 @@ def _top(ds, n) -> float:
 def figure(ds, out_dir, model):
     """``maps-MODEL.png``/``.pdf``: rows N, columns A0 / A_c and A_numerical / A_c."""
     import matplotlib.pyplot as plt
-
-    from ._figures import _save
 
     n_values = [int(n) for n in ds.n_sines.values]
     fig, axes = plt.subplots(len(n_values), 2, figsize=(10, 4 * len(n_values)), constrained_layout=True,
@@ -127,7 +91,7 @@ def figure(ds, out_dir, model):
     fig.suptitle(f"Critical amplitudes over the Fig. 1 plane in units of the perturbative $A_c$ ({model} model, "
                  rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$, $l = g$); dotted: $\omega_{{\min}}/\omega_{{\max}}$ = "
                  "0.3, 0.45", fontsize=9)
-    return _save(fig, out_dir, f"maps-{model}")
+    return save_figure(fig, out_dir, f"maps-{model}")
 
 
 def _ratio_of_cells(ds):
@@ -149,7 +113,7 @@ def report(ds, model) -> str:
     lines = [f"Every member's threshold over the Fig. 1 plane (`tp.thresholds`, the members of Fig. 1: seed 1, "
              f"{runs} runs per cell, {ds.sizes['omega_min']} × {ds.sizes['omega_max']} cells, "
              f"brackets {bracket_text(ds)}, "
-             f"rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the members "
+             f"rtol {float(ds.attrs['rtol']):g}; {verified_fraction(ds):.1%} of the members "
              "verified). Ranges are min – median – max over the cells.\n",
              "| N | A0 / A_c | A0's 95% interval, median half-width | A_numerical / A_c | cells with "
              f"\\|A_numerical / A_c − 1\\| ≤ {GOOD:g} | cells with members above the bracket |",

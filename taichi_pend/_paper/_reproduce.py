@@ -3,10 +3,11 @@ NetCDF, plot it, and write ``report.md`` with our numbers next to the paper's.
 
 Each experiment is an :class:`Experiment` (its scan, its figure, its report section; see
 ``EXPERIMENTS``); what they scan is in ``_data``, how they are drawn in ``_figures``, what the
-report says in ``_reports``.  The ``taichi-pend reproduce`` command and the ``scripts/fig*.py``
-wrappers call :func:`reproduce`.  Data are cached under ``OUT/data``, keyed on the scan's config
-fingerprint (its inputs, numerics, arch and the package version): a cache made under another
-fingerprint is recomputed, never reused.
+report says in ``_reports``.  The ``taichi-pend reproduce`` command calls :func:`reproduce`; the
+figure scripts in ``scripts/`` take their experiment's keywords from :func:`experiment_config`,
+as :func:`compute` does, so the two compute the same data.  Data are cached under ``OUT/data``,
+keyed on the scan's config fingerprint (its inputs, numerics, arch and the package version): a
+cache made under another fingerprint is recomputed, never reused.
 """
 
 from __future__ import annotations
@@ -18,13 +19,15 @@ import shutil
 import time
 from collections.abc import Callable
 
-from .._scan import _driver
+from .._config import MODELS
+from .._scan import _survival
 from .._scan._io import load, save
-from . import _figures, _maps, _reports
-from . import _thresholds as _search
+from .._scan._thresholds import thresholds
+from . import _fig5_thresholds, _figures, _maps, _reports
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
-__all__ = ["EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS", "compute", "reproduce"]
+__all__ = ["EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS", "cache_key", "compute",
+           "experiment_config", "reproduce"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,18 +79,12 @@ EXPERIMENTS = {
 }
 
 
-def _thresholds_run(**kwargs):
-    from .._scan._thresholds import thresholds
-
-    return thresholds(**kwargs)
-
-
 #: Experiments computed with ``tp.thresholds`` (every member's critical amplitude), kept apart
 #: from ``EXPERIMENTS`` (the scans whose data ``scripts/recorded_results.py`` records).
 THRESHOLD_EXPERIMENTS = {
     "thresholds": Experiment("thresholds", "Figs. 5a, 5b, 6 from every member's critical amplitude",
-                             _search.thresholds_config, _search.fig5_thresholds, _search.report,
-                             run=_thresholds_run, fingerprint=_search.fingerprint),
+                             _fig5_thresholds.thresholds_config, _fig5_thresholds.fig5_thresholds,
+                             _fig5_thresholds.report, run=thresholds, fingerprint=_fig5_thresholds.fingerprint),
     "maps": Experiment("maps", "Beyond the paper — A0 / A_c and A_numerical / A_c over the Fig. 1 plane",
                        _maps.maps_config, _maps.figure, _maps.report, run=_maps.run,
                        fingerprint=_maps.fingerprint, check=("fig1", _maps.agreement)),
@@ -112,7 +109,56 @@ def _expand(only) -> list:
 
 
 def _experiment(name: str) -> Experiment:
-    return EXPERIMENTS[name] if name in EXPERIMENTS else THRESHOLD_EXPERIMENTS[name]
+    if name in EXPERIMENTS:
+        return EXPERIMENTS[name]
+    if name in THRESHOLD_EXPERIMENTS:
+        return THRESHOLD_EXPERIMENTS[name]
+    raise ValueError(f"unknown experiment {name!r}; choose from {', '.join({**EXPERIMENTS, **THRESHOLD_EXPERIMENTS})}")
+
+
+def _check_model(model: str, allowed=MODELS) -> None:
+    if model not in allowed:
+        raise ValueError(f"model={model!r}: use {', '.join(repr(m) for m in allowed)}")
+
+
+def experiment_config(name: str, *, quick: bool = False, model: str = "linear") -> dict:
+    """The keyword arguments whose result ``taichi-pend reproduce --only NAME`` draws.
+
+    Parameters
+    ----------
+    name : str
+        An experiment: ``fig1`` … ``fig6``, ``fig5a``, ``fig5b``, ``table1`` (keywords of
+        :func:`taichi_pend.scan`; ``fig2`` is drawn from ``fig1``'s scan, ``table1`` from
+        ``fig4``'s, ``fig5b`` and ``fig6`` from ``fig5a``'s), ``thresholds`` (keywords of
+        :func:`taichi_pend.thresholds`) or ``maps`` (``{"parts": [...]}``, the keywords of one
+        :func:`taichi_pend.thresholds` per N).
+    quick : bool
+        The small size of ``reproduce --quick`` (coarser grids, 20 runs per cell).
+    model : {"linear", "nonlinear"}
+        The equation integrated.
+
+    Returns
+    -------
+    dict
+        Plain JSON types (lists, numbers, strings): ``tp.scan(**experiment_config("fig1"))``
+        computes the data of Fig. 1, with the same ``config_fingerprint`` as the reproduction's.
+
+    Raises
+    ------
+    ValueError
+        For an unknown experiment or model, naming the valid ones.
+    """
+    _check_model(model)
+    return _experiment(_experiment(name).source).config(quick, model)
+
+
+def cache_key(name: str, *, quick: bool, model: str) -> str:
+    """The ``config_fingerprint`` the data of experiment ``name`` record when they are computed in
+    this process, which keys their cache: ``tp.scan``'s (or the experiment's own ``fingerprint``)
+    of :func:`experiment_config`; no kernel runs."""
+    exp = _experiment(_experiment(name).source)
+    cfg = experiment_config(name, quick=quick, model=model)
+    return _survival.scan_fingerprint(**cfg) if exp.run is None else exp.fingerprint(cfg)
 
 
 def _cached(path: str, fingerprint: str):
@@ -131,19 +177,15 @@ def compute(name: str, *, quick: bool, model: str, out_dir: str, recompute: bool
             progress: bool | None = None):
     """The dataset of experiment ``name``.
 
-    Loaded from ``out_dir/data`` if a cache computed under the same scan fingerprint
-    (:func:`~taichi_pend._scan._driver.scan_fingerprint` of the experiment's configuration) is
-    there and ``recompute`` is False; else computed, checkpointed while it runs, and saved.
-    Experiments that share data (``data_from``) share the cache file.  An experiment with its
-    own ``run`` (``THRESHOLD_EXPERIMENTS``) is keyed on its ``fingerprint(config)`` instead.
+    Loaded from ``out_dir/data`` if a cache computed under the same fingerprint
+    (:func:`cache_key`: the arch in use now is part of it, so a cache computed on another arch
+    is recomputed) is there and ``recompute`` is False; else computed, checkpointed while it
+    runs, and saved.  Experiments that share data (``data_from``) share the cache file.
     """
     source = _experiment(name).source
     exp = _experiment(source)
-    cfg = exp.config(quick, model)
-    # what the scan below records as its config_fingerprint: scan_fingerprint takes the arch in
-    # use now, as the scan (run in this process, no executor) does, so a cache computed on
-    # another arch is recomputed; an experiment with its own ``run`` has its own key
-    fingerprint = _driver.scan_fingerprint(**cfg) if exp.run is None else exp.fingerprint(cfg)
+    cfg = experiment_config(source, quick=quick, model=model)
+    fingerprint = cache_key(source, quick=quick, model=model)
     path = os.path.join(out_dir, "data", f"{source}-{model}-{'quick' if quick else 'full'}.nc")
     if not recompute:
         ds = _cached(path, fingerprint)
@@ -159,7 +201,7 @@ def compute(name: str, *, quick: bool, model: str, out_dir: str, recompute: bool
     parts = f"{path}.checkpoint-{fingerprint[:16]}"
     if recompute:
         shutil.rmtree(parts, ignore_errors=True)
-    ds = _driver.scan(**cfg, progress=progress, checkpoint=parts)
+    ds = _survival.scan(**cfg, progress=progress, checkpoint=parts)
     ds.attrs["config"] = json.dumps(cfg, sort_keys=True)
     save(ds, path)
     shutil.rmtree(parts, ignore_errors=True)
@@ -197,8 +239,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     if unknown:
         raise ValueError(f"unknown experiment(s) {unknown}; choose from {', '.join(known)} or the groups "
                          f"{', '.join(GROUPS)}")
-    if model not in ("linear", "nonlinear", "both"):
-        raise ValueError(f"model={model!r}: use 'linear', 'nonlinear' or 'both'")
+    _check_model(model, (*MODELS, "both"))
     models = ["linear", "nonlinear"] if model == "both" else [model]
     os.makedirs(out_dir, exist_ok=True)
     datasets = {}
@@ -225,7 +266,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     if len(models) == 2 and ({"table1", "fig5a"} & set(names)):
         sections.append(_reports.which_model(names, data))
     if len(models) == 2 and "thresholds" in names:
-        sections.append(_search.which_model(lambda m: data("thresholds", m)))
+        sections.append(_fig5_thresholds.which_model(lambda m: data("thresholds", m)))
     path = os.path.join(out_dir, "report.md")
     with open(path, "w") as fh:
         fh.write("\n".join(sections))

@@ -1,18 +1,17 @@
-"""Checkpoint directory of a scan: finished chunks on disk, written atomically, verified on read.
+"""Checkpoint directory of a chunked run: finished chunks on disk, written atomically, verified
+on read.
 
 Layout of ``DIR``::
 
-    manifest.json                     the scan's config and fingerprint (see ScanPlan.config)
-    chunk-<first cell>-<hash>.npz     cells, n_survived, tau_sum[, tau], fingerprint, digest
+    manifest.json                     the run's config and fingerprint (see ScanPlan.config)
+    chunk-<first cell>-<hash>.npz     cells, the chunk's named arrays, fingerprint, digest
 
-A chunk file is written to a temporary name, flushed to disk and renamed, so a crash leaves
-either the whole file or none.  On reading, a file that is truncated, does not parse, belongs to
-another scan or fails its SHA-256 digest is reported, set aside as ``*.bad`` and its cells are
-computed again.  A directory whose manifest describes another scan is refused.
-
-The same directory layout holds the chunks of :func:`taichi_pend.thresholds` (named per-cell
-arrays, see :meth:`Checkpoint.write_arrays` and :meth:`Checkpoint.load_arrays`), under the
-fingerprint of the thresholds run (its ``config``, given to the constructor).
+The named arrays are those of the run's kind (a scan: ``n_survived``, ``tau_sum`` and with
+``keep_tau`` ``tau``; a thresholds run: ``ratio``, ``status``, ``verified``).  A chunk file is
+written to a temporary name, flushed to disk and renamed, so a crash leaves either the whole file
+or none.  On reading, a file that is truncated, does not parse, belongs to another run, lacks an
+array or fails its SHA-256 digest is reported, set aside as ``*.bad`` and its cells are computed
+again.  A directory whose manifest describes another run is refused.
 """
 
 from __future__ import annotations
@@ -25,11 +24,9 @@ import warnings
 
 import numpy as np
 
-from ._chunks import ChunkResult
+from ._plan import config_fingerprint
 
 __all__ = ["Checkpoint"]
-
-_FIELDS = ("cells", "n_survived", "tau_sum")
 
 
 def _digest(fingerprint: str, arrays: dict) -> str:
@@ -67,20 +64,14 @@ def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
 
 
 class Checkpoint:
-    """Open (or create) the checkpoint directory ``path`` for the scan planned as ``plan``.
+    """Open (or create) the checkpoint directory ``path`` of the run whose identity is ``config``
+    (plain JSON types: the manifest and every chunk carry its SHA-256) over cells of ``n_runs``
+    members."""
 
-    ``config`` (plain JSON types), when given, replaces ``plan.config()`` as the run's identity
-    (the manifest and every chunk carry its SHA-256): a thresholds run adds its search to it.
-    """
-
-    def __init__(self, path, plan, *, config: dict | None = None):
+    def __init__(self, path, config: dict, n_runs: int):
         self.path = os.fspath(path)
-        if config is None:
-            self.fingerprint, config = plan.fingerprint(), plan.config()
-        else:
-            self.fingerprint = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
-        self.n_runs = plan.n_runs
-        self.keep_tau = plan.keep_tau
+        self.fingerprint = config_fingerprint(config)
+        self.n_runs = n_runs
         if os.path.exists(self.path) and not os.path.isdir(self.path):
             raise ValueError(f"checkpoint={self.path!r} is a file; give a directory (it is created if absent)")
         os.makedirs(self.path, exist_ok=True)
@@ -113,14 +104,7 @@ class Checkpoint:
         os.replace(tmp, target)
         _fsync_dir(self.path)
 
-    def write(self, result: ChunkResult) -> str:
-        """Store a finished chunk atomically; return its path."""
-        arrays = {name: np.asarray(getattr(result, name), dtype=np.int64) for name in _FIELDS}
-        if result.tau is not None:
-            arrays["tau"] = np.asarray(result.tau, dtype=np.int64)
-        return self.write_arrays(arrays)
-
-    def write_arrays(self, arrays: dict) -> str:
+    def write(self, arrays: dict) -> str:
         """Store a finished chunk's named arrays atomically (``cells``: (k,) int64 global cell
         indices, the others per cell, first dimension k); return its path."""
         cells = arrays["cells"]
@@ -145,40 +129,23 @@ class Checkpoint:
             raise ValueError("its digest does not match its contents")
         return arrays
 
-    def _read(self, path: str) -> ChunkResult:
-        arrays = self._arrays(path, _FIELDS)
+    def _read(self, path: str, fields: dict) -> dict:
+        """The chunk at ``path``: ``cells`` and each of ``fields`` (name -> an object with
+        ``dtype`` and ``per_run``), checked for shape (k,) or (k, n_runs) and dtype."""
+        arrays = self._arrays(path, ("cells",) + tuple(fields))
         k = arrays["cells"].size
-        if k == 0 or any(arrays[n].shape != (k,) for n in _FIELDS):
-            raise ValueError("inconsistent shapes")
-        tau = arrays.get("tau")
-        if self.keep_tau and (tau is None or tau.shape != (k, self.n_runs)):
-            raise ValueError("it lacks the per-run tau")
-        return ChunkResult(cells=arrays["cells"], n_survived=arrays["n_survived"],
-                           tau_sum=arrays["tau_sum"], tau=tau)
+        if k == 0 or arrays["cells"].shape != (k,) or arrays["cells"].dtype != np.int64:
+            raise ValueError("inconsistent cells")
+        for name, field in fields.items():
+            shape, dtype = ((k, self.n_runs) if field.per_run else (k,)), np.dtype(field.dtype)
+            if arrays[name].shape != shape or arrays[name].dtype != dtype:
+                raise ValueError(f"{name!r} has shape {arrays[name].shape} and dtype {arrays[name].dtype}, "
+                                 f"not {shape} and {dtype}")
+        return arrays
 
-    def load(self, n_cells: int) -> list[ChunkResult]:
-        """Every valid finished chunk; damaged ones are reported, renamed ``*.bad`` and skipped."""
-        return self._load(n_cells, self._read, lambda res: res.cells)
-
-    def load_arrays(self, n_cells: int, fields: dict) -> list[dict]:
-        """Every valid chunk written by :meth:`write_arrays`, as a dict of arrays: ``cells``
-        and each of ``fields`` (name -> dtype), of shape (k, n_runs); damaged ones as in
-        :meth:`load`."""
-
-        def read(path):
-            arrays = self._arrays(path, ("cells",) + tuple(fields))
-            k = arrays["cells"].size
-            if k == 0 or arrays["cells"].shape != (k,) or arrays["cells"].dtype != np.int64:
-                raise ValueError("inconsistent cells")
-            for name, dtype in fields.items():
-                if arrays[name].shape != (k, self.n_runs) or arrays[name].dtype != np.dtype(dtype):
-                    raise ValueError(f"{name!r} has shape {arrays[name].shape} and dtype {arrays[name].dtype}, "
-                                     f"not ({k}, {self.n_runs}) and {np.dtype(dtype)}")
-            return arrays
-
-        return self._load(n_cells, read, lambda arrays: arrays["cells"])
-
-    def _load(self, n_cells: int, read, cells_of) -> list:
+    def load(self, n_cells: int, fields: dict) -> list[dict]:
+        """Every valid finished chunk as a dict of arrays (``cells`` and each of ``fields``);
+        damaged ones are reported, renamed ``*.bad`` and skipped."""
         results = []
         for name in sorted(os.listdir(self.path)):
             path = os.path.join(self.path, name)
@@ -189,8 +156,8 @@ class Checkpoint:
             if not (name.startswith("chunk-") and name.endswith(".npz")):
                 continue
             try:
-                res = read(path)
-                cells = cells_of(res)
+                res = self._read(path, fields)
+                cells = res["cells"]
                 if cells.min() < 0 or cells.max() >= n_cells:
                     raise ValueError("cell indices outside the grid")
             except Exception as exc:  # any damage: zip errors, bad pickles refused, ValueError

@@ -3,13 +3,13 @@ executor's worker or assigned to a shard.
 
 A :class:`ChunkTask` holds only per-cell parameters and the root seed (bytes, not members); the
 worker draws the members itself (:mod:`._sampling`), so a chunk's result depends only on its
-cells, never on which process ran it or what else ran beside it.
+cells, never on which process ran it or what else ran beside it.  What a chunk yields is a dict
+of named arrays: ``cells`` and the per-cell arrays of its kind of run (see ``_chunked_run``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from concurrent.futures import as_completed
 
 import numpy as np
 
@@ -17,13 +17,13 @@ from .._config import Numerics
 from .._engine import Members, _runtime, integrate
 from ._sampling import draw_cell
 
-__all__ = ["ChunkResult", "ChunkTask", "run_chunk", "split_cells"]
+__all__ = ["ChunkTask", "members_of", "run_chunk", "split_cells"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ChunkTask:
-    """Cells to integrate.  ``cells``: (k,) global cell indices; ``wmin, wmax, nsin, w0, amp``:
-    (k,) their omega_min, omega_max (rad/s), N, omega0^2 and A (1/s^2)."""
+    """Cells to integrate.  ``cells``: (k,) global cell indices; ``wmin, wmax, nsin, w0, amp,
+    a_c``: (k,) their omega_min, omega_max (rad/s), N, omega0^2, A and perturbative A_c (1/s^2)."""
 
     cells: np.ndarray
     wmin: np.ndarray
@@ -31,6 +31,7 @@ class ChunkTask:
     nsin: np.ndarray
     w0: np.ndarray
     amp: np.ndarray
+    a_c: np.ndarray
     root: np.random.SeedSequence
     numerics: Numerics
     n_runs: int
@@ -44,24 +45,13 @@ class ChunkTask:
     def from_plan(cls, plan, cells: np.ndarray, *, arch: str = "auto", threads: int | None = None):
         cells = np.asarray(cells, dtype=np.int64)
         per_cell = {k: plan.cells[k][cells] for k in ("wmin", "wmax", "nsin", "w0", "amp")}
-        return cls(cells=cells, root=plan.root, numerics=plan.numerics, n_runs=plan.n_runs,
-                   n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau, arch=arch,
-                   threads=threads, **per_cell)
+        return cls(cells=cells, a_c=plan.a_c.reshape(-1)[cells], root=plan.root, numerics=plan.numerics,
+                   n_runs=plan.n_runs, n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau,
+                   arch=arch, threads=threads, **per_cell)
 
     @property
     def n_members(self) -> int:
         return self.cells.size * self.n_runs
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class ChunkResult:
-    """Per-cell outcome of a chunk.  ``n_survived``, ``tau_sum``: (k,) int64 (tau in steps);
-    ``tau``: (k, n_runs) int64 or None."""
-
-    cells: np.ndarray
-    n_survived: np.ndarray
-    tau_sum: np.ndarray
-    tau: np.ndarray | None = None
 
 
 def members_of(task: ChunkTask) -> Members:
@@ -83,8 +73,10 @@ def members_of(task: ChunkTask) -> Members:
                    n_sines=rep(task.nsin, np.int32))
 
 
-def run_chunk(task: ChunkTask, progress=None) -> ChunkResult:
-    """Integrate a chunk (initialising Taichi in this process first if nobody has).
+def run_chunk(task: ChunkTask, progress=None) -> dict:
+    """Integrate a chunk at its amplitudes (initialising Taichi in this process first if nobody
+    has): ``cells`` and, per cell, ``n_survived`` and ``tau_sum`` ((k,) int64, tau in steps),
+    with ``keep_tau`` also ``tau`` ((k, n_runs) int64).
 
     ``progress`` receives ``update(member_steps)`` after every kernel segment.  Safe to call
     from any thread (see :func:`._runtime.on_taichi_thread`).
@@ -92,13 +84,16 @@ def run_chunk(task: ChunkTask, progress=None) -> ChunkResult:
     return _runtime.on_taichi_thread(_run_chunk, task, progress)
 
 
-def _run_chunk(task: ChunkTask, progress) -> ChunkResult:
+def _run_chunk(task: ChunkTask, progress) -> dict:
     _runtime.ensure_init(task.arch, threads=task.threads)
     res = integrate(members_of(task), task.numerics, n_values=task.n_values, progress=progress)
     k = task.cells.size
     tau = res.tau.astype(np.int64).reshape(k, task.n_runs)
-    return ChunkResult(cells=task.cells, n_survived=(~res.fell).reshape(k, task.n_runs).sum(axis=1),
-                       tau_sum=tau.sum(axis=1), tau=tau if task.keep_tau else None)
+    out = {"cells": task.cells, "n_survived": (~res.fell).reshape(k, task.n_runs).sum(axis=1).astype(np.int64),
+           "tau_sum": tau.sum(axis=1)}
+    if task.keep_tau:
+        out["tau"] = tau
+    return out
 
 
 def split_cells(cells: np.ndarray, max_cells: int) -> list[np.ndarray]:
@@ -108,30 +103,3 @@ def split_cells(cells: np.ndarray, max_cells: int) -> list[np.ndarray]:
         return []
     n_chunks = -(-cells.size // max(1, int(max_cells)))
     return [c for c in np.array_split(cells, n_chunks) if c.size]
-
-
-def run_on_executor(executor, calls, finished, bar) -> None:
-    """Submit ``fn(*args)`` for every ``(fn, args, units)`` of ``calls`` to ``executor`` and
-    collect the results as they complete, in any order (results go by cell): ``finished(result)``,
-    then ``bar.add(units)``.  On any error or interrupt the chunks not yet started are cancelled."""
-    futures = {executor.submit(fn, *args): units for fn, args, units in calls}
-    try:
-        for fut in as_completed(futures):
-            finished(fut.result())
-            bar.add(futures[fut])
-    except BaseException:
-        for fut in futures:
-            fut.cancel()
-        raise
-
-
-def add_resume_note(exc: BaseException, saved: int, total: int, checkpoint, what: str) -> None:
-    """Tell the user of an interrupted ``what`` ("scan", "thresholds") how much is saved and how
-    to resume (Python >= 3.11 shows notes with the traceback)."""
-    if not hasattr(exc, "add_note"):
-        return
-    if checkpoint is not None:
-        exc.add_note(f"taichi-pend: {saved} of {total} cells are saved in {checkpoint.path}; call {what} again "
-                     "with the same checkpoint to resume")
-    else:
-        exc.add_note(f"taichi-pend: pass checkpoint=DIR to keep the finished chunks of a long {what}")

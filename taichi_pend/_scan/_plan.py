@@ -17,7 +17,21 @@ from .._physics import critical_amplitude, omega0_squared
 from .._version import __version__
 from ._sampling import as_seed_sequence
 
-__all__ = ["ScanPlan", "plan_scan"]
+__all__ = ["ScanPlan", "config_fingerprint", "plain", "plan_scan"]
+
+
+def plain(value):
+    """A configuration value as plain JSON types that keep it exactly: floats by their repr,
+    tuples as lists; ints, strings, booleans and None as they are."""
+    if isinstance(value, tuple):
+        return [plain(v) for v in value]
+    return repr(value) if isinstance(value, float) else value
+
+
+def config_fingerprint(config: dict) -> str:
+    """SHA-256 of a run's configuration (plain JSON types): equal fingerprints give
+    bit-identical results."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -68,8 +82,7 @@ class ScanPlan:
         grid = {name: [repr(float(v)) if name != "n_sines" else int(v) for v in values]
                 if is_dim else (repr(float(values[0])) if name != "n_sines" else int(values[0]))
                 for name, (values, is_dim) in self.params.items()}
-        numerics = {f.name: getattr(self.numerics, f.name) for f in dataclasses.fields(self.numerics)}
-        numerics = {k: repr(v) if isinstance(v, float) else v for k, v in numerics.items()}
+        numerics = {f.name: plain(getattr(self.numerics, f.name)) for f in dataclasses.fields(self.numerics)}
         return {
             "grid": grid,
             "amplitude_mode": "critical" if self.grid.critical else "given",
@@ -86,7 +99,7 @@ class ScanPlan:
 
     def fingerprint(self) -> str:
         """SHA-256 of :meth:`config`: equal fingerprints give bit-identical results."""
-        return hashlib.sha256(json.dumps(self.config(), sort_keys=True).encode()).hexdigest()
+        return config_fingerprint(self.config())
 
 
 def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> ScanPlan:

@@ -15,7 +15,11 @@ import numpy as np
 
 from .._validation import as_seed_sequence
 
-__all__ = ["as_seed_sequence", "cell_seed", "draw_cell"]
+__all__ = ["DRAWS", "as_seed_sequence", "cell_seed", "draw_cell"]
+
+#: How a cell's members are drawn, in the words of the ``draws`` attribute of every result.
+DRAWS = ("SeedSequence(entropy, spawn_key + (bits(omega_min), bits(omega_max), N)); "
+         "rng.random((n_runs, 2, N)): [:,0] -> omega, [:,1] -> phi")
 
 
 def _bits(x: float) -> int:

@@ -15,7 +15,7 @@ happens (checkpoint, shard, executor, progress) is the command line's business, 
 
 A ``taichi-pend thresholds`` file (``load_scan_file(path, search=True)``) holds the same keys
 but no amplitude (``amplitude``, ``amplitude_ratio`` and ``epsilon`` are refused: the search sets
-A), and the search's own keys, the fields of :class:`~taichi_pend._scan._thresholds.Search`::
+A), and the search's own keys, the fields of :class:`~taichi_pend.Search`::
 
     bracket = [0.2, 2.2]    # A / A_c searched
     rtol = 1e-3             # relative width of each threshold
@@ -33,8 +33,7 @@ import re
 
 import numpy as np
 
-from .._config import Grid, Numerics, RunOptions
-from ._thresholds import Search
+from .._config import Grid, Numerics, RunOptions, Search
 
 __all__ = ["load_scan_file", "parse_bytes"]
 

@@ -1,13 +1,14 @@
-"""Splitting a scan's cells across machines and joining the parts again.
+"""Splitting a chunked run's cells across machines and joining the parts again.
 
 Shard ``i`` of ``n`` owns the cells whose flat (C-order) index c satisfies ``c % n == i``:
 interleaved, so cheap and expensive regions of a diagram spread evenly over the shards.  A
 shard's result is a Dataset over the whole grid with a boolean ``computed`` variable and the
-attribute ``shard = "i/n"``; :func:`merge_shards` checks that the parts belong to one scan, that
+attribute ``shard = "i/n"``; :func:`merge_shards` checks that the parts belong to one run, that
 none is missing, repeated or incomplete, and that they do not overlap, then joins them into the
-Dataset an unsharded run gives (the same values, bit for bit).  The same holds for the shards
-of :func:`taichi_pend.thresholds` (its per-member and per-cell variables are joined the same
-way; its ``verified_fraction`` is recomputed over the whole grid).
+Dataset an unsharded run gives (the same values, bit for bit).  It works on any result of the
+chunked-run frame (:func:`taichi_pend.scan`, :func:`taichi_pend.thresholds`) alike: every
+variable over the grid's cells is taken from the shard that computed the cell, and since a
+result's attributes describe the run, never its data, the first shard's serve (less ``shard``).
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ def shard_cells(n_cells: int, shard) -> np.ndarray:
 
 
 def merge_shards(parts):
-    """Join shard results (Datasets or NetCDF paths) into the unsharded scan's Dataset.
+    """Join shard results (Datasets or NetCDF paths) of one scan or thresholds run into the
+    unsharded run's Dataset.
 
     Raises
     ------
@@ -110,9 +112,4 @@ def merge_shards(parts):
         merged[var].values = flat.reshape(values.shape)
     merged.attrs.pop("shard", None)
     merged.attrs["merged_from"] = f"{n} shards"
-    if "verified_fraction" in merged.attrs:  # thresholds: a summary of every member, not per cell
-        from ._thresholds import verified_fraction
-
-        merged.attrs["verified_fraction"] = verified_fraction(merged["bracket_status"].values,
-                                                              merged["verified"].values)
     return merged

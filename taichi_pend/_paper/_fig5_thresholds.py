@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._analysis._amplitudes import bracket_text, p_of_amplitude, search_bracket
+from .._analysis._amplitudes import bracket_text, p_of_amplitude, search_bracket, verified_fraction
 from .._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from .._analysis._fits import boltzmann
-from .._analysis._plotting import LABELS, _a_c_formula, plot_collapse, plot_p_vs_amplitude
-from .._scan._thresholds import ABOVE, thresholds_fingerprint
+from .._analysis._plotting import LABELS, a_c_formula, plot_collapse, plot_p_vs_amplitude
+from .._config import ABOVE
+from .._scan._thresholds import thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
+from ._figures import save_figure
 
 __all__ = ["BRACKET", "COARSE", "FIT_RATIOS", "N_BOOT", "THRESHOLDS_N_QUICK", "fig5_thresholds", "fingerprint",
            "report", "thresholds_config", "which_model"]
@@ -105,8 +107,6 @@ def fig5_thresholds(ds, out_dir, model):
     """Figs. 5a, 5b and 6 from the thresholds, ``fig5a-thresholds-MODEL`` etc. (PNG and PDF)."""
     import matplotlib.pyplot as plt
 
-    from ._figures import _save
-
     analysis = _analysis(ds)
     fits = analysis["unweighted"]
     runs = int(ds.attrs["n_runs"])
@@ -124,13 +124,13 @@ def fig5_thresholds(ds, out_dir, model):
                        label=f"fitted $A_0$, 95% bootstrap interval, N = {n}")
     ax.legend(fontsize=7)
     ax.set_title(rf"Fig. 5a from thresholds: $N_{{run}} = {runs}$, unweighted fits ({model} model)", fontsize=9)
-    files += _save(fig, out_dir, f"fig5a-thresholds-{model}")
+    files += save_figure(fig, out_dir, f"fig5a-thresholds-{model}")
     # Fig. 5b: the collapse of every N
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
     plot_collapse(_sweep(ds, np.round(np.arange(0.5, 1.5001, 0.01), 4)), ax)
     ax.legend(ncol=2, fontsize=7)
     ax.set_title(f"Fig. 5b from thresholds: collapse under A -> N^(1/2) A ({model} model)", fontsize=9)
-    files += _save(fig, out_dir, f"fig5b-thresholds-{model}")
+    files += save_figure(fig, out_dir, f"fig5b-thresholds-{model}")
     # Fig. 6: A_numerical (largest threshold) and its one-sided lower bound against the analytic A_c
     members = analysis["members"]
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
@@ -138,12 +138,12 @@ def fig5_thresholds(ds, out_dir, model):
     ax.loglog(n, members.A_numerical.values, "o", label="numerical (largest threshold: smallest A with p = 1)")
     ax.loglog(n, members.A_numerical_bound.values, "^", mfc="none",
               label=f"its 95% lower confidence bound ({runs} runs)")
-    ax.loglog(n, ds.A_c.values, "-", label="analytic " + _a_c_formula(ds, times_sqrt_n=False))
+    ax.loglog(n, ds.A_c.values, "-", label="analytic " + a_c_formula(ds, times_sqrt_n=False))
     ax.set_xlabel(LABELS["n_sines"])
     ax.set_ylabel(LABELS["A_c"])
     ax.legend(fontsize=8)
     ax.set_title(f"Fig. 6 from thresholds ({model} model)", fontsize=9)
-    files += _save(fig, out_dir, f"fig6-thresholds-{model}")
+    files += save_figure(fig, out_dir, f"fig6-thresholds-{model}")
     return files
 
 
@@ -170,7 +170,7 @@ def report(ds, model) -> str:
     runs, n_boot = int(ds.attrs["n_runs"]), analysis["n_boot"]
     lines = [f"Every member's threshold A*_r from one bisection (`tp.thresholds`, {runs} runs per N, bracket "
              f"{bracket_text(ds)}, "
-             f"rtol {float(ds.attrs['rtol']):g}; {float(ds.attrs['verified_fraction']):.1%} of the "
+             f"rtol {float(ds.attrs['rtol']):g}; {verified_fraction(ds):.1%} of the "
              "members verified: standing at A*(1 + 2 rtol), falling at A*(1 − 2 rtol)). p(A) is the fraction "
              "of members with A*_r ≤ A; the Boltzmann fit is made on the paper's grid A = 0.5 … 1.5 A_c in "
              f"steps of 0.02, with 95% percentile intervals from {n_boot} bootstrap resamplings of the runs.\n",
