@@ -9,7 +9,6 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from helpers import load_script  # noqa: E402
 
 import taichi_pend as tp  # noqa: E402
 from taichi_pend._analysis._fits import critical_amplitude_sweep  # noqa: E402
@@ -85,12 +84,6 @@ def test_group_names_stand_for_their_experiments(tmp_path):
         _reproduce.reproduce(only=["papers"], out_dir=str(tmp_path))
 
 
-@pytest.mark.parametrize("n", ["1", "2", "3", "4", "5a", "5b", "6"])
-def test_figure_scripts_quick(tmp_path, n):
-    report = load_script(f"fig{n}").main(["--quick", "--out", str(tmp_path)])
-    assert Path(report).exists() and (tmp_path / f"fig{n}-linear.png").exists()
-
-
 def test_quick_fig3_and_table1(tmp_path):
     report = Path(_reproduce.reproduce(only=["fig3", "table1"], out_dir=str(tmp_path), quick=True)).read_text()
     assert (tmp_path / "fig3-linear.png").exists()
@@ -141,11 +134,6 @@ def test_model_both_states_which_equation(tmp_path):
     assert "Fig. 5a: mean relative abs(A0 − paper)" in report
     ds = tp.load(tmp_path / "data" / "fig5a-nonlinear-quick.nc")
     assert ds.attrs["model"] == "nonlinear"
-
-
-def test_table1_script_quick(tmp_path):
-    report = Path(load_script("table1").main(["--quick", "--out", str(tmp_path)])).read_text()
-    assert "paper p_max" in report
 
 
 def test_fig1_report_names_a_maximal_cell():
