@@ -26,9 +26,10 @@ def test_a_scan_and_a_thresholds_run_carry_the_same_provenance():
     assert set(scan.attrs) - set(th.attrs) == set(), "a scan records nothing a thresholds result lacks"
     for name in ("taichi_version", "tau_max", "draws", "seed_entropy", "n_steps", "arch", "amplitude_mode"):
         assert name in th.attrs, name
-    differ = {"title", "config_fingerprint", "created"}
+    differ = {"title", "config_fingerprint", "created", "amplitude_mode"}
     same = {k: (scan.attrs[k], th.attrs[k]) for k in scan.attrs if k not in differ and scan.attrs[k] != th.attrs[k]}
     assert not same, f"provenance that differs between the two kinds of run: {same}"
+    assert (scan.attrs["amplitude_mode"], th.attrs["amplitude_mode"]) == ("critical", "searched")
     assert th.attrs["config_fingerprint"] != scan.attrs["config_fingerprint"]
     assert list(th.attrs["bracket"]) == [0.2, 2.0] and th.attrs["rtol"] == 1e-2 and th.attrs["coarse"] == 4
 

@@ -57,6 +57,18 @@ def test_the_command_writes_what_tp_thresholds_returns_and_logs_launches(tmp_pat
     assert "launches/s" in log[-1] and "member" not in err
 
 
+def test_info_describes_a_thresholds_result(tmp_path, capsys):
+    assert _run(tmp_path, FILE, "--quiet") == 0
+    capsys.readouterr()
+    assert main(["info", str(tmp_path / "th.nc")]) == 0
+    out = capsys.readouterr().out
+    assert "critical amplitudes member by member" in out and "omega_max 2 {550, 600}" in out, out
+    assert "members: 2 cells x 12 runs = 24" in out and "amplitude searched" in out, out
+    ds = tp.load(tmp_path / "th.nc")
+    ratio = (ds.A0 / ds.A_c).values
+    assert f"A0/A_c: min {ratio.min():.3f}" in out and f"verified: {tp.verified_fraction(ds):.1%}" in out, out
+
+
 def test_groups_of_cells_get_a_line_each(tmp_path, capsys):
     text = FILE.replace("omega_max = [550, 600]", "omega_max = 600").replace("n_sines = 5", "n_sines = [4, 5]")
     assert _run(tmp_path, text, "--quiet") == 0

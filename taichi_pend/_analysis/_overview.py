@@ -8,6 +8,7 @@ import itertools
 import numpy as np
 
 from .._config import UNITS
+from ._amplitudes import verified_fraction
 from ._plotting import LABELS, VALUE_LABELS, plot_diagram
 from ._stats import best_cell
 
@@ -31,14 +32,16 @@ def _values(coord) -> str:
 
 
 def describe(ds, name: str = "scan") -> str:
-    """A few lines: grid, fixed parameters, numerics, provenance and the range of p with its best
-    cell (:func:`best_cell`: among tied maxima the first in the order of ``ds.p.dims``)."""
+    """A few lines: grid, fixed parameters, numerics, provenance and, for a scan, the range of p
+    with its best cell (:func:`best_cell`: among tied maxima the first in the order of
+    ``ds.p.dims``), for a thresholds result the range of A0 / A_c and A_numerical / A_c and the
+    verified share."""
     a = ds.attrs
     lines = [f"{name}: {a.get('title', 'dataset')}"]
     if "shard" in a:
         done = int(ds["computed"].sum())
         lines[0] += f" (shard {a['shard']}: {done} of {ds['computed'].size} cells computed; merge the shards)"
-    dims = [d for d in ds.p.dims]
+    dims = list(ds.A_c.dims)  # the cells' dimensions, in a scan and in a thresholds result
     if dims:
         lines.append("dimensions: " + "; ".join(
             f"{d} {ds.sizes[d]} {_values(ds[d])}{_unit(d)}" for d in dims))
@@ -56,6 +59,14 @@ def describe(ds, name: str = "scan") -> str:
                  f"taichi-pend {a.get('taichi_pend_version')}, taichi {a.get('taichi_version')}")
     if "config_fingerprint" in a:
         lines.append(f"config fingerprint {a['config_fingerprint'][:16]}…")
+    if "A0" in ds:  # every member's threshold: how they lie against A_c
+        for name in ("A0", "A_numerical"):
+            ratio = (ds[name] / ds.A_c).values
+            if np.any(np.isfinite(ratio)):
+                lines.append(f"{name}/A_c: min {np.nanmin(ratio):.3f}, median {np.nanmedian(ratio):.3f}, "
+                             f"max {np.nanmax(ratio):.3f}")
+        lines.append(f"verified: {verified_fraction(ds):.1%} of the members inside the bracket")
+        return "\n".join(lines)
     p = ds.p.values
     if np.any(np.isfinite(p)):
         where = ", ".join(f"{d} = {v:g}" for d, v in best_cell(ds.p).items())

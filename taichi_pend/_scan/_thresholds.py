@@ -280,8 +280,9 @@ def _dataset(outcome, search: Search):
         "A_quantile": (dims + ["quantile"], cell(quantiles), {"long_name": "quantiles of A_star", "units": "1/s^2"}),
         "A_c": (dims, cell(a_c), {"long_name": "perturbative critical amplitude", "units": "1/s^2"}),
     }
-    # the search's fields, as a result's attributes (netCDF has no tuples: the bracket an array)
-    attrs = {f.name: getattr(search, f.name) for f in dataclasses.fields(search)}
+    # the amplitude is each member's own, searched; the search's fields become attributes
+    # (netCDF has no tuples: the bracket an array)
+    attrs = {"amplitude_mode": "searched", **{f.name: getattr(search, f.name) for f in dataclasses.fields(search)}}
     attrs["bracket"] = np.array(attrs["bracket"])
     return outcome.dataset(data, title="taichi-pend critical amplitudes member by member", attrs=attrs,
                            coords={"quantile": ("quantile", np.array(QUANTILES))},
