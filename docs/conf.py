@@ -35,6 +35,7 @@ extensions = [
     "cli_reference",
     "figure_provenance",
     "executed_examples",
+    "benchmarks_md",
 ]
 
 # Pages whose examples the build runs, in docs/_generated/PAGE/, before it reads any page (their

@@ -26,6 +26,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from _ext.markdown_rst import markdown_rst
+
 HERE = Path(__file__).resolve().parent
 DEST = HERE / "figures"
 
@@ -41,67 +43,10 @@ def downsize(src: Path, dest: Path, width: int) -> None:
         im.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(dest, optimize=True)
 
 
-_BOLD = re.compile(r"\*\*(.+?)\*\*")
-_CODE = re.compile(r"`([^`]+)`")
-
-
-def _inline(text: str) -> str:
-    """Markdown inline text as reStructuredText: code spans and bold kept, the characters rst
-    would read as markup (``*``, ``|``, a trailing ``_``, backslashes) escaped."""
-    pieces = []
-    for k, part in enumerate(_CODE.split(text)):
-        if k % 2:
-            pieces.append(f"``{part}``")
-            continue
-        bold = _BOLD.split(part)
-        out = []
-        for j, b in enumerate(bold):
-            b = b.replace("\\", "\\\\").replace("*", r"\*").replace("|", r"\|")
-            b = re.sub(r"(\w)_(?=\W|$)", r"\1\\_", b)
-            out.append(f"**{b}**" if j % 2 else b)
-        pieces.append("".join(out))
-    return "".join(pieces)
-
-
-def _cells(row: str) -> list[str]:
-    """The cells of a pipe-table row; ``\\|`` is a pipe inside a cell."""
-    inner = row.strip().removeprefix("|").removesuffix("|")
-    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", inner)]
-
-
 def report_rst(markdown: str, figures_url: str = "/figures") -> str:
-    """``report.md`` as reStructuredText: its ``##`` headings as subsections (underlined with
-    ``~``, below the including page's ``-`` sections), its pipe tables as ``list-table``, its
-    images as figures from ``figures_url``."""
-    out: list[str] = []
-    lines = markdown.splitlines()
-    i = 0
-    while i < len(lines):
-        line = lines[i]
-        if line.startswith("# "):  # the report's own title: the page has one
-            i += 1
-            continue
-        if line.startswith("## "):
-            title = _inline(line[3:].strip())
-            out += [title, "~" * len(title), ""]
-        elif m := re.match(r"^!\[(.*?)\]\((.+?)\)\s*$", line):
-            out += [f".. image:: {figures_url}/{Path(m[2]).name}", f"   :alt: {m[1]}", ""]
-        elif line.startswith("|"):
-            rows = []
-            while i < len(lines) and lines[i].startswith("|"):
-                if not re.match(r"^\|[\s|:-]+\|$", lines[i].strip()):
-                    rows.append(_cells(lines[i]))
-                i += 1
-            out += [".. list-table::", "   :header-rows: 1", ""]
-            for row in rows:
-                for j, cell in enumerate(row):
-                    out.append(f"   {'* -' if j == 0 else '  -'} {_inline(cell) or '..'}")
-            out.append("")
-            continue
-        elif line.strip():
-            out += [_inline(line), ""] if not (i + 1 < len(lines) and lines[i + 1].strip()) else [_inline(line)]
-        i += 1
-    return "\n".join(out).rstrip() + "\n"
+    """``report.md`` as reStructuredText (:func:`markdown_rst.markdown_rst`): its ``##`` headings
+    as subsections, its pipe tables as ``list-table``, its images as figures from ``figures_url``."""
+    return markdown_rst(markdown, figures_url)
 
 
 def _git_commit() -> str | None:

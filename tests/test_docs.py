@@ -22,7 +22,8 @@ import taichi_pend as tp
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))
 
-import cli_reference  # noqa: E402  (docs/_ext is on the path only from here)
+import benchmarks_md  # noqa: E402  (docs/_ext is on the path only from here)
+import cli_reference  # noqa: E402
 import executed_examples  # noqa: E402
 
 sys.path.insert(0, str(DOCS))
@@ -166,6 +167,26 @@ def test_every_documented_command_line_parses():
             build_parser().parse_args(argv)
         except SystemExit as exc:
             raise AssertionError(f"{page}: `taichi-pend {' '.join(argv)}` does not parse") from exc
+
+
+# ---------------------------------------------------------------- BENCHMARKS.md on the pages
+
+def test_every_benchmarks_section_a_page_includes_is_in_benchmarks_md():
+    text = (DOCS.parent / "BENCHMARKS.md").read_text(encoding="utf-8")
+    names = [(page.name, m[1]) for page in sorted(DOCS.glob("*.rst"))
+             for m in re.finditer(r"^\.\. benchmarks:: (\S+)$", page.read_text(encoding="utf-8"), flags=re.M)]
+    assert len(names) >= 5, names
+    missing = [f"{page}: {name}" for page, name in names if benchmarks_md.section(text, name) is None]
+    assert not missing, f"sections the pages include but BENCHMARKS.md does not mark: {missing}"
+    assert benchmarks_md.section("<!-- a -->\n| x |\n<!-- /a -->\n", "a") == "| x |\n"
+    assert benchmarks_md.section("<!-- a -->\n| x |\n", "a") is None
+
+
+def test_the_reference_documents_stay_one_page_long():
+    readme = (DOCS.parent / "README.md").read_bytes()
+    benchmarks = (DOCS.parent / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines()
+    assert len(readme) <= 12 * 1024, f"README.md is {len(readme)} bytes; move detail to the docs pages"
+    assert len(benchmarks) <= 300, f"BENCHMARKS.md has {len(benchmarks)} lines; replace figures, do not append"
 
 
 # ---------------------------------------------------------------- copy_figures
