@@ -1,0 +1,144 @@
+"""The package's layers hold, as the README's architecture tree draws them.
+
+Read from the source with ``ast`` (nothing is imported): every import of a ``taichi_pend`` module
+points to the importer's own layer or one below it in the tree, the modules import each other
+without a circle, every such import sits at a module's top level (none inside a function, where
+it could hide a circle), and no module imports another module's private name.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import re
+from pathlib import Path
+
+import taichi_pend._config as config
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "taichi_pend"
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def _is_package(name: str) -> bool:
+    return MODULES[name].name == "__init__.py"
+
+
+def _layer_names() -> list[str]:
+    """The entries of the README's architecture tree, top to bottom (``_cli``, ``_config`` ...)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Architecture", 1)[1]
+    block = section.split("```", 2)[1]
+    names = re.findall(r"^  (_{0,2}\w+)(?:/|\.py)\s", block, flags=re.M)
+    assert names, "README.md: no tree of taichi_pend/ under '## Architecture'"
+    return names
+
+
+def _layer(module: str, layers: list[str]) -> int:
+    parts = module.split(".")
+    top = "__init__" if len(parts) == 1 else parts[1]
+    return layers.index(top)
+
+
+def _imports(module: str):
+    """(target module, names taken from it, line, at module level) of every import of a
+    ``taichi_pend`` module in ``module``; a name that is itself a module is a target of its own."""
+    path = MODULES[module]
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    package = module if _is_package(module) else module.rsplit(".", 1)[0]
+    top = set()
+    for node in tree.body:
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            top.add(id(node))
+        elif isinstance(node, (ast.If, ast.Try)):
+            top |= {id(n) for n in ast.walk(node) if isinstance(n, (ast.Import, ast.ImportFrom))}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.split(".")[0] == "taichi_pend":
+                    yield alias.name, [], node.lineno, id(node) in top
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if target.split(".")[0] != "taichi_pend":
+                continue
+            plain = []
+            for alias in node.names:
+                sub = f"{target}.{alias.name}"
+                if sub in MODULES:
+                    yield sub, [], node.lineno, id(node) in top
+                else:
+                    plain.append(alias.name)
+            if plain:
+                yield target, plain, node.lineno, id(node) in top
+
+
+EDGES = {m: list(_imports(m)) for m in MODULES}
+
+
+def test_the_readme_tree_names_every_layer_of_the_package():
+    layers = _layer_names()
+    present = {"__init__" if len(m.split(".")) == 1 else m.split(".")[1] for m in MODULES}
+    assert sorted(layers) == sorted(present), (
+        f"README.md's architecture tree lists {layers}; taichi_pend/ holds {sorted(present)}")
+
+
+def test_imports_point_down_the_layers():
+    layers = _layer_names()
+    upward = [f"{m}:{line} imports {target} ({layers[_layer(m, layers)]} -> {layers[_layer(target, layers)]})"
+              for m, edges in EDGES.items() for target, _, line, _ in edges
+              if _layer(target, layers) < _layer(m, layers)]
+    assert not upward, "imports that point up the README's tree of layers:\n" + "\n".join(upward)
+
+
+def test_no_import_inside_a_function():
+    nested = [f"{m}:{line} imports {target}" for m, edges in EDGES.items()
+              for target, _, line, at_top in edges if not at_top]
+    assert not nested, "package imports below a module's top level (they can hide a circle):\n" + "\n".join(nested)
+
+
+def test_the_modules_import_each_other_without_a_circle():
+    graph = {m: sorted({t for t, _, _, _ in edges if t != m}) for m, edges in EDGES.items()}
+    state, path, circles = {}, [], []
+
+    def visit(m):
+        state[m] = "open"
+        path.append(m)
+        for t in graph[m]:
+            if state.get(t) == "open":
+                circles.append(" -> ".join(path[path.index(t):] + [t]))
+            elif t not in state:
+                visit(t)
+        path.pop()
+        state[m] = "done"
+
+    for m in graph:
+        if m not in state:
+            visit(m)
+    assert not circles, "import circles:\n" + "\n".join(circles)
+
+
+def test_no_private_name_is_imported_from_another_module():
+    private = [f"{m}:{line} imports {name} from {target}" for m, edges in EDGES.items()
+               for target, names, line, _ in edges for name in names
+               if name.startswith("_") and not name.startswith("__") and target != m]
+    assert not private, "private names imported from another module:\n" + "\n".join(private)
+
+
+def test_the_readme_names_every_configuration_dataclass():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    line = next(line for line in text.split("## Architecture", 1)[1].splitlines() if "_config.py" in line)
+    classes = [name for name, obj in vars(config).items()
+               if isinstance(obj, type) and dataclasses.is_dataclass(obj) and obj.__module__ == config.__name__]
+    assert classes and all(name in line for name in classes), f"README.md's _config.py line: {line!r}; {classes}"
