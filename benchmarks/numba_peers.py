@@ -166,26 +166,15 @@ def _kernels():
                     tau[m] = k + 1
                     break
 
-    # Variants tried for the recurrence (2 cores, Sapphire Rapids VM, linear model, 1000 members
-    # x 10^4 steps, survivors only, best of 5, in 1e6 member-steps/s for N = 1 / 10 / 100; the
-    # machine is shared and its timing noise is about +-15 %):
-    #   fused term loop (u, v, 2cos per member in local arrays, inline in prange)  139 / 101 / 44
-    #   same with numba.set_parallel_chunksize(16) (dynamic scheduling)              139 /  97 / 48
-    #   separate loops (update v and sum it, then update u and sum it)               139 /  89 / 41
-    #   fused loop in an inlined per-member function returning tau                   127 / 108 / 42
-    #   round-robin lanes (8 per thread) reusing one set of local arrays             134 / 102 / 44
-    #   one local (3, N) array instead of three (N,) arrays                          138 / 117 / 45
-    #   blocks of 8 members, state (N, 8) so the term loop runs SIMD across members  157 /  74 / 11
-    #   N as a compile-time literal (numba.literally; 2000 members, fused 145/133/45) 106 / 91 / 36
-    # The fused loop (LLVM vectorises it with AVX2 and reassociated sums) is kept: the others are
-    # within the noise or lose somewhere; member blocks only win at N = 1.  With falling members
-    # (omega0^2 = 9.8, 0.3 A_c: 95 % fall near step 17500) no variant won consistently either.
-    # All of the above used the stage-form RK4; the 2x2 propagator then gave 126 / 102 / 42
-    # against 103 / 78 / 41 for the stage form in the same run (2000 members, resync 5000).
-    # With the propagator, lanes of 8 members (state (N, 3, 8) or (N + 1, 24), as in
-    # taichi_pend's lanes kernel) gave 112-187 / 84-89 / 12 against 152-191 / 128-135 / 57 for
-    # this kernel: LLVM leaves the lane loop scalar (it cannot prove that the accumulators do not
-    # alias the state), so SIMD across members does not pay in Numba.
+    # The best Numba form of the recurrence that side-by-side measurements found: one fused loop
+    # over the terms per half step (u, v and 2 cos per member in local arrays, inline in the
+    # prange), which LLVM vectorises with AVX2 and reassociated sums, and the exact 2x2
+    # propagator of the linear step (1.2-1.3x the stage form at N = 1 and 10, as fast at
+    # N = 100).  Separate loops, a per-member function, round-robin lanes, one (3, N) array, a
+    # literal N and dynamic scheduling ran within the host's noise or slower somewhere; blocks of
+    # members with their state laid out for SIMD across members (as the Taichi lanes kernel
+    # does) stay scalar in Numba, which cannot prove that the accumulators do not alias the
+    # state, and lose at N >= 10.
     def make_recurrence(step):
         # the recurrence kernel with the RK4 step ``step`` (the linear propagator, or the
         # nonlinear stages)
@@ -228,10 +217,9 @@ def _kernels():
     # The interpolated scheme of taichi_pend (see taichi_pend._engine._interp): f summed only at every
     # K-th step (the recurrence on the coarse grid, two points per pass over the terms), the
     # half steps in between interpolated through the P coarse points around each interval, and
-    # the K propagators of an interval built before it is stepped.  Variants (4096 members x
-    # 2e4 steps, N = 100 / 30, member-steps/s): f and the propagators built together in one loop
-    # over the half steps, P read from the weights' shape, 3.5e7 / 3.9e7; this one (P a
-    # compile-time constant, weights transposed, two dependency-free loops) 4.3e7 / 4.5e7.
+    # the K propagators of an interval built before it is stepped.  P is a compile-time constant
+    # (the q loops unroll), the weights are transposed and f and the propagators are built in two
+    # loops without a dependency between them: 1.15-1.25x one loop building both.
     def make_interpolated(step, nonlinear):
         # the interpolated kernel; the nonlinear model steps through the stages with f at
         # the interval's half steps (``step``), the linear one through its K propagators

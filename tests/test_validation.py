@@ -96,8 +96,8 @@ def test_critical_amplitude_formula_and_broadcast():
 
 
 def test_step_counts_beyond_the_32_bit_counters_are_refused():
-    # the kernels count steps in 32 bits: n_steps = 2**31 + 1000 on standing members used to come
-    # back as tau = -2147482648 for every member
+    # the kernels count steps in 32 bits: n_steps = 2**31 + 1000 would wrap around and give
+    # standing members tau = -2147482648
     om, ph = _members()
     with pytest.raises(ValueError, match=r"n_steps=2147484648 is more than the kernels' 32-bit step counters"):
         tp.simulate(om, ph, 1.0, 1.0, n_steps=2**31 + 1000)

@@ -34,8 +34,8 @@ def load(path):
     if not os.path.exists(path):
         raise FileNotFoundError(f"no scan result at {path!r}")
     ds = xr.load_dataset(path)
-    # NetCDF3 (scipy's writer, which xarray uses when netCDF4/h5netcdf are absent, as did
-    # save before it named its engine) stores int64 as int32: counts and survival times come
+    # NetCDF3 (scipy's writer, which xarray uses when netCDF4/h5netcdf are absent and a file is
+    # written with to_netcdf's defaults) stores int64 as int32: counts and survival times come
     # back as the int64 a scan returns
     for name, var in ds.data_vars.items():
         if var.dtype.kind in "iu" and var.dtype != np.int64:
