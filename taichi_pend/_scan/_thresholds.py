@@ -24,6 +24,10 @@ coarse spacing above a_{k+1} is not seen (the member is then counted as standing
 window inside [a_k, a_{k+1}] can make the bisection settle below the true upper edge.  Both are
 what :func:`thresholds` verifies: every member is integrated again at A*_r (1 + 2 rtol) (it must
 stand) and A*_r (1 - 2 rtol) (it must fall), and the members that fail either are counted.
+
+A thresholds run is a chunked run (``_chunked_run``): its chunks of cells are searched here
+(:func:`search_chunk`), checkpointed, sharded and sent to executors by the frame it shares with
+:func:`taichi_pend.scan`.
 """
 
 from __future__ import annotations
