@@ -49,6 +49,9 @@ def test_every_field_is_documented_and_recorded():
         assert f"`{name}`" in readme, f"README.md does not name {name}"
     for name in _fields(tp.Numerics):
         assert f"``{name}``" in tp.simulate.__doc__, f"simulate's docstring does not name {name}"
+    for name in _fields(tp.Search):
+        assert f"{name} :" in tp.thresholds.__doc__, f"thresholds' docstring does not name {name}"
+        assert f"`{name}`" in readme, f"README.md does not name {name}"
     ds = tp.scan(**GRID, n_steps=50)
     for name in _fields(tp.Numerics) + ["problem", "g", "n_runs", "seed_entropy"]:
         assert name in ds.attrs, f"the result does not record {name}"
