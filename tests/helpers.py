@@ -110,12 +110,10 @@ def ragged_amp(amplitude, n_sines, n_max):
 
 def load_benchmark(name: str):
     """``benchmarks/<name>.py`` imported as ``benchmarks.<name>``, as ``python -m
-    benchmarks.<name>`` runs it from the repository's root (its ``main(argv)`` is what the
-    tests call)."""
+    benchmarks.<name>`` runs it from the repository's root (``tests/conftest.py`` puts the root
+    on ``sys.path``; its ``main(argv)`` is what the tests call)."""
     import importlib
 
-    if str(ROOT) not in sys.path:
-        sys.path.insert(0, str(ROOT))
     return importlib.import_module(f"benchmarks.{name}")
 
 

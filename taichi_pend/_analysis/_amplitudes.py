@@ -26,10 +26,18 @@ def join_searches(datasets):
     """Thresholds of the same cells and runs for different N, each searched over its own
     bracket, as one dataset along ``n_sines``.
 
-    The attributes the runs share are kept; ``bracket`` and ``coarse`` become the variables
-    ``bracket_low``, ``bracket_high`` (A / A_c) and ``coarse`` over ``n_sines`` (which
-    :func:`search_bracket` reads); ``config_fingerprint`` is :func:`combined_fingerprint` of the
-    runs'.
+    Parameters
+    ----------
+    datasets : sequence of xarray.Dataset
+        Results of :func:`taichi_pend.thresholds` on the same cells and runs, one N each.
+
+    Returns
+    -------
+    xarray.Dataset
+        The runs along ``n_sines``.  The attributes they share are kept; ``bracket`` and
+        ``coarse`` become the variables ``bracket_low``, ``bracket_high`` (A / A_c) and
+        ``coarse`` over ``n_sines`` (which :func:`search_bracket` reads); ``config_fingerprint``
+        is :func:`combined_fingerprint` of the runs'.
     """
     import xarray as xr
 
@@ -58,6 +66,11 @@ def verified_fraction(ds) -> float:
     ds : xarray.Dataset
         A result of :func:`taichi_pend.thresholds` (its ``bracket_status`` and ``verified``), a
         merge of its shards, or a join of several searches.
+
+    Returns
+    -------
+    float
+        Members verified over members inside the bracket, in [0, 1].
     """
     inside = ds.bracket_status.values == INSIDE
     return float(ds.verified.values[inside].mean()) if inside.any() else float("nan")
