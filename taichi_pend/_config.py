@@ -339,7 +339,8 @@ class RunOptions:
         Also return every member's survival time as ``tau`` (dims ... x run).
     max_memory : int, optional
         Byte budget for the members in flight in one process (default: a quarter of the
-        available RAM, and at most half the free GPU memory on CUDA).
+        available RAM, and on a GPU at most half its memory: CUDA's free memory, Vulkan's largest
+        device-local heap).
     allow_chunking : bool
         Split the cells into chunks that fit ``max_memory``.  Results are identical either way;
         with False, a scan over budget raises ValueError.
