@@ -17,6 +17,7 @@ from taichi_pend._engine._reference import simulate_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"
+TOOLS = ROOT / "tools"
 
 
 def forbid_kernels(monkeypatch, message: str = "a kernel ran before validation finished"):
@@ -118,8 +119,13 @@ def load_benchmark(name: str):
 
 
 def load_script(name: str):
-    """``scripts/<name>.py`` loaded as a module (its ``main(argv)`` is what the tests call)."""
-    spec = importlib.util.spec_from_file_location(f"script_{name}", SCRIPTS / f"{name}.py")
+    """``scripts/<name>.py`` (a figure script) or ``tools/<name>.py`` (gpu_check,
+    recorded_results, sin_coefficients) loaded as a module (its ``main(argv)`` is what the tests
+    call)."""
+    path = SCRIPTS / f"{name}.py"
+    if not path.exists():
+        path = TOOLS / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"script_{name}", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -1,4 +1,4 @@
-"""scripts/gpu_check.py's logic with a stand-in for the engine (no kernel runs), and one slow dry
+"""tools/gpu_check.py's logic with a stand-in for the engine (no kernel runs), and one slow dry
 run of its scan -> member-layout path on the CPU.
 
 The stand-in ``integrate`` makes the fall of each member depend on its amplitude alone and the

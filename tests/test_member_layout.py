@@ -282,7 +282,7 @@ def test_member_layout_equals_reference_at_n_100(monkeypatch, model):
 
 @pytest.mark.slow
 def test_gpu_check_dry_run_on_the_cpu(capsys):
-    # scripts/gpu_check.py on the CPU arch at its quick size: every check passes and the table
+    # tools/gpu_check.py on the CPU arch at its quick size: every check passes and the table
     # names each layout
     from helpers import load_script
 

@@ -1,4 +1,4 @@
-"""Results stay what they were when recorded (``scripts/recorded_results.py``), on any x86-64 CPU.
+"""Results stay what they were when recorded (``tools/recorded_results.py``), on any x86-64 CPU.
 
 Survival times, counts, p and <tau> of the float64 calls are compared bit for bit; final angles
 within the cross-CPU tolerance the script derives from the precision and the horizon; float32

@@ -5,7 +5,6 @@ the float64 phase sine of the kernels off the CPU within its bound over every ph
 forms (here compiled for the CPU; ``tests/test_vulkan.py`` runs the same check on Vulkan)."""
 
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -185,7 +184,7 @@ def test_survival_times_equal_libm_many_members(n_sines, members):
 @pytest.mark.parametrize("kind", ["recurrence", "interpolated"])
 @pytest.mark.parametrize("sine", ["libm", "poly"])
 def test_nonlinear_numba_peers_equal_reference(monkeypatch, kind, sine):
-    # the nonlinear peers of scripts/benchmark.py integrate the same scheme (RK4 stages, the
+    # the nonlinear peers of benchmarks/benchmark.py integrate the same scheme (RK4 stages, the
     # recurrence or the interpolated excitation) as the kernels and the reference
     pytest.importorskip("numba")
     from helpers import force_interpolation
@@ -203,17 +202,12 @@ def test_nonlinear_numba_peers_equal_reference(monkeypatch, kind, sine):
     np.testing.assert_array_equal(tau, np.where(fallen > 0, fallen, numerics.n_steps))
 
 
-def test_benchmark_ratios_of_both_models(monkeypatch):
-    # scripts/benchmark.py --models both: the nonlinear model over the linear one and over the
+def test_benchmark_ratios_of_both_models():
+    # benchmarks/benchmark.py --models both: the nonlinear model over the linear one and over the
     # fastest nonlinear Numba peer, from the rows' rates
-    import importlib.util
+    from helpers import load_benchmark
 
-    from helpers import SCRIPTS
-
-    spec = importlib.util.spec_from_file_location("taichi_pend_benchmark_for_sin", SCRIPTS / "benchmark.py")
-    bench = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, bench)  # dataclasses look their module up there
-    spec.loader.exec_module(bench)
+    bench = load_benchmark("benchmark")
     rows = [{"n_sines": 10, "model": impl.model, "implementation": impl.name, "member_steps_per_s": rate}
             for impl, rate in zip(bench.implementations(("linear", "nonlinear")), range(1, 14), strict=True)]
     rate = {(r["model"], r["implementation"]): r["member_steps_per_s"] for r in rows}

@@ -40,7 +40,7 @@ __all__ = ["restoring_func", "phase_sine", "SIN_COEFFICIENTS", "PI_PARTS", "PHAS
            "INV_PI"]
 
 #: q(y) = sum_k c_k y^k of sin(r) ~ r (1 + y q(y)), y = r^2, |r| <= pi/2: the minimax
-#: coefficients of the relative error (``scripts/sin_coefficients.py --degree 7`` and ``3``).
+#: coefficients of the relative error (``tools/sin_coefficients.py --degree 7`` and ``3``).
 #: float64: degree 17 in r, largest relative error 8.3e-19 in exact arithmetic;
 #: float32: degree 9, 6.1e-9.
 SIN_COEFFICIENTS = {

@@ -80,7 +80,7 @@ EXPERIMENTS = {
 
 
 #: Experiments computed with ``tp.thresholds`` (every member's critical amplitude), kept apart
-#: from ``EXPERIMENTS`` (the scans whose data ``scripts/recorded_results.py`` records).
+#: from ``EXPERIMENTS`` (the scans whose data ``tools/recorded_results.py`` records).
 THRESHOLD_EXPERIMENTS = {
     "thresholds": Experiment("thresholds", "Figs. 5a, 5b, 6 from every member's critical amplitude",
                              _fig5_thresholds.thresholds_config, _fig5_thresholds.fig5_thresholds,

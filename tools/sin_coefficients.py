@@ -10,8 +10,8 @@ ulp); the target t(y) = (sin r / r - 1) / y is its Taylor series, which converge
 
 Usage::
 
-    python scripts/sin_coefficients.py --degree 7     # float64: 8 coefficients, sin to degree 17
-    python scripts/sin_coefficients.py --degree 4     # float32: degree 11
+    python tools/sin_coefficients.py --degree 7     # float64: 8 coefficients, sin to degree 17
+    python tools/sin_coefficients.py --degree 4     # float32: degree 11
 """
 
 from __future__ import annotations

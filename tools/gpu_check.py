@@ -1,9 +1,9 @@
 """Check a GPU (or any arch) against the CPU member by member, and time the paper's Fig. 1 panel.
 
-    python scripts/gpu_check.py                   # CUDA, the full check (under 5 minutes on one GPU)
-    python scripts/gpu_check.py --arch vulkan        # a Vulkan GPU
-    python scripts/gpu_check.py --arch vulkan --quick   # a software Vulkan device (lavapipe): minutes
-    python scripts/gpu_check.py --arch cpu --quick   # a dry run of the script on the CPU
+    python tools/gpu_check.py                   # CUDA, the full check (under 5 minutes on one GPU)
+    python tools/gpu_check.py --arch vulkan        # a Vulkan GPU
+    python tools/gpu_check.py --arch vulkan --quick   # a software Vulkan device (lavapipe): minutes
+    python tools/gpu_check.py --arch cpu --quick   # a dry run of the script on the CPU
 
 1. CPU references first.  One random ensemble (l = g, omega_i ~ U[100, 600] rad/s, ragged N:
    half the members at N = 10 (f summed, K = 0) and half at 100 (f interpolated, K = 5),

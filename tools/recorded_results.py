@@ -8,9 +8,9 @@ scans, amplitude-ratio/epsilon grids, the cosmological problem, and (``--reprodu
 ``taichi-pend reproduce --quick``.  For each: ``p``, ``n_survived``, ``mean_tau`` and ``tau``,
 and for the member-level calls and the float32 scan the final angles ``theta``.
 
-    python scripts/recorded_results.py record tests/data/recorded_results.npz [--reproduce]
-    python scripts/recorded_results.py compare tests/data/recorded_results.npz [--reproduce] [--exact]
-    python scripts/recorded_results.py spread [--members 40000]    # what the tolerance rests on
+    python tools/recorded_results.py record tests/data/recorded_results.npz [--reproduce]
+    python tools/recorded_results.py compare tests/data/recorded_results.npz [--reproduce] [--exact]
+    python tools/recorded_results.py spread [--members 40000]    # what the tolerance rests on
 
 Two comparisons (``docs/physics.rst``, "What is and is not bit-reproducible", says why):
 
@@ -36,8 +36,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 #: Small scans: members with intermediate fates (length 0.05 m, theta0 = 0.3) over 3000 steps.
 BASE = dict(omega_min=[100.0, 250.0], omega_max=[450.0, 600.0], n_sines=[3, 20], length=0.05,
