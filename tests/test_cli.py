@@ -70,8 +70,35 @@ def test_slurm_template_passes_the_threads_on(scan_file, capsys):
     assert main(["slurm-template", str(scan_file), "--cpus", "8"]) == 0
     script = capsys.readouterr().out
     assert "#SBATCH --cpus-per-task=8" in script
-    exec_line = script[script.index("exec taichi-pend scan"):]
-    assert '--threads "${SLURM_CPUS_PER_TASK}"' in exec_line
+    exec_line = script[script.index("exec "):]
+    assert exec_line.startswith(f"exec {sys.executable} -m taichi_pend scan {scan_file} ")
+    assert '--threads "${SLURM_CPUS_PER_TASK}"' in exec_line and '--shard "${SLURM_ARRAY_TASK_ID}/10"' in exec_line
+
+
+def test_slurm_template_fits_the_partition(scan_file, capsys, monkeypatch):
+    from taichi_pend._cli import _slurm
+
+    monkeypatch.setattr(_slurm, "partition_cpus", lambda partition=None: 4)
+    assert main(["slurm-template", str(scan_file), "--cpus", "16", "--partition", "short"]) == 2
+    assert ("--cpus 16: the nodes of partition 'short' have at most 4 CPUs (sinfo), so the tasks would wait "
+            "forever; use --cpus 4 or fewer") in capsys.readouterr().err
+    assert main(["slurm-template", str(scan_file)]) == 0
+    assert "#SBATCH --cpus-per-task=4\n" in capsys.readouterr().out
+
+
+def test_slurm_template_for_a_thresholds_job(tmp_path, capsys, monkeypatch):
+    from taichi_pend._cli import _slurm
+
+    monkeypatch.setattr(_slurm, "partition_cpus", lambda partition=None: None)
+    config = tmp_path / "th.toml"
+    config.write_text("omega_min = 300\nomega_max = 600\nn_sines = [10, 40]\nn_runs = 50\nseed = 1\n"
+                      "bracket = [0.2, 2.2]\n")
+    assert main(["slurm-template", str(config), "--command", "thresholds", "--shards", "2",
+                 "--python", "/opt/py/bin/python"]) == 0
+    script = capsys.readouterr().out
+    assert f"exec /opt/py/bin/python -m taichi_pend thresholds {config} --out" in script
+    assert "#SBATCH --cpus-per-task=16" in script and "sinfo did not say" in script
+    assert "/opt/py/bin/python -m taichi_pend merge shards/shard-*.nc --out th.nc" in script
 
 
 def _tied_diagram():

@@ -207,7 +207,7 @@ def test_cli_shards_merge_and_slurm_template(tmp_path, capsys, monkeypatch):
     assert main(["slurm-template", str(config), "--shards", "16", "--partition", "gpu"]) == 0
     script = capsys.readouterr().out
     assert "#SBATCH --array=0-15" in script and "#SBATCH --partition=gpu" in script
-    assert f"taichi-pend scan {config}" in script and "--checkpoint" in script
+    assert f"-m taichi_pend scan {config}" in script and '--shard "${SLURM_ARRAY_TASK_ID}/16"' in script
     check = subprocess.run(["bash", "-n"], input=script, text=True, capture_output=True)
     assert check.returncode == 0, check.stderr
 

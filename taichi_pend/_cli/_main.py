@@ -20,6 +20,7 @@ from .._scan._progress import command_line_mode
 from .._version import __version__
 from ._options import add_runtime_options, start_runtime
 from ._scan_commands import add_result_commands, add_scan_command
+from ._slurm import add_slurm_command
 from ._thresholds_command import add_thresholds_command
 
 __all__ = ["main"]
@@ -107,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_scan_command(sub)
     add_thresholds_command(sub)
     add_result_commands(sub)
+    add_slurm_command(sub)
     return parser
 
 

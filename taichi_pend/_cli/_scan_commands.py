@@ -1,12 +1,11 @@
-"""Command-line side of large scans: ``scan`` (a job, see ``_jobs``), and ``info``, ``plot``,
-``merge`` and ``slurm-template`` on scan files and results."""
+"""Command-line side of large scans: ``scan`` (a job, see ``_jobs``), and ``info``, ``plot`` and
+``merge`` on scan files and results (``slurm-template``: ``_slurm``)."""
 
 from __future__ import annotations
 
 import os
 
 from .._analysis._overview import describe, plot_scan
-from .._engine._runtime import ARCHS
 from .._scan import _survival
 from .._scan._io import load, save
 from .._scan._scanfile import load_scan_file
@@ -74,41 +73,6 @@ def _merge(args) -> int:
     return 0
 
 
-SLURM_TEMPLATE = """#!/bin/bash
-# taichi-pend scan as a SLURM job array: one shard per array task.
-# Submit:   sbatch {script}
-# Then:     sbatch --dependency=afterok:<JOBID> --wrap "taichi-pend merge {dir}/shard-*.nc --out {out}"
-#SBATCH --job-name=taichi-pend
-#SBATCH --array=0-{last}
-#SBATCH --cpus-per-task={cpus}
-#SBATCH --mem={mem}
-#SBATCH --time={time}
-#SBATCH --output={dir}/slurm-%A_%a.out
-#SBATCH --requeue
-#SBATCH --signal=B:TERM@120
-{partition}
-set -euo pipefail
-mkdir -p {dir}
-# The shard (i of n) comes from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT.  A task killed at
-# its time limit (SIGTERM) or requeued resumes from its checkpoint: finished chunks are kept.
-# Taichi runs as many threads as the task has CPUs (--cpus-per-task), not one per core of the node.
-exec taichi-pend scan {config} --out {dir}/shard-${{SLURM_ARRAY_TASK_ID}}.nc \\
-    --checkpoint {dir}/checkpoint-${{SLURM_ARRAY_TASK_ID}} --arch {arch} --threads "${{SLURM_CPUS_PER_TASK}}"
-"""
-
-
-def _slurm_template(args) -> int:
-    load_scan_file(args.config)  # refuse a broken file now, not on the cluster
-    if args.shards < 1:
-        raise ValueError(f"--shards {args.shards}: need at least 1")
-    print(SLURM_TEMPLATE.format(
-        script="scan.sbatch", last=args.shards - 1, cpus=args.cpus, mem=args.mem, time=args.time,
-        dir=args.dir, out=args.out, config=args.config, arch=args.arch,
-        partition=f"#SBATCH --partition={args.partition}" if args.partition else "# (default partition)"),
-        end="")
-    return 0
-
-
 def add_scan_command(sub) -> None:
     """Register ``scan`` on an argparse subparsers object."""
     s = sub.add_parser("scan", help="run a scan described in a TOML file, checkpointed, to NetCDF")
@@ -119,8 +83,7 @@ def add_scan_command(sub) -> None:
 
 
 def add_result_commands(sub) -> None:
-    """Register ``info``, ``plot``, ``merge`` and ``slurm-template`` on an argparse subparsers
-    object."""
+    """Register ``info``, ``plot`` and ``merge`` on an argparse subparsers object."""
     i = sub.add_parser("info", help="dimensions, provenance and a summary of scan results; without a file, "
                        "the device each arch runs on")
     i.add_argument("files", nargs="*")
@@ -136,14 +99,3 @@ def add_result_commands(sub) -> None:
     m.add_argument("shards", nargs="+", help="shard NetCDF files, e.g. shards/shard-*.nc")
     m.add_argument("--out", required=True)
     m.set_defaults(func=_merge)
-    t = sub.add_parser("slurm-template", help="print a SLURM job-array script for a scan")
-    t.add_argument("config", help="the scan's TOML file")
-    t.add_argument("--shards", type=int, default=10, help="array tasks (default 10)")
-    t.add_argument("--cpus", type=int, default=16)
-    t.add_argument("--mem", default="16G")
-    t.add_argument("--time", default="12:00:00")
-    t.add_argument("--partition", default=None)
-    t.add_argument("--dir", default="shards", help="folder for shard files and checkpoints")
-    t.add_argument("--out", default="scan.nc", help="the merged file named in the instructions")
-    t.add_argument("--arch", choices=ARCHS, default="auto")
-    t.set_defaults(func=_slurm_template)
