@@ -100,7 +100,7 @@ def test_info_without_a_file_names_the_devices(capsys, monkeypatch, back_on_the_
 def _fall_tests(dtype):
     """has_fallen (scalars: the member layout) and the lanes' check_falls (lane vectors) on
     ``theta`` through a kernel: 1 where a member falls."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = ti.f64 if dtype is np.float64 else ti.f32
     _, has_fallen = step_funcs(True, real)
     _, advance, _ = lane_funcs(16, real)

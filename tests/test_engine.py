@@ -37,7 +37,7 @@ def _members(n_members, n_sines, seed=0, n_max=None):
 
 def _field_bytes(fields) -> int:
     """Bytes of Taichi fields as allocated: shape x vector length x bytes of the dtype."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     total = 0
     for f in fields:
         lanes = getattr(f, "n", 1)
@@ -46,7 +46,7 @@ def _field_bytes(fields) -> int:
 
 
 def _workspace_fields(ws):
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     ws.window(POINTS)
     found = [v for v in vars(ws).values() if isinstance(v, ti.Field)]
     for entry in ws._windows.values():
@@ -273,7 +273,7 @@ def test_failed_init_keeps_the_verbose_setting(monkeypatch):
         def init(self, **kwargs):
             raise RuntimeError("no runtime")
 
-    monkeypatch.setattr(_runtime, "_ti", lambda: Refusing())
+    monkeypatch.setattr(_runtime, "taichi", lambda: Refusing())
     monkeypatch.setitem(_runtime._state, "verbose", False)
     monkeypatch.setitem(_runtime._state, "workspaces", {})
     with pytest.raises(RuntimeError, match="no runtime"):

@@ -222,7 +222,7 @@ def test_member_layout_equals_the_lanes_layout(monkeypatch):
 def test_the_float32_fall_bound_is_the_float64_test():
     # |theta| > fall_threshold(f32) in float32 is |theta| > pi/2 in float64, for every float32
     # near pi/2 (the pre-test of the fall may then stay in float32)
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     centre = np.float32(HALF_PI)
     near = centre + np.arange(-50, 51, dtype=np.float32) * np.spacing(centre)
     bound = np.float32(fall_threshold(ti.f32))
@@ -236,7 +236,7 @@ def test_float32_propagator_computes_in_float32(real):
     # with default_fp = f64 a Python literal made float32 arithmetic float64: the linear RK4
     # propagator of float32 inputs, written to a float64 array unrounded, then held values no
     # float32 can (it failed so before the literals were cast to the real type)
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     tp.init("cpu")
     prop = propagator(getattr(ti, real) if real else None)
 

@@ -33,7 +33,7 @@ def evaluate(x, linear=False, real_given=True, libm=True):
     """g(x) through a Taichi kernel that applies ``restoring_func`` to lane vectors of 16 (the
     lanes kernels' shape) and, for the last ``len(x) % 16`` values, to scalars (``libm``: as in
     ``restoring_func``)."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     dtype = x.dtype.type
     real = ti.f64 if dtype is np.float64 else ti.f32
     key = (dtype, linear, real_given, libm, _runtime._state["epoch"])
@@ -244,7 +244,7 @@ PHASE_ULPS, PHASE_ABS = 2.0, 2.0**-75
 def evaluate_phase(x, libm=False):
     """The kernels' float64 phase sine of ``x`` (float64 array) through a kernel on the current
     arch: the own one, or with ``libm`` libm's."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     key = ("phase", libm, _runtime._state["epoch"])
     if key not in _KERNELS:
         sine = phase_sine(libm=libm)

@@ -149,7 +149,7 @@ def init(arch: str) -> str:
 def kernel_timer():
     """Time every engine kernel launch (with a ``ti.sync`` after it); yields a one-element list
     holding the seconds spent."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     spent = [0.0]
     names = ("get_advance_kernel", "get_lanes_kernel", "get_resync_kernel")
     real = {name: getattr(_driver, name) for name in names}

@@ -293,7 +293,7 @@ class _MemberRun:
     """
 
     def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray):
-        ti = _runtime._ti()
+        ti = _runtime.taichi()
         self.numerics = numerics
         self.recurrence = spec.method == "recurrence"
         # steps per launch round first: a device's loop limit may refuse the run (before any
@@ -447,7 +447,7 @@ class _LanesRun:
 
             if cost(numerics.resync_every) > LOOP_BUDGET * limit:
                 raise _loop_limit_error(numerics, "recurrence", cost(numerics.resync_every), limit, cost)
-        ti = _runtime._ti()
+        ti = _runtime.taichi()
         real = real_type(numerics.precision)
         self.device = tuple(_to_device(ti, arr, dtype) for arr, dtype in (
             (members.omega, ti.f64), (members.phi, ti.f64), (members.amp, ti.f64), (c2_all, real)))

@@ -33,7 +33,7 @@ def loop_iterations(spec, steps: int, n_terms: int, batches: int, k_max: int) ->
 def build_resync(ws, amp_per_term: bool, libm: bool = True):
     """The kernel that fills U, V and C of ``ws`` for the members in each lane (``libm``: the
     sines are libm's, else ``_sin.phase_sine``'s own)."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(ws.precision)
     sine = phase_sine(libm)
     L = ws.lanes
@@ -77,7 +77,7 @@ def build_resync(ws, amp_per_term: bool, libm: bool = True):
 
 def build_summed(spec, ws):
     """The lanes kernel that sums f at every half step (``spec.points == 0``)."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     L = ws.lanes
     U = ws.u
@@ -129,7 +129,7 @@ def build_summed(spec, ws):
 def _ring_funcs(ws, real, points: int):
     """``slide``: the coarse points that bring the window (a ring of ``points`` coarse points of
     f in the window field of ``ws``) on to the next interval."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     P = points
     Wf = ws.window(P)[0]
     two_sums = term_sums(ws, real)
@@ -167,7 +167,7 @@ def _ring_funcs(ws, real, points: int):
 def _interval_funcs(spec, ws, real):
     """``fill``: f (or the linear model's RK4 propagators) at the half steps of the current
     interval, from the window of ``ws``; ``interval_step``: RK4 step r of the interval."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     P = spec.points
     left = P // 2 - 1  # window index of the interval's first node
     Wf, Fb, Pm, Wt = ws.window(P)
@@ -236,7 +236,7 @@ def build_interpolated(spec, ws):
     the shared functions, and slide and fill each keep a single call site (inlined Taichi
     functions compile once per call site).
     """
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     L = ws.lanes
     P = spec.points

@@ -58,7 +58,7 @@ def loop_iterations(spec, steps: int, resync_every: int, n_terms: int, rows: int
 
 
 def _store_funcs():
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
 
     @ti.func
     def store(m, th, p, fell, j, theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
@@ -75,7 +75,7 @@ def _store_funcs():
 def _term_funcs(spec, real, N):
     """``resync``: the sines of member m's N terms at two times into slot t of the scratch;
     ``load``: them from the scratch into the register vectors u, v."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
     sine = phase_sine(spec.libm)
 
@@ -106,7 +106,7 @@ def _term_funcs(spec, real, N):
 def _summed_body(spec, N):
     """``n_run`` steps of one member with N terms, f summed at every half step by the
     recurrence (K = 0); its per-term state in registers."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
     store = _store_funcs()
@@ -156,7 +156,7 @@ def _interpolated_body(spec, N):
     interval: the recurrence advances the terms once per coarse point, f at the half steps is
     interpolated through the P coarse points around the interval (``_interp``), as the lanes
     layout's ``build_interpolated`` does; the window of P points is a shift register."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     P = spec.points
     half = P // 2
@@ -235,7 +235,7 @@ def build_recurrence(spec):
     the register count it needs (CUDA sets one per kernel: with every body in one kernel, the
     largest N's would hold for all) and a kernel compiles once per N, whatever other N a call
     holds."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     if len(spec.n_sines) != 1:
         raise ValueError(f"n_sines={spec.n_sines}: a member-layout recurrence kernel is built for one N")
@@ -293,7 +293,7 @@ def build_recurrence(spec):
 def _direct_body(spec):
     """``n_run`` steps of one member with f(t) = sum_i a_i sin(omega_i t + phi_i) summed at
     every half step."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
     rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
@@ -334,7 +334,7 @@ def _direct_body(spec):
 
 def build_direct(spec):
     """The direct kernel: f(t) = sum_i a_i sin(omega_i t + phi_i) summed at every half step."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     real = real_type(spec.precision)
     body = _direct_body(spec)
     block_dim = spec.block_dim

@@ -22,7 +22,7 @@ import warnings
 from .._validation import check_choice, check_positive_int
 from . import _devices
 
-__all__ = ["init", "ensure_init", "runtime_info", "ARCHS", "GPU_ARCHS"]
+__all__ = ["init", "ensure_init", "runtime_info", "taichi", "current_device", "loop_limit", "ARCHS", "GPU_ARCHS"]
 
 ARCHS = ("auto", "cpu", "cuda", "vulkan", "gpu")
 #: the archs a runtime can be on other than "cpu": one thread per member (the member layout)
@@ -59,7 +59,7 @@ def _quiet(quiet: bool):
         yield
 
 
-def _ti():
+def taichi():
     """The ``taichi`` module, imported on first use (it costs ~1 s), without its banner unless
     verbose."""
     if not _state["verbose"] and "TI_LOG_LEVEL" not in os.environ:
@@ -126,7 +126,7 @@ def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> _device
     block: its traceback holds objects of the runtime ``ti.init`` has just torn down, which
     must be freed before Taichi starts again (freed later, a kernel of the next runtime crashed
     the process)."""
-    ti = _ti()
+    ti = taichi()
     kwargs = dict(default_fp=ti.f64, offline_cache=offline_cache, unrolling_limit=0)
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
@@ -272,7 +272,7 @@ def runtime_info() -> dict:
     lavapipe), ``device_memory``: bytes of a Vulkan device's largest device-local heap (else
     None); all None before the first init.
     """
-    ti = _ti()
+    ti = taichi()
     device = _state["device"]
     return {
         "arch": _state["arch"],

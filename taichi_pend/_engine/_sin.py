@@ -153,7 +153,7 @@ def phase_sine(libm: bool = True):
     above every phase a kernel forms): |sine(x) - sin x| <= 2 ulp(sin x) + 2^-75.  Beyond it the
     reduction loses bits; no kernel goes there.
     """
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     if libm:
         @ti.func
         def libm_sine(x):
@@ -209,7 +209,7 @@ def restoring_func(linear: bool, real=None, *, libm: bool = True):
     radian of pi/2, and the user's theta0 is the only other way to start far out (libm's sine
     takes over beyond the polynomial's range).
     """
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
 
     if linear:
         @ti.func

@@ -27,7 +27,7 @@ _HALF_PI_BELOW_F32 = float(np.nextafter(np.float32(HALF_PI), np.float32(0.0)))
 
 def real_type(precision: str):
     """The Taichi real type of ``precision`` ("float64" or "float32")."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     return ti.f64 if precision == "float64" else ti.f32
 
 
@@ -47,7 +47,7 @@ def arith_type(real, x=None):
     float64).  The functions below therefore write every literal as ``ti.cast(c, type)``; for
     float64 that is the very same constant, so float64 results are unchanged bit for bit.
     """
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     rt = real if real is not None else x.element_type()
     rt = ti.f32 if rt == ti.f32 else ti.f64
     return rt, fall_threshold(rt)
@@ -66,14 +66,14 @@ def fall_threshold(real) -> float:
     the sign of libm's cos(theta) does, for every theta of either type in [0, 3pi/2)
     (``tests/test_archs.py``).  No cosine: Vulkan has no 64-bit one and its 32-bit one is
     accurate to 2^-11 only."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     return _HALF_PI_BELOW_F32 if real == ti.f32 else HALF_PI
 
 
 def propagator(real=None):
     """``propagator(w0, f0, f1, f2, dt)``: the linear model's RK4 step as a 2x2 matrix, in the
     real type ``real`` (None: the type of ``dt``; see :func:`arith_type`)."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
 
     @ti.func
     def propagator(w0, f0, f1, f2, dt):
@@ -103,7 +103,7 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True):
     """The RK4 step and the survival test as Taichi functions (scalars or lane vectors), their
     arithmetic in the real type ``real`` (None: the type of the arguments, ``dt`` of the step
     and ``th`` of the test; see :func:`arith_type`); ``libm`` as in ``_sin.restoring_func``."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     prop = propagator(real)
 
     restoring = restoring_func(linear, real, libm=libm)
@@ -153,7 +153,7 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True):
 def term_sums(ws, real):
     """``two_sums(b, n)``: every term of batch b of ``ws`` two recurrence steps on, and the sums
     of f at both (lane vectors of the real type ``real``)."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     U, V, C = ws.u, ws.v, ws.c2
     vec = ti.types.vector(ws.lanes, real)
 
@@ -197,7 +197,7 @@ def term_sums(ws, real):
 def lane_funcs(lanes: int, real):
     """Taichi functions on one batch's ``lanes`` lanes, shared by the lanes kernels: ``load``,
     ``advance`` (keep the new state of the standing lanes, then test for falls) and ``store``."""
-    ti = _runtime._ti()
+    ti = _runtime.taichi()
     L = lanes
     vec = ti.types.vector(L, real)
     half_pi = fall_threshold(real)

@@ -106,7 +106,7 @@ class Workspace:
         """Lane-vector fields of ``shapes`` (placed together, array-of-structures, if
         ``together``: they share one shape) and a scalar field of shape ``weights``, in one new
         SNode tree; returns ({name: field}, tree)."""
-        ti = _runtime._ti()
+        ti = _runtime.taichi()
         builder = ti.FieldsBuilder()
         fields = {}
         for name in shapes:
