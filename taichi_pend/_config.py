@@ -19,18 +19,21 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import inspect
 import math
+import numbers
 from typing import Any
 
 import numpy as np
 
 from ._physics import PROBLEMS
-from ._validation import check_choice, check_positive, check_positive_int, check_seed
+from ._validation import check_choice, check_positive, check_positive_int, check_seed, shown
 
 __all__ = ["Grid", "Numerics", "RunOptions", "Search", "BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "MODELS",
            "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT", "MAX_EXCITATION_TOL", "MAX_STEPS",
-           "MAX_THETA_STEP", "GRID_AXES", "UNITS", "keyword_signature", "parse_shard", "route_keywords"]
+           "MAX_THETA_STEP", "GRID_AXES", "UNITS", "keyword_signature", "parse_shard", "route_keywords",
+           "unknown_keyword"]
 
 MODELS = ("linear", "nonlinear")
 METHODS = ("recurrence", "direct")
@@ -65,6 +68,36 @@ def _toml(kind: str, **more) -> dict:
     return {"toml": kind, **more}
 
 
+def unknown_keyword(function: str, key: str, valid) -> TypeError:
+    """The TypeError of an unexpected keyword argument ``key`` of ``function``, naming the
+    closest of ``valid`` (or all of them)."""
+    valid = list(valid)
+    close = difflib.get_close_matches(key, valid, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else f"; its keywords are {', '.join(valid)}"
+    return TypeError(f"{function}() got an unexpected keyword argument {key!r}{hint}")
+
+
+def _keywords_checked(cls):
+    """Class decorator for the dataclasses below: an unknown keyword raises :func:`unknown_keyword`'s
+    TypeError (Python's own names no field to use instead)."""
+    init = cls.__init__
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+
+    @functools.wraps(init)
+    def __init__(self, *args, **kwargs):
+        for key in kwargs:
+            if key not in names:
+                raise unknown_keyword(cls.__name__, key, names)
+        init(self, *args, **kwargs)
+
+    # the same dict, not a copy: a default changed through cls.__init__.__kwdefaults__ (as the
+    # dataclass's own __init__ allows) reaches the __init__ that uses it
+    __init__.__kwdefaults__ = init.__kwdefaults__
+    cls.__init__ = __init__
+    return cls
+
+
+@_keywords_checked
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Numerics:
     """How one ensemble is integrated.
@@ -124,8 +157,8 @@ class Numerics:
             )
         for name in ("theta0", "dtheta0"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"{name}={value!r} must be a finite real number (radians)")
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+                raise ValueError(f"{name}={shown(value)} must be a finite real number (radians)")
         if abs(self.theta0) >= math.pi / 2:
             raise ValueError(
                 f"theta0={self.theta0} already has cos(theta0) <= 0, i.e. the pendulum starts fallen; "
@@ -190,9 +223,10 @@ class Numerics:
         rate = math.sqrt(max_rate_sq)
         if rate * self.dt > MAX_STIFFNESS_DT:
             raise ValueError(
-                f"dt={self.dt:g} s is too coarse for the excitation amplitude: "
+                f"dt={self.dt:g} s is too coarse for omega0^2 + sum|a_i| = {max_rate_sq:.3g} 1/s^2 (from the "
+                f"length, g or omega0_sq and the amplitude, amplitude_ratio or epsilon): "
                 f"sqrt(|omega0^2| + sum|a_i|)*dt={rate * self.dt:.3g} > {MAX_STIFFNESS_DT}; "
-                f"use dt <= {MAX_STIFFNESS_DT / rate:.3g} s or a smaller amplitude"
+                f"use dt <= {MAX_STIFFNESS_DT / rate:.3g} s, or a smaller amplitude or longer length"
             )
 
 
@@ -214,29 +248,30 @@ GRID_AXES = tuple(UNITS)
 def _axis(name: str, value, *, integer: bool = False):
     """A grid axis as given (number or 1-D sequence) -> a number or a tuple of numbers, checked."""
     if isinstance(value, str):
-        raise ValueError(f"{name}={value!r} must be a number or a 1-D sequence of numbers")
+        raise ValueError(f"{name}={shown(value)} must be a number or a 1-D sequence of numbers")
     arr = np.asarray(value)
     if arr.ndim > 1:
         raise ValueError(f"{name} must be a number or a 1-D sequence, got shape {arr.shape}")
     if arr.size == 0:
         raise ValueError(f"{name} is an empty sequence; give at least one value")
     if arr.dtype.kind not in "iuf" or arr.dtype.kind == "b":
-        raise ValueError(f"{name}={value!r} must be numeric")
+        raise ValueError(f"{name}={shown(value)} must be numeric")
     if integer:
         if arr.dtype.kind == "f":
-            raise ValueError(f"{name}={value!r} must be an integer (or a sequence of integers), not float")
+            raise ValueError(f"{name}={shown(value)} must be an integer (or a sequence of integers), not float")
         if np.any(arr < 1):
-            raise ValueError(f"{name} must be >= 1, got {value!r}")
+            raise ValueError(f"{name} must be >= 1, got {shown(value)}")
         arr = arr.astype(np.int64)
     else:
         arr = arr.astype(np.float64)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} contains NaN or inf; pass finite values")
     if arr.ndim == 1 and len(np.unique(arr)) != arr.size:
-        raise ValueError(f"{name} has repeated values {value!r}; each grid value must be unique")
+        raise ValueError(f"{name} has repeated values {shown(value)}; each grid value must be unique")
     return tuple(arr.tolist()) if arr.ndim == 1 else arr.item()
 
 
+@_keywords_checked
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Grid:
     """What a scan computes: every cell of the Cartesian grid of its sequence-valued axes, each
@@ -294,7 +329,7 @@ class Grid:
         put("n_sines", _axis("n_sines", self.n_sines, integer=True))
         if isinstance(self.amplitude, str):
             if self.amplitude != "critical":
-                raise ValueError(f"amplitude={self.amplitude!r}: use a number, a sequence, or 'critical'")
+                raise ValueError(f"amplitude={shown(self.amplitude)}: use a number, a sequence, or 'critical'")
             put("amplitude_ratio", _axis("amplitude_ratio", self.amplitude_ratio))
             put("epsilon", _axis("epsilon", self.epsilon))
         else:
@@ -329,6 +364,7 @@ class Grid:
 PROGRESS = (True, False, None, "bar", "log", "off")
 
 
+@_keywords_checked
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RunOptions:
     """How a scan is run.  None of these changes a result, except ``keep_tau`` (what it holds).
@@ -374,18 +410,19 @@ class RunOptions:
 
     def __post_init__(self):
         if not isinstance(self.keep_tau, bool):
-            raise ValueError(f"keep_tau={self.keep_tau!r} must be True or False")
+            raise ValueError(f"keep_tau={shown(self.keep_tau)} must be True or False")
         if not isinstance(self.allow_chunking, bool):
-            raise ValueError(f"allow_chunking={self.allow_chunking!r} must be True or False")
+            raise ValueError(f"allow_chunking={shown(self.allow_chunking)} must be True or False")
         for name in ("max_memory", "chunk_members"):
             if getattr(self, name) is not None:
                 check_positive_int(name, getattr(self, name))
-        if not any(self.progress is p for p in PROGRESS) and self.progress not in PROGRESS:
-            raise ValueError(f"progress={self.progress!r}: use True, False, None, 'bar' or 'log'")
+        if not any(self.progress is p for p in PROGRESS) and not (isinstance(self.progress, str)
+                                                                    and self.progress in PROGRESS):
+            raise ValueError(f"progress={shown(self.progress)}: use True, False, None, 'bar' or 'log'")
         if self.shard is not None:
             object.__setattr__(self, "shard", parse_shard(self.shard))
         if self.executor is not None and not callable(getattr(self.executor, "submit", None)):
-            raise ValueError(f"executor={self.executor!r} has no submit(); pass a concurrent.futures.Executor")
+            raise ValueError(f"executor={shown(self.executor)} has no submit(); pass a concurrent.futures.Executor")
 
 
 def parse_shard(spec) -> tuple[int, int]:
@@ -395,13 +432,13 @@ def parse_shard(spec) -> tuple[int, int]:
         try:
             i, n = (int(p) for p in parts)
         except ValueError:
-            raise ValueError(f"shard={spec!r}: write it as i/n, e.g. 0/4 (shards are numbered from 0)") from None
+            raise ValueError(f"shard={shown(spec)}: write it as i/n, e.g. 0/4 (shards are numbered from 0)") from None
     else:
         try:
             i, n = spec
             i, n = int(i), int(n)
         except (TypeError, ValueError):
-            raise ValueError(f"shard={spec!r}: give 'i/n' or a pair (i, n)") from None
+            raise ValueError(f"shard={shown(spec)}: give 'i/n' or a pair (i, n)") from None
     if n < 1 or not 0 <= i < n:
         raise ValueError(f"shard={i}/{n}: need n >= 1 and 0 <= i < n (shards are numbered 0..n-1)")
     return i, n
@@ -417,6 +454,7 @@ BELOW, INSIDE, ABOVE = -1, 0, 1
 NOT_COMPUTED = -2
 
 
+@_keywords_checked
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Search:
     """How :func:`taichi_pend.thresholds` searches each member's critical amplitude (also the keys
@@ -448,17 +486,17 @@ class Search:
         try:
             low, high = (float(b) for b in bracket)
         except (TypeError, ValueError):
-            raise ValueError(f"bracket={bracket!r}: give (low, high) with 0 <= low < high, in units of A_c") from None
+            low = high = math.nan
         if not (np.isfinite(low) and np.isfinite(high) and 0.0 <= low < high):
-            raise ValueError(f"bracket={bracket!r}: give (low, high) with 0 <= low < high, in units of A_c")
+            raise ValueError(f"bracket={shown(bracket)}: give (low, high) with 0 <= low < high, in units of A_c")
         object.__setattr__(self, "bracket", (low, high))
         if isinstance(self.rtol, bool) or not isinstance(self.rtol, (int, float, np.floating)) \
                 or not 0.0 < self.rtol < 0.1:
-            raise ValueError(f"rtol={self.rtol!r} must lie in (0, 0.1); e.g. 1e-3")
+            raise ValueError(f"rtol={shown(self.rtol)} must lie in (0, 0.1); e.g. 1e-3")
         object.__setattr__(self, "rtol", float(self.rtol))
         coarse = self.coarse
-        if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or coarse < 2:
-            raise ValueError(f"coarse={coarse!r} must be an integer >= 2")
+        if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or not 2 <= coarse <= 10_000:
+            raise ValueError(f"coarse={shown(coarse)} must be an integer in [2, 10000] (intervals of the coarse pass)")
         object.__setattr__(self, "coarse", int(coarse))
 
 
@@ -472,9 +510,11 @@ def route_keywords(function: str, kwargs: dict, **targets) -> dict:
     owner = {f.name: name for name, (cls, _) in targets.items() for f in dataclasses.fields(cls)}
     unknown = [k for k in kwargs if k not in owner]
     if unknown:
-        close = difflib.get_close_matches(unknown[0], list(owner), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise TypeError(f"{function}() got an unexpected keyword argument {unknown[0]!r}{hint}")
+        raise unknown_keyword(function, unknown[0], owner)
+    for name, (cls, given) in targets.items():
+        if given is not None and not isinstance(given, cls):
+            raise TypeError(f"{function}(): {name}={shown(given)} must be a taichi_pend.{cls.__name__} "
+                            f"(tp.{cls.__name__}(...)), or give its fields as keywords")
     out = {}
     for name, (cls, given) in targets.items():
         mine = {k: v for k, v in kwargs.items() if owner[k] == name}

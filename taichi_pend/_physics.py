@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import check_choice
+from ._validation import as_finite_array, check_choice
 
 __all__ = ["PROBLEMS", "critical_amplitude", "omega0_squared"]
 
@@ -42,9 +42,11 @@ def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, prob
     ndarray or float
         A_c in 1/s^2, broadcast over the inputs.
     """
-    wmin = np.asarray(omega_min, dtype=float)
-    wmax = np.asarray(omega_max, dtype=float)
-    n = np.asarray(n_sines, dtype=float)
+    wmin = as_finite_array("omega_min", omega_min)
+    wmax = as_finite_array("omega_max", omega_max)
+    n = as_finite_array("n_sines", n_sines)
+    if np.any(as_finite_array("length", length) <= 0) or np.any(as_finite_array("g", g) <= 0):
+        raise ValueError("critical_amplitude needs length > 0 and g > 0")
     w0 = omega0_squared(problem, length=length, g=g)
     if np.any(wmin <= 0) or np.any(wmax <= wmin):
         raise ValueError("critical_amplitude needs 0 < omega_min < omega_max")

@@ -11,6 +11,8 @@ import numbers
 import numpy as np
 
 __all__ = [
+    "shown",
+    "check_name",
     "as_finite_array",
     "check_choice",
     "check_positive",
@@ -20,16 +22,24 @@ __all__ = [
 ]
 
 
-def _show(value) -> str:
-    text = repr(value)
+def shown(value) -> str:
+    """``repr(value)`` on one line, cut to 60 characters, for an error message."""
+    text = " ".join(repr(value).split())
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_name(name: str, value) -> str:
+    """A variable or dimension name: a string, else TypeError naming the parameter."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name}={shown(value)} must be a name (a string)")
+    return value
 
 
 def check_choice(name: str, value, choices) -> str:
     """Return ``value`` if it is one of ``choices``, else raise a ValueError listing them."""
     if not isinstance(value, str) or value not in choices:
         raise ValueError(
-            f"{name}={_show(value)} is not supported; use one of {', '.join(map(repr, choices))}"
+            f"{name}={shown(value)} is not supported; use one of {', '.join(map(repr, choices))}"
         )
     return value
 
@@ -37,7 +47,7 @@ def check_choice(name: str, value, choices) -> str:
 def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
     """A finite real number > 0 (or >= 0 with ``allow_zero``)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name}={_show(value)} must be a real number")
+        raise ValueError(f"{name}={shown(value)} must be a real number")
     value = float(value)
     if not np.isfinite(value):
         raise ValueError(f"{name}={value} must be finite (got NaN or inf)")
@@ -47,23 +57,31 @@ def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
     return value
 
 
-def check_positive_int(name: str, value, *, minimum: int = 1) -> int:
-    """An integer >= ``minimum``; floats with an integral value are refused (say what you mean)."""
+def check_positive_int(name: str, value, *, minimum: int = 1, maximum: int | None = None) -> int:
+    """An integer >= ``minimum`` (and <= ``maximum``); floats with an integral value are refused
+    (say what you mean)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(
-            f"{name}={_show(value)} must be an integer >= {minimum} (got {type(value).__name__})"
+            f"{name}={shown(value)} must be an integer >= {minimum} (got {type(value).__name__})"
         )
     if value < minimum:
         raise ValueError(f"{name}={int(value)} must be an integer >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name}={int(value)} is more than {maximum:,}, the most accepted")
     return int(value)
 
 
 def as_finite_array(name: str, value, *, dtype=np.float64, ndim: tuple[int, ...] | None = None):
     """Convert to an array of ``dtype`` and refuse NaN, inf, non-numeric data and wrong ranks."""
     try:
-        arr = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {_show(value)}") from exc
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, got {shown(value)}") from None
+    if np.iscomplexobj(raw):
+        raise ValueError(f"{name} has complex values ({shown(value)}); give real numbers")
+    if raw.dtype.kind not in "biuf":  # strings, objects (None, dicts, ragged lists): not numbers
+        raise ValueError(f"{name} must be numeric, got {shown(value)}")
+    arr = raw.astype(dtype)
     if ndim is not None and arr.ndim not in ndim:
         raise ValueError(
             f"{name} must have {' or '.join(map(str, ndim))} dimension(s), got shape {arr.shape}"
@@ -82,7 +100,7 @@ def check_seed(seed):
     if isinstance(seed, np.random.SeedSequence) or seed is None:
         return seed
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise ValueError(f"seed={seed!r} must be None, a non-negative int or a numpy SeedSequence")
+        raise ValueError(f"seed={shown(seed)} must be None, a non-negative int or a numpy SeedSequence")
     return seed
 
 

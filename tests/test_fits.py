@@ -41,5 +41,5 @@ def test_numerical_critical_amplitude_is_first_amplitude_with_p_one():
     ac = tp.numerical_critical_amplitude(ds.isel(amplitude=slice(None, None, -1)))  # descending A
     assert float(ac.sel(n_sines=10)) == 30.0
     assert np.isnan(float(ac.sel(n_sines=40)))
-    with pytest.raises(ValueError, match="no dimension 'epsilon'"):
+    with pytest.raises(ValueError, match="dim=.epsilon.: the dataset has no such dimension"):
         tp.numerical_critical_amplitude(ds, dim="epsilon")

@@ -41,4 +41,4 @@ def test_cli_diagram_writes_png_and_data(tmp_path, capsys):
 def test_cli_reports_bad_input(capsys):
     rc = main(["diagram", "--quick", "--n-sines", "0", "--n-steps", "10", "--out", "x.png"])
     assert rc == 2
-    assert "n_sines must be >= 1" in capsys.readouterr().err
+    assert "--n-sines=0 must be an integer >= 1" in capsys.readouterr().err

@@ -35,7 +35,7 @@ SCAN_CASES = [
     (dict(method="fft"), "method='fft' is not supported"),
     (dict(precision="float16"), "precision='float16' is not supported"),
     (dict(dt=1e-3), r"dt=0.001 s is too coarse for omega_max=400.*use dt <= 0.0005"),
-    (dict(amplitude=1e9), "too coarse for the excitation amplitude"),
+    (dict(amplitude=1e9), "too coarse for omega0^2 + sum|a_i|"),
     (dict(amplitude=-1.0), "amplitude A=-1 is negative"),
     (dict(epsilon=1e6), "epsilon <= amplitude_ratio"),
     (dict(amplitude=5.0, epsilon=2.0), "apply only with amplitude='critical'"),

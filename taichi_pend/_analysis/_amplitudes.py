@@ -10,10 +10,11 @@ import json
 import numpy as np
 
 from .._config import BELOW, INSIDE
-from ._stats import wilson_interval
+from .._validation import as_finite_array
+from ._stats import require_variables, wilson_interval
 
-__all__ = ["bracket_text", "combined_fingerprint", "join_searches", "p_of_amplitude", "search_bracket", "stands",
-           "verified_fraction"]
+__all__ = ["bracket_text", "combined_fingerprint", "join_searches", "p_of_amplitude", "require_thresholds",
+           "search_bracket", "stands", "verified_fraction"]
 
 
 def combined_fingerprint(fingerprints) -> str:
@@ -72,6 +73,7 @@ def verified_fraction(ds) -> float:
     float
         Members verified over members inside the bracket, in [0, 1].
     """
+    require_thresholds(ds, ("bracket_status", "verified"), "verified_fraction")
     inside = ds.bracket_status.values == INSIDE
     return float(ds.verified.values[inside].mean()) if inside.any() else float("nan")
 
@@ -106,6 +108,12 @@ def stands(status, a_star, A):
     return (status == BELOW) | ((status == INSIDE) & (a_star <= A))
 
 
+def require_thresholds(ds, names, function: str) -> None:
+    """Refuse ``ds`` unless it is a :func:`taichi_pend.thresholds` result holding ``names`` over
+    its ``run`` dimension (a variable subset may have dropped them)."""
+    require_variables(ds, names, function, what="a result of taichi_pend.thresholds", dims=("run",))
+
+
 def p_of_amplitude(ds, A, *, confidence: float = 0.95):
     r"""p(A) = #{r : A*_r <= A} / n_runs of every cell, with Wilson bounds.
 
@@ -135,9 +143,8 @@ def p_of_amplitude(ds, A, *, confidence: float = 0.95):
     """
     import xarray as xr
 
-    A = np.atleast_1d(np.asarray(A, dtype=float))
-    if A.ndim != 1 or not np.all(np.isfinite(A)):
-        raise ValueError("A must be a finite number or a 1-D sequence of them (1/s^2)")
+    require_thresholds(ds, ("A_star", "bracket_status", "A_c"), "p_of_amplitude")
+    A = np.atleast_1d(as_finite_array("A", A, ndim=(0, 1)))
     amp = xr.DataArray(A, dims="amplitude", coords={"amplitude": A}, attrs={"units": "1/s^2"})
     low, high = search_bracket(ds)
     n_survived = stands(ds.bracket_status, ds.A_star, amp).sum("run")

@@ -20,38 +20,34 @@ import warnings
 import numpy as np
 
 from .._config import ABOVE, BELOW
-from ._amplitudes import bracket_text, search_bracket, stands
+from .._validation import as_finite_array, shown
+from ._amplitudes import bracket_text, require_thresholds, search_bracket, stands
 from ._fits import fit_boltzmann
+from ._stats import check_confidence
 
 __all__ = ["boltzmann_intervals", "threshold_intervals"]
 
 #: Elements of one resampled block (cells x n_boot x n_runs) for the quantiles: 32 MB of float64.
 _BLOCK = 1 << 22
+#: Most bootstrap replicates accepted (far beyond what intervals need: their error shrinks as
+#: 1/sqrt(n_boot))
+MAX_BOOT = 1_000_000
 _PARAMETERS = ("p_min", "p_max", "A0", "delta")
 
 
 def _indices(n_boot, n_runs: int, seed) -> np.ndarray:
     """Resampled runs, shape (n_boot, n_runs), after validating ``n_boot`` and ``seed``."""
-    if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or n_boot < 2:
-        raise ValueError(f"n_boot={n_boot!r} must be an integer >= 2 (replicates; 1000 is usual)")
+    if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or not 2 <= n_boot <= MAX_BOOT:
+        raise ValueError(f"n_boot={shown(n_boot)} must be an integer in [2, {MAX_BOOT:,}] (replicates; 1000 is usual)")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed={seed!r} must be a non-negative integer")
+        raise ValueError(f"seed={shown(seed)} must be a non-negative integer")
     rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
     return rng.integers(0, n_runs, size=(int(n_boot), n_runs))
 
 
-def _check_confidence(confidence) -> float:
-    if not 0 < confidence < 1:
-        raise ValueError(f"confidence={confidence!r} must lie in (0, 1), e.g. 0.95")
-    return float(confidence)
-
-
 def _members(ds):
     """A_star and bracket_status with ``run`` last, and the per-cell template DataArray."""
-    missing = [v for v in ("A_star", "bracket_status") if v not in ds]
-    if missing or "run" not in ds.dims:
-        raise ValueError(f"ds must be a result of taichi_pend.thresholds (A_star, bracket_status over run); "
-                         f"it lacks {missing or ['the run dimension']}")
+    require_thresholds(ds, ("A_star", "bracket_status"), "threshold_intervals")
     a_star = ds.A_star.transpose(..., "run")
     status = ds.bracket_status.transpose(..., "run")
     template = a_star.isel(run=0, drop=True).rename(None)
@@ -131,7 +127,7 @@ def threshold_intervals(ds, *, n_boot: int = 1000, confidence: float = 0.95, see
     """
     import xarray as xr
 
-    confidence = _check_confidence(confidence)
+    confidence = check_confidence(confidence)
     a_star, status, template = _members(ds)
     n_runs = a_star.shape[-1]
     idx = _indices(n_boot, n_runs, seed)
@@ -173,11 +169,12 @@ def _amplitudes(ds, A, amplitude_ratio, template):
     coordinate (name, values)."""
     if (A is None) == (amplitude_ratio is None):
         raise ValueError("give exactly one of A (1/s^2, the same for every cell) and amplitude_ratio (A / A_c)")
-    name, grid = ("amplitude", A) if A is not None else ("amplitude_ratio", amplitude_ratio)
-    grid = np.asarray(grid, dtype=float)
-    if grid.ndim != 1 or not np.all(np.isfinite(grid)) or np.unique(grid).size < 5:
+    name, grid = ("A", A) if A is not None else ("amplitude_ratio", amplitude_ratio)
+    grid = as_finite_array(name, grid)
+    if grid.ndim != 1 or np.unique(grid).size < 5:
         raise ValueError(f"{name} must be a 1-D sequence of at least 5 distinct finite values "
-                         f"(4 parameters are fitted), got {grid!r}")
+                         f"(4 parameters are fitted), got {shown(grid)}")
+    name = "amplitude" if A is not None else name
     a_c = ds.A_c.broadcast_like(template).transpose(*template.dims).values.reshape(-1, 1)
     amps = np.broadcast_to(grid, (a_c.shape[0], grid.size)) if A is not None else grid * a_c
     low, high = search_bracket(ds)
@@ -243,7 +240,8 @@ def boltzmann_intervals(ds, A=None, *, amplitude_ratio=None, weighted: bool = Fa
     """
     import xarray as xr
 
-    confidence = _check_confidence(confidence)
+    require_thresholds(ds, ("A_star", "bracket_status", "A_c"), "boltzmann_intervals")
+    confidence = check_confidence(confidence)
     a_star, status, template = _members(ds)
     n_runs = a_star.shape[-1]
     amps, (grid_name, grid) = _amplitudes(ds, A, amplitude_ratio, template)

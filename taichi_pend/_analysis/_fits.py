@@ -6,6 +6,9 @@ import dataclasses
 
 import numpy as np
 
+from .._validation import as_finite_array, check_name, shown
+from ._stats import require_variables
+
 __all__ = ["BoltzmannFit", "amplitude_dim", "boltzmann", "critical_amplitude_sweep", "fit_boltzmann",
            "numerical_critical_amplitude"]
 
@@ -18,9 +21,19 @@ def boltzmann(A, p_min, p_max, A0, delta):
     This is the usual (Origin) form whose parameters the paper reports (p_min = 0.020,
     p_max = 1.003, A0 = 165.3, Delta = 9.5 for N = 10).  The paper's Eq. (Boltzmann) prints
     p_min and p_max the other way round, which with Delta > 0 would fall instead of rise.
+    Every argument is checked to be finite, and ``delta`` nonzero.
     """
-    A = np.asarray(A, dtype=float)
-    z = np.clip((A - A0) / delta, -700.0, 700.0)
+    A = as_finite_array("A", A)
+    p_min, p_max, A0, delta = (float(as_finite_array(name, value, ndim=(0,))) for name, value in (
+        ("p_min", p_min), ("p_max", p_max), ("A0", A0), ("delta", delta)))
+    if delta == 0:
+        raise ValueError("delta=0: the width of the transition must be nonzero")
+    return _sigmoid(A, p_min, p_max, A0, delta)
+
+
+def _sigmoid(A, p_min, p_max, A0, delta):
+    """:func:`boltzmann` without its checks, for the fit's many evaluations."""
+    z = np.clip((np.asarray(A, dtype=float) - A0) / delta, -700.0, 700.0)
     return p_max + (p_min - p_max) / (1.0 + np.exp(z))
 
 
@@ -59,8 +72,8 @@ def fit_boltzmann(A, p, n_runs=None) -> BoltzmannFit:
     """
     from scipy.optimize import curve_fit
 
-    A = np.asarray(A, dtype=float).ravel()
-    p = np.asarray(p, dtype=float).ravel()
+    A = as_finite_array("A", A).ravel()
+    p = as_finite_array("p", p).ravel()
     if A.shape != p.shape:
         raise ValueError(f"A and p must have the same length, got {A.size} and {p.size}")
     if np.unique(A).size < 5:
@@ -71,7 +84,11 @@ def fit_boltzmann(A, p, n_runs=None) -> BoltzmannFit:
         raise ValueError("p must lie in [0, 1]")
     sigma = None
     if n_runs is not None:
-        n = np.broadcast_to(np.asarray(n_runs, dtype=float), p.shape)
+        n = as_finite_array("n_runs", n_runs)
+        if n.ndim > 1 or (n.ndim == 1 and n.size != p.size) or np.any(n < 1):
+            raise ValueError(f"n_runs={shown(n_runs)} must be the runs behind p (a number >= 1, or one per "
+                             "point); leave it out for an unweighted fit")
+        n = np.broadcast_to(n, p.shape)
         shrunk = (p * n + 2.0) / (n + 4.0)
         sigma = np.sqrt(shrunk * (1.0 - shrunk) / n)
     order = np.argsort(A)
@@ -80,9 +97,9 @@ def fit_boltzmann(A, p, n_runs=None) -> BoltzmannFit:
     A0_guess = float(np.interp(mid, np.maximum.accumulate(p[order]), A[order]))
     span = float(A.max() - A.min())
     p0 = [p.min(), p.max(), A0_guess, span / 10.0]
-    popt, pcov = curve_fit(boltzmann, A, p, p0=p0, sigma=sigma, absolute_sigma=sigma is not None,
+    popt, pcov = curve_fit(_sigmoid, A, p, p0=p0, sigma=sigma, absolute_sigma=sigma is not None,
                            method="lm", maxfev=20000)
-    resid = p - boltzmann(A, *popt)
+    resid = p - _sigmoid(A, *popt)
     ss_tot = float(np.sum((p - p.mean()) ** 2))
     r2 = 1.0 - float(np.sum(resid**2)) / ss_tot if ss_tot > 0 else float("nan")
     return BoltzmannFit(*map(float, popt), stderr=tuple(map(float, np.sqrt(np.diag(pcov)))),
@@ -107,8 +124,11 @@ def numerical_critical_amplitude(ds, *, dim: str = "amplitude", var: str = "p"):
     xarray.DataArray
         Over the remaining dimensions, in units of ``dim``.  Use ``ds.A`` to convert a ratio.
     """
+    check_name("var", var)
+    check_name("dim", dim)
+    require_variables(ds, (var,), "numerical_critical_amplitude")
     if dim not in ds.dims:
-        raise ValueError(f"the dataset has no dimension {dim!r}; its dimensions are {tuple(ds.dims)}")
+        raise ValueError(f"dim={dim!r}: the dataset has no such dimension; its dimensions are {tuple(ds.dims)}")
     da = ds[var].sortby(dim)
     full = da >= 1.0
     values = da[dim]

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import check_name, shown
 from ._fits import amplitude_dim, critical_amplitude_sweep
+from ._stats import require_variables
 
 __all__ = ["LABELS", "MAP_LABELS", "VALUE_LABELS", "a_c_formula", "plot_collapse", "plot_critical_amplitude",
            "plot_diagram", "plot_diagrams", "plot_p_vs_amplitude", "plot_threshold_map", "plot_vs_ratio",
@@ -112,7 +114,12 @@ def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorb
     mesh : QuadMesh
     cbar : Colorbar or None
     """
-    da = _plane(data[var] if hasattr(data, "data_vars") else data, "plot_diagram")
+    import xarray as xr
+
+    check_name("var", var)
+    if not isinstance(data, xr.DataArray):
+        require_variables(data, (var,), "plot_diagram")
+    da = _plane(data[var] if isinstance(data, xr.Dataset) else data, "plot_diagram")
     return _plane_mesh(_axes(ax), da, da.values, LABELS.get(var, var), colorbar, cmap=cmap, vmin=0.0, vmax=1.0)
 
 
@@ -168,10 +175,9 @@ def plot_threshold_map(ds, ax=None, *, var: str = "A0", norm=None, cmap: str = "
     hatched : int
         The number of hatched cells (statistic not known).
     """
-    if var not in MAP_LABELS:
-        raise ValueError(f"var={var!r}: use one of {', '.join(MAP_LABELS)}")
-    if "A_c" not in getattr(ds, "data_vars", {}):
-        raise ValueError("plot_threshold_map needs a tp.thresholds Dataset (with A_c and the statistics)")
+    if not isinstance(var, str) or var not in MAP_LABELS:
+        raise ValueError(f"var={shown(var)}: use one of {', '.join(MAP_LABELS)}")
+    require_variables(ds, (var, "A_c"), "plot_threshold_map", what="a result of taichi_pend.thresholds")
     da = _plane(ds[var] / ds["A_c"], "plot_threshold_map")
     values = np.asarray(da.values, float)
     norm = ratio_norm(values) if norm is None else norm
@@ -219,6 +225,11 @@ def plot_diagrams(ds, axes, *, dim: str, title=None, var: str = "p", cmap: str =
     list of (QuadMesh, Colorbar)
         One pair per value of ``dim``, in the order of ``ds[dim]``.
     """
+    check_name("var", var)
+    check_name("dim", dim)
+    require_variables(ds, (var,), "plot_diagrams")
+    if dim not in ds.dims:
+        raise ValueError(f"plot_diagrams: dim={dim!r} is not a dimension of ds; its dimensions are {tuple(ds.dims)}")
     axes = list(np.ravel(np.asarray(axes, dtype=object)))
     values = ds[dim].values
     if len(axes) < values.size:
@@ -252,6 +263,8 @@ def plot_vs_ratio(ds, ax=None, *, var: str = "p", dim: str | None = None):
     dict
         value of ``dim`` (None for a single set) -> Line2D of the points, x sorted by the ratio.
     """
+    check_name("var", var)
+    require_variables(ds, (var,), "plot_vs_ratio")
     ax = _axes(ax)
     band = ("omega_min", "omega_max")
     if dim is None:
@@ -296,6 +309,7 @@ def plot_p_vs_amplitude(ds, ax=None, *, fits=None, critical: bool = True):
         ``"points"``: N -> ErrorbarContainer; ``"fits"``: N -> Line2D of the fitted curve;
         ``"A_c"``: N -> Line2D of the vertical line at A_c (empty with ``critical=False``).
     """
+    require_variables(ds, ("p", "p_low", "p_high", "A"), "plot_p_vs_amplitude", what="an amplitude sweep (a scan)")
     ax = _axes(ax)
     sweep = amplitude_dim(ds)
     fits = fits or {}
@@ -343,6 +357,7 @@ def plot_collapse(ds, ax=None, *, critical: bool = True):
     ValueError
         If N^{1/2} A_c differs between the N of ``ds`` (several bands or lengths mixed).
     """
+    require_variables(ds, ("p", "A"), "plot_collapse", what="an amplitude sweep (a scan)")
     ax = _axes(ax)
     sweep = amplitude_dim(ds)
     drawn = {"points": {}, "A_c": None}
@@ -383,6 +398,7 @@ def plot_critical_amplitude(ds, ax=None):
         ``"numerical"``: Line2D of the points (N, A_c in 1/s^2; NaN where p never reached 1);
         ``"analytic"``: Line2D of the perturbative A_c at the same N.
     """
+    require_variables(ds, ("p", "A", "A_c"), "plot_critical_amplitude", what="an amplitude sweep (a scan)")
     ax = _axes(ax)
     n, numerical, analytic = critical_amplitude_sweep(ds)
     (num_line,) = ax.loglog(n, numerical, "o", label="numerical (smallest A with p = 1)")

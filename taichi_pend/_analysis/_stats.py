@@ -2,15 +2,41 @@
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from scipy import stats
 
-__all__ = ["DIAGRAM_ORDER", "best_cell", "wilson_interval"]
+from .._validation import as_finite_array, shown
+
+__all__ = ["DIAGRAM_ORDER", "best_cell", "check_confidence", "require_variables", "wilson_interval"]
 
 #: The tie order of a stability diagram p(omega_min, omega_max) for :func:`best_cell`: among
 #: tied maxima, the smallest omega_min, then the smallest omega_max.  The ``diagram`` command's
 #: summary, the Fig. 1 report and Table I all rank by it.
 DIAGRAM_ORDER = ("omega_min", "omega_max")
+
+
+def require_variables(ds, names, function: str, *, what: str = "a scan result (taichi_pend.scan)",
+                      dims=()) -> None:
+    """Refuse ``ds`` unless it is an xarray Dataset holding the variables ``names`` and the
+    dimensions ``dims``; the error names the function, what is missing and what to give."""
+    import xarray as xr
+
+    if not isinstance(ds, xr.Dataset):
+        raise TypeError(f"{function}: ds must be {what}, an xarray.Dataset; got {type(ds).__name__} "
+                        f"{shown(ds)}")
+    missing = [name for name in names if name not in ds.variables] + [d for d in dims if d not in ds.dims]
+    if missing:
+        raise ValueError(f"{function}: ds must be {what}; it lacks {', '.join(map(repr, missing))} (a selection "
+                         f"of its variables must keep {', '.join(map(repr, [*names, *dims]))})")
+
+
+def check_confidence(confidence) -> float:
+    """A coverage in (0, 1), as a float; else ValueError naming ``confidence``."""
+    if isinstance(confidence, bool) or not isinstance(confidence, numbers.Real) or not 0 < confidence < 1:
+        raise ValueError(f"confidence={shown(confidence)} must be a number in (0, 1), e.g. 0.95")
+    return float(confidence)
 
 
 def wilson_interval(n_success, n_trials, confidence: float = 0.95):
@@ -28,12 +54,11 @@ def wilson_interval(n_success, n_trials, confidence: float = 0.95):
     low, high : ndarray
         Bounds of p = k/n: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n).
     """
-    k = np.asarray(n_success, dtype=float)
-    n = np.asarray(n_trials, dtype=float)
+    k = as_finite_array("n_success", n_success)
+    n = as_finite_array("n_trials", n_trials)
     if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
         raise ValueError("wilson_interval needs 0 <= n_success <= n_trials and n_trials >= 1")
-    if not 0 < confidence < 1:
-        raise ValueError(f"confidence={confidence} must lie in (0, 1)")
+    confidence = check_confidence(confidence)
     z = stats.norm.ppf(0.5 + confidence / 2)
     p = k / n
     denom = 1.0 + z**2 / n

@@ -9,7 +9,7 @@ import signal
 import sys
 import time
 
-from .._scan._io import save
+from .._scan._io import check_folder, check_writable, save
 from .._scan._progress import command_line_mode
 from .._scan._scanfile import parse_bytes
 from .._scan._shards import parse_shard, shard_from_env
@@ -65,7 +65,12 @@ def run_job(args, run, kwargs, *, describe: str = ""):
     if args.max_memory is not None:
         kwargs["max_memory"] = parse_bytes(args.max_memory)
     shard = parse_shard(args.shard) if args.shard else shard_from_env()
+    if args.workers < 0:
+        raise ValueError(f"--workers {args.workers}: give 0 (chunks in this process) or a number of processes")
+    # a result that could not be written would be lost after hours: the paths are checked first
+    check_writable(args.out, "--out")
     checkpoint = args.checkpoint or args.out + ".checkpoint"
+    check_folder(checkpoint, "--checkpoint")
     executor = None
     # with workers, each takes its share of the threads (they start with this process's setting)
     arch = start_runtime(args, workers=args.workers)

@@ -15,8 +15,9 @@ from .._analysis._stats import DIAGRAM_ORDER, best_cell
 from .._config import MODELS, Grid, Numerics
 from .._paper._reproduce import reproduce
 from .._scan import _survival
-from .._scan._io import save
+from .._scan._io import check_folder, check_writable, save
 from .._scan._progress import command_line_mode
+from .._validation import check_positive, check_positive_int
 from .._version import __version__
 from ._options import add_runtime_options, start_runtime
 from ._scan_commands import add_result_commands, add_scan_command
@@ -36,9 +37,19 @@ def _diagram(args) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    step = (50 if args.quick else 20) if args.step is None else args.step
+    n_runs = (20 if args.quick else _GRID["n_runs"]) if args.n_runs is None else args.n_runs
+    for option, value in (("--step", step), ("--n-runs", n_runs), ("--n-sines", args.n_sines),
+                          ("--n-steps", args.n_steps)):
+        check_positive_int(option, value)
+    if step > 200:
+        raise ValueError(f"--step {step}: the grid spans 200 rad/s (omega_min 100..300, omega_max 400..600); "
+                         "use --step 200 or less")
+    check_positive("--length", args.length)
+    check_writable(args.out, "--out", netcdf=False)
+    if args.data:
+        check_writable(args.data, "--data")
     arch = start_runtime(args)
-    step = args.step if args.step else (50 if args.quick else 20)
-    n_runs = args.n_runs if args.n_runs else (20 if args.quick else _GRID["n_runs"])
     wmin = np.arange(100, 301, step)
     wmax = np.arange(400, 601, step)
     print(f"taichi-pend {__version__} on {arch}: {wmin.size}x{wmax.size} cells, N={args.n_sines}, "
@@ -66,6 +77,7 @@ def _reproduce(args) -> int:
 
     matplotlib.use("Agg")
 
+    check_folder(args.out, "--out")
     arch = start_runtime(args)
     only = [s.strip() for s in args.only.split(",")] if args.only else None
     print(f"taichi-pend {__version__} on {arch}: reproducing "
@@ -78,10 +90,19 @@ def _reproduce(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are one line, as every other error of the command line
+    (``taichi-pend: error: ...``, exit status 2); ``--help`` shows the usage."""
+
+    def error(self, message):
+        command = self.prog.removeprefix("taichi-pend").strip()
+        self.exit(2, f"taichi-pend: error: {command + ': ' if command else ''}{message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="taichi-pend", description=__doc__)
+    parser = _Parser(prog="taichi-pend", description=__doc__)
     parser.add_argument("--version", action="version", version=f"taichi-pend {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser("diagram", help="a stability diagram p(omega_min, omega_max) at A = A_c, to PNG")
     d.add_argument("--out", default="diagram.png", help="PNG to write (default diagram.png)")
     d.add_argument("--data", default=None, help="also save the scan as NetCDF here")
@@ -112,12 +133,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: What a user's input can make a command raise: said in one line (exit status 2), with the
+#: traceback only under ``--verbose``
+INPUT_ERRORS = (ValueError, TypeError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+                PermissionError)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"taichi-pend: error: {exc}", file=sys.stderr)
+    except INPUT_ERRORS as exc:
+        if getattr(args, "verbose", False):
+            raise
+        print(f"taichi-pend: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+              file=sys.stderr)
         return 2
 
 

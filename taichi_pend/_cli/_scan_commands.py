@@ -7,7 +7,7 @@ import os
 
 from .._analysis._overview import describe, plot_scan
 from .._scan import _survival
-from .._scan._io import load, save
+from .._scan._io import check_writable, load, save
 from .._scan._scanfile import load_scan_file
 from .._scan._shards import merge_shards
 from ._jobs import add_job_options, run_job
@@ -56,9 +56,9 @@ def _plot(args) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    out = check_writable(args.out or os.path.splitext(args.file)[0] + ".png", "--out", netcdf=False)
     ds = _selection(load(args.file), args.sel)
     fig, artists = plot_scan(ds, var=args.var)
-    out = args.out or os.path.splitext(args.file)[0] + ".png"
     fig.savefig(out, dpi=130)
     plt.close(fig)
     print(f"wrote {out} ({len(artists)} panel{'s' if len(artists) != 1 else ''})")
@@ -66,6 +66,7 @@ def _plot(args) -> int:
 
 
 def _merge(args) -> int:
+    check_writable(args.out, "--out")
     ds = merge_shards(args.shards)
     save(ds, args.out)
     cells = ds.A_c.size  # per cell in a scan and in a thresholds run

@@ -103,7 +103,7 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
         raise ValueError(f"arch={arch!r} is not supported: {UNTESTED_ARCHS[arch.lower()]}; use one of {ARCHS}")
     check_choice("arch", arch, ARCHS)
     if threads is not None:
-        check_positive_int("threads", threads)
+        check_positive_int("threads", threads, maximum=1 << 16)
     if not _usable_here():
         return _pool_call(init, arch, threads=threads, offline_cache=offline_cache, verbose=verbose)
     previous = _state["verbose"]

@@ -23,6 +23,7 @@ from .._config import MODELS
 from .._scan import _survival
 from .._scan._io import load, save
 from .._scan._thresholds import thresholds
+from .._validation import shown
 from . import _fig5_thresholds, _figures, _maps, _reports
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
@@ -109,16 +110,19 @@ def _expand(only) -> list:
 
 
 def _experiment(name: str) -> Experiment:
+    if not isinstance(name, str):
+        raise TypeError(f"name={shown(name)}: an experiment is named by a string, e.g. 'fig1'")
     if name in EXPERIMENTS:
         return EXPERIMENTS[name]
     if name in THRESHOLD_EXPERIMENTS:
         return THRESHOLD_EXPERIMENTS[name]
-    raise ValueError(f"unknown experiment {name!r}; choose from {', '.join({**EXPERIMENTS, **THRESHOLD_EXPERIMENTS})}")
+    known = ", ".join({**EXPERIMENTS, **THRESHOLD_EXPERIMENTS})
+    raise ValueError(f"name={shown(name)}: unknown experiment; choose from {known}")
 
 
 def _check_model(model: str, allowed=MODELS) -> None:
-    if model not in allowed:
-        raise ValueError(f"model={model!r}: use {', '.join(repr(m) for m in allowed)}")
+    if not isinstance(model, str) or model not in allowed:
+        raise ValueError(f"model={shown(model)}: use {', '.join(repr(m) for m in allowed)}")
 
 
 def experiment_config(name: str, *, quick: bool = False, model: str = "linear") -> dict:
@@ -149,6 +153,8 @@ def experiment_config(name: str, *, quick: bool = False, model: str = "linear") 
         For an unknown experiment or model, naming the valid ones.
     """
     _check_model(model)
+    if not isinstance(quick, bool):
+        raise TypeError(f"quick={shown(quick)} must be True or False")
     return _experiment(_experiment(name).source).config(quick, model)
 
 

@@ -144,7 +144,7 @@ def cells_per_chunk(plan: ScanPlan, options: RunOptions) -> int:
         )
     if per_cell > budget:
         raise ValueError(
-            f"one cell ({plan.n_runs} runs x N={plan.n_max}) needs ~{per_cell / 2**20:.1f} MiB, and the "
+            f"one cell ({plan.n_runs} runs x n_sines={plan.n_max}) needs ~{per_cell / 2**20:.1f} MiB, and the "
             f"engine's fixed workspace {fixed / 2**20:.1f} MiB: more than max_memory="
             f"{(budget + fixed) / 2**20:.1f} MiB; raise max_memory or lower n_runs"
         )

@@ -77,7 +77,9 @@ class _Where:
         self.path, self.lines = path, text.splitlines()
 
     def line(self, key: str) -> int | None:
-        pat = re.compile(rf'^\s*["\']?{re.escape(key)}["\']?\s*=')
+        """The line of ``key = ...`` or of a table header ``[key]``."""
+        name = rf'["\']?{re.escape(key)}["\']?'
+        pat = re.compile(rf'^\s*(?:{name}\s*=|\[\[?\s*{name}\s*\]\]?)')
         for n, line in enumerate(self.lines, 1):
             if pat.match(line):
                 return n
@@ -211,6 +213,10 @@ def load_scan_file(path, *, require_seed: bool = True, search: bool = False) -> 
                                    "remove it and give the range searched as bracket = [low, high] (x A_c)")
         if not search and key in _SEARCH:
             raise where.error(key, f"{key} is a key of `taichi-pend thresholds` files, not of a scan; remove it")
+        if key not in valid and isinstance(value, (dict, list)) and re.search(
+                rf"^\s*\[\[?\s*[\"']?{re.escape(key)}", text, re.MULTILINE):
+            raise where.error(key, f"[{key}] is a table; a scan file has no tables: write its keys at the top "
+                                   f"level, before any [header] (e.g. omega_min = ... on a line of its own)")
         if key not in valid:
             close = difflib.get_close_matches(key, valid, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else f"; valid keys: {', '.join(sorted(valid))}"

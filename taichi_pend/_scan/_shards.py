@@ -46,6 +46,14 @@ def shard_cells(n_cells: int, shard) -> np.ndarray:
     return np.arange(i, n_cells, n, dtype=np.int64)
 
 
+def _load_part(k: int, path):
+    """Shard file ``k`` of a merge, its load errors naming the part."""
+    try:
+        return load(path)
+    except (ValueError, FileNotFoundError) as exc:
+        raise type(exc)(f"merge_shards: part {k}: {exc}") from None
+
+
 def merge_shards(parts):
     """Join shard results (Datasets or NetCDF paths) of one scan or thresholds run into the
     unsharded run's Dataset.
@@ -56,13 +64,19 @@ def merge_shards(parts):
         If a part is not a shard, the parts come from different scans or shard counts, a shard is
         missing or given twice, a shard is incomplete, or two shards computed the same cell.
     """
+    import xarray as xr
+
+    if isinstance(parts, (str, os.PathLike, xr.Dataset, dict)) or not hasattr(parts, "__iter__"):
+        raise TypeError(f"merge_shards(parts): give a list of shard results or paths, not a {type(parts).__name__}")
     parts = list(parts)
     if not parts:
         raise ValueError("merge needs at least one shard file")
     named = []
     for k, part in enumerate(parts):
         is_path = isinstance(part, (str, os.PathLike))
-        named.append((os.fspath(part) if is_path else f"part {k}", load(part) if is_path else part))
+        if not is_path and not isinstance(part, xr.Dataset):
+            raise TypeError(f"merge_shards: part {k} is a {type(part).__name__}; give shard Datasets or NetCDF paths")
+        named.append((os.fspath(part) if is_path else f"part {k}", _load_part(k, part) if is_path else part))
     shards = {}
     for name, ds in named:
         if "shard" not in ds.attrs or "computed" not in ds:
