@@ -44,6 +44,11 @@ _QUIET_LOCK = threading.RLock()  # one redirection of sys.stdout at a time (see 
 _POOL_LOCK = threading.Lock()  # one Taichi thread per process (see _pool_call)
 
 
+#: The most CPU threads ``init`` starts: Taichi creates them all at once (tens of thousands take
+#: minutes and exhaust a process's thread limit).
+MAX_THREADS = 1024
+
+
 @contextlib.contextmanager
 def _quiet(quiet: bool):
     """Drop what is printed to ``sys.stdout`` inside the block when ``quiet``.
@@ -87,7 +92,8 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
         silently falling back; Metal, OpenGL and Taichi's other backends raise ``ValueError``
         (not supported).
     threads : int, optional
-        CPU worker threads (default: all cores).  Results do not depend on it.
+        CPU worker threads, at most MAX_THREADS = 1024 (default: all cores).  Results do not
+        depend on it.
     offline_cache : bool
         Keep compiled kernels on disk between processes (Taichi's offline cache).
     verbose : bool
@@ -103,7 +109,7 @@ def init(arch: str = "auto", *, threads: int | None = None, offline_cache: bool 
         raise ValueError(f"arch={arch!r} is not supported: {UNTESTED_ARCHS[arch.lower()]}; use one of {ARCHS}")
     check_choice("arch", arch, ARCHS)
     if threads is not None:
-        check_positive_int("threads", threads, maximum=1 << 16)
+        check_positive_int("threads", threads, maximum=MAX_THREADS)
     if not _usable_here():
         return _pool_call(init, arch, threads=threads, offline_cache=offline_cache, verbose=verbose)
     previous = _state["verbose"]
