@@ -162,9 +162,9 @@ def compare_with_reference(monkeypatch, path, ensemble, *, amp=None, n_steps=300
     wanted = np.asarray(use(n_sines) if callable(use) else np.full(len(n_sines), use))
     assert np.all((k > 0) == wanted), f"{path}: interpolation not forced, K {np.unique(k)}"
     res = integrate(members, numerics, layout=layout or "lanes")
-    # both layouts interpolate f for the members whose K > 0, as the reference does
-    ref_amp = ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * (amplitude[:, None] if amp is None
-                                                                              else amp)
+    # both layouts interpolate f for the members whose K > 0, as the reference does; one
+    # amplitude per member is f = A s there as in the kernels
+    ref_amp = amplitude if amp is None else ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * amp
     fallen, theta, _ = simulate_reference(omega, phi, ref_amp, w0, numerics, n_sines=n_sines)
     ref_tau = np.where(fallen > 0, fallen, n_steps)
     lo, hi = expect_fall

@@ -60,8 +60,9 @@ def test_member_bytes_covers_the_fields_a_workspace_allocates(precision, n_terms
     # per member: what two real workspaces (one batch count and twice it) differ by, over
     # their extra members; the weight table, the same for both, is a fixed cost
     lanes, batches = _driver.LANES, 64
-    small = _workspace.Workspace(precision, lanes, batches, n_terms)
-    large = _workspace.Workspace(precision, lanes, 2 * batches, n_terms)
+    terms = _workspace.workspace_terms(n_terms)  # as get_workspace allocates them
+    small = _workspace.Workspace(precision, lanes, batches, terms)
+    large = _workspace.Workspace(precision, lanes, 2 * batches, terms)
     try:
         per_member = (_field_bytes(_workspace_fields(large)) - _field_bytes(_workspace_fields(small))) / (
             batches * lanes)
@@ -178,8 +179,7 @@ def test_workspace_and_kernels_survive_a_small_call_then_a_large_n_chunk(monkeyp
         return wrapped
 
     monkeypatch.setattr(_workspace, "Workspace", Counting)
-    for name in ("build_summed", "build_interpolated"):
-        monkeypatch.setattr(_lanes_kernels, name, counting(getattr(_lanes_kernels, name)))
+    monkeypatch.setattr(_lanes_kernels, "build_advance", counting(_lanes_kernels.build_advance))
     numerics = tp.Numerics(n_steps=4, resync_every=2)
     try:
         integrate(_members(4, 10), numerics, layout="lanes")
@@ -202,7 +202,7 @@ def test_members_that_fit_fill_at_most_the_minimum_workspace(n_values):
     counts[0] += M - counts.sum()
     n_sines = np.repeat([n for n, _ in groups], counts)
     k_of = np.repeat([k for _, k in groups], counts)
-    pack = _driver._pack(n_sines, k_of, np.arange(M))
+    pack = _driver._pack(n_sines, k_of, np.arange(M), np.arange(M))  # each its own excitation
     assert pack.n_batches <= _workspace.MIN_BATCHES, (
         f"members_that_fit({n_values}) = {M} members packed into {pack.n_batches} batches, more "
         f"than the minimum workspace's {_workspace.MIN_BATCHES}")

@@ -32,8 +32,7 @@ def run_both(monkeypatch, ensemble, scheme, *, amp=None, **numerics):
     wanted = np.asarray(use(n_sines) if callable(use) else np.full(len(n_sines), use))
     assert np.all((k > 0) == wanted), f"{scheme}: interpolation not forced, K {np.unique(k)}"
     res = integrate(members, numerics, layout="member")
-    ref_amp = ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * (amplitude[:, None] if amp is None
-                                                                              else amp)
+    ref_amp = amplitude if amp is None else ragged_amp(np.ones_like(amplitude), n_sines, omega.shape[1]) * amp
     fallen, theta, _ = simulate_reference(omega, phi, ref_amp, w0, numerics.replace(precision="float64"),
                                           n_sines=n_sines)
     return res, fallen, theta, numerics, k

@@ -156,7 +156,7 @@ def survival_against_libm(n_sines: int, members: int, n_steps: int = 100_000):
                                              falling=False)
     numerics = Numerics(n_steps=n_steps, model="nonlinear")
     res = integrate(prepare_members(omega, phi, amp, w0, n), numerics, layout="lanes")
-    fallen, _, _ = simulate_reference(omega, phi, amp[:, None] * np.ones_like(omega), w0, numerics, n_sines=n)
+    fallen, _, _ = simulate_reference(omega, phi, amp, w0, numerics, n_sines=n)
     ref_tau = np.where(fallen > 0, fallen, n_steps)
     assert 0.1 < np.mean(fallen > 0) < 0.9, f"N={n_sines}: fell fraction {np.mean(fallen > 0)} is uninformative"
     return res.tau, ref_tau

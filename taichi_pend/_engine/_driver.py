@@ -70,7 +70,7 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     real = np.dtype(numpy_real(precision)).itemsize
     inputs = 2 * 8 * (2 * n_max + amp_cols + 1) + 4
     state = 4 * real + 16
-    packing = 8 * 8 + 2 * real  # per lane: member, t_u, t_v, omega0^2, sort keys and slots; theta, theta'
+    packing = 10 * 8 + 2 * real  # per lane: member, t_u, t_v, omega0^2, A, sort keys, slots, rows; theta, theta'
     lanes = real * n_max * 2 + _workspace.member_share(precision, n_max) + packing
     member = real * n_max * 5
     return inputs + state + max(lanes, member)
@@ -364,59 +364,116 @@ class _MemberRun:
         return self.d_fallen.to_numpy().astype(np.int64), self.d_theta.to_numpy(), self.d_dtheta.to_numpy()
 
 
-@dataclasses.dataclass(frozen=True)
-class _Launch:
-    """One launch of a lanes kernel: its ``spec``, the standing members ``rows`` it advances,
-    and the resync times of U and V for each row, ``t_u`` and ``t_v`` (s)."""
+#: Whether the lanes layout integrates every pendulum that shares an excitation from one
+#: computation of it (see :func:`excitations`); results do not depend on it (f = A s either way),
+#: only the work does.  Off, every pendulum has an excitation of its own (for benchmarks).
+SHARE_EXCITATIONS = True
 
-    spec: KernelSpec
-    rows: np.ndarray
-    t_u: np.ndarray
-    t_v: np.ndarray
+
+def _row_hashes(key: np.ndarray) -> np.ndarray:
+    """A 64-bit hash of each row of the uint64 array ``key`` (a weighted sum modulo 2^64)."""
+    weights = np.random.default_rng(0).integers(1, 2**63, key.shape[1], dtype=np.uint64) | np.uint64(1)
+    with np.errstate(over="ignore"):
+        return (key * weights).sum(axis=1, dtype=np.uint64)
+
+
+def excitations(members: Members) -> np.ndarray:
+    """The excitation of each member, shape (M,) int64: the index of the first member with the
+    same terms, so that members with equal excitations s(t) = sum_i sin(omega_i t + phi_i) share
+    one (the same N, and the same omega_i and phi_i in their first N columns; bit for bit).
+    Their f = A s differ in A only, and their omega0^2 may differ too: the cells of a scan that
+    differ only in amplitude, epsilon or length, and the amplitudes of a threshold search.  With
+    amplitudes per term (f = sum_i a_i sin) every member is its own.  ``members.excitation``,
+    where its maker gives it (a scan's chunk: run r of every cell with the same draws), is
+    taken as it is."""
+    M = members.size
+    if members.amp.shape[1] > 1 or not SHARE_EXCITATIONS or M == 1:
+        return np.arange(M, dtype=np.int64)
+    if members.excitation is not None:
+        return members.excitation
+    cols = np.arange(members.omega.shape[1])[None, :] < members.n_sines[:, None]
+    key = np.ascontiguousarray(np.concatenate([members.n_sines[:, None].astype(np.float64),
+                                               np.where(cols, members.omega, 0.0),
+                                               np.where(cols, members.phi, 0.0)], axis=1)).view(np.uint64)
+    # rows with equal hashes, checked equal bit for bit (a collision falls back to sorting the rows)
+    _, first, inverse = np.unique(_row_hashes(key), return_index=True, return_inverse=True)
+    shared = first[inverse.ravel()]
+    if not np.array_equal(key, key[shared]):
+        rows = key.view(np.dtype((np.void, key.itemsize * key.shape[1]))).ravel()
+        _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+        shared = first[inverse.ravel()]
+    return shared.astype(np.int64)
 
 
 @dataclasses.dataclass(frozen=True)
 class _Packing:
-    """Standing members packed into batches of LANES lanes that share (N, K): member ``order[j]``
-    goes to lane ``lane[j]`` of batch ``batch[j]``; per batch its N and K."""
+    """Standing pendulums packed into batches of LANES excitations that share (N, K).
+
+    Lane q of batch b holds the terms of member ``member[b * LANES + q]`` (-1: an empty lane);
+    batch b has ``n_rows[b]`` rows of pendulums from row ``row_start[b]``, and pendulum
+    ``order[j]`` is lane ``lane[j]`` of row ``row[j]`` (the g-th pendulum of an excitation in row
+    ``row_start[b] + g``); ``n_terms``, ``n_coarse``: N and K per batch."""
 
     order: np.ndarray
-    sort: np.ndarray
-    slot: np.ndarray
-    n_batches: int
+    row: np.ndarray
+    lane: np.ndarray
+    member: np.ndarray
     n_terms: np.ndarray
     n_coarse: np.ndarray
+    row_start: np.ndarray
+    n_rows: np.ndarray
 
     @property
-    def batch(self):
-        return self.slot // LANES
+    def n_batches(self) -> int:
+        return int(self.n_rows.size)
 
     @property
-    def lane(self):
-        return self.slot % LANES
+    def total_rows(self) -> int:
+        return int(self.n_rows.sum())
 
 
-def _pack(n_sines: np.ndarray, k_of: np.ndarray, rows: np.ndarray) -> _Packing:
-    """Group ``rows`` by (N, K) and give each a lane; groups start at a new batch."""
-    key = n_sines[rows].astype(np.int64) * (_interp.K_MAX + 1) + k_of[rows]
-    sort = np.argsort(key, kind="stable")
-    values, counts = np.unique(key[sort], return_counts=True)
-    per_group = -(-counts // LANES)  # batches per distinct (N, K)
-    slot = np.empty(rows.size, dtype=np.int64)  # flat lane index of each standing member
-    start_member, start_slot = 0, 0
-    for count, nb in zip(counts, per_group, strict=True):
-        slot[start_member:start_member + count] = start_slot + np.arange(count)
-        start_member += count
+def _pack(n_sines: np.ndarray, k_of: np.ndarray, excitation: np.ndarray, rows: np.ndarray) -> _Packing:
+    """Pack the pendulums ``rows``: their excitations grouped by (N, K), each group from a new
+    batch, and within it by pendulum count (a batch's rows are its largest count, so that
+    excitations of few standing pendulums do not share a batch with many)."""
+    by_excitation = np.lexsort((rows, excitation[rows]))
+    order = rows[by_excitation]
+    ex = excitation[order]
+    first = np.flatnonzero(np.r_[True, ex[1:] != ex[:-1]])
+    count = np.diff(np.r_[first, order.size])
+    rank = np.arange(order.size) - np.repeat(first, count)  # the pendulum's place in its excitation
+    reps = ex[first]  # each excitation's first member, whose terms the lane holds
+    nk = n_sines[reps].astype(np.int64) * (_interp.K_MAX + 1) + k_of[reps]
+    e_sort = np.lexsort((count, nk))
+    values, per_nk = np.unique(nk[e_sort], return_counts=True)
+    per_group = -(-per_nk // LANES)  # batches per distinct (N, K)
+    slot_sorted = np.empty(reps.size, dtype=np.int64)  # flat lane index of each excitation
+    start_e, start_slot = 0, 0
+    for n_e, nb in zip(per_nk, per_group, strict=True):
+        slot_sorted[start_e:start_e + n_e] = start_slot + np.arange(n_e)
+        start_e += n_e
         start_slot += nb * LANES
-    return _Packing(order=rows[sort], sort=sort, slot=slot, n_batches=int(per_group.sum()),
+    slot = np.empty_like(slot_sorted)
+    slot[e_sort] = slot_sorted
+    n_batches = int(per_group.sum())
+    batch = slot // LANES
+    n_rows = np.zeros(n_batches, dtype=np.int32)
+    np.maximum.at(n_rows, batch, count.astype(np.int32))
+    row_start = (np.cumsum(n_rows) - n_rows).astype(np.int32)
+    member = np.full(n_batches * LANES, -1, dtype=np.int32)
+    member[slot] = reps
+    of = np.repeat(np.arange(reps.size), count)  # each pendulum's excitation
+    return _Packing(order=order, row=row_start[batch[of]] + rank, lane=slot[of] % LANES, member=member,
                     n_terms=np.repeat(values // (_interp.K_MAX + 1), per_group).astype(np.int32),
-                    n_coarse=np.repeat(values % (_interp.K_MAX + 1), per_group).astype(np.int32))
+                    n_coarse=np.repeat(values % (_interp.K_MAX + 1), per_group).astype(np.int32),
+                    row_start=row_start, n_rows=n_rows)
 
 
 class _LanesRun:
-    """The recurrence in the lanes layout: each segment packs the standing members into batches
-    of LANES lanes that share N (and K, for the interpolated scheme), resynchronises their sines
-    (in a Taichi kernel) and launches once per scheme (summed, interpolated)."""
+    """The recurrence in the lanes layout: each segment packs the standing pendulums (their
+    excitations into batches of LANES lanes that share N, and K for the interpolated scheme;
+    see :func:`_pack`), resynchronises the excitations' sines (in a Taichi kernel) and launches
+    once per scheme (summed, interpolated)."""
 
     def __init__(self, members: Members, numerics: Numerics, arch: str):
         self.members, self.numerics, self.arch = members, numerics, arch
@@ -425,25 +482,31 @@ class _LanesRun:
         np_real = numpy_real(numerics.precision)
         dt = numerics.dt
         self.k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
+        self.excitation = excitations(members)
+        # f = A s: A the member's amplitude, or 1 where the amplitudes are per term (in s)
+        self.scale = members.amp[:, 0] if members.amp.shape[1] == 1 else np.ones(M)
         step = np.where(self.k_of > 0, self.k_of * dt, dt * 0.5)  # the recurrence's step per member, s
-        c2_all = (2.0 * np.cos(members.omega * step[:, None])).astype(np_real)
+        # 2 cos(omega_i step) of the members whose terms a lane holds (the first of each excitation)
+        held = np.unique(self.excitation)
+        c2_all = np.zeros(members.omega.shape, dtype=np_real)
+        c2_all[held] = 2.0 * np.cos(members.omega[held] * step[held, None])
         self.theta = np.full(M, numerics.theta0, dtype=np_real)
         self.dtheta = np.full(M, numerics.dtheta0, dtype=np_real)
         self.fallen = np.zeros(M, dtype=np.int32)
         self.spec = dict(model=numerics.model, method="recurrence", precision=numerics.precision,
                          layout="lanes", block_dim=block_dim(arch, "lanes"), libm=libm_sines(arch))
         # the member arrays on the Taichi side, once: each segment packs and resynchronises the
-        # standing members there (see _kernels.get_resync_kernel)
+        # excitations there (see _kernels.get_resync_kernel)
         limit = _runtime.loop_limit()
         if limit:  # a launch per segment: each must stay within the device's loop limit
             batches = -(-M // LANES) + (_interp.K_MAX + 1) * np.unique(members.n_sines).size
             spec = KernelSpec(points=_interp.POINTS, **self.spec)
-
             k_max = int(self.k_of.max())
+            rows = int(np.bincount(self.excitation).max())
 
             def cost(period):
                 steps = min(period, numerics.n_steps)
-                return _lanes_kernels.loop_iterations(spec, steps, int(members.n_sines.max()), batches, k_max)
+                return _lanes_kernels.loop_iterations(spec, steps, int(members.n_sines.max()), batches, k_max, rows)
 
             if cost(numerics.resync_every) > LOOP_BUDGET * limit:
                 raise _loop_limit_error(numerics, "recurrence", cost(numerics.resync_every), limit, cost)
@@ -453,51 +516,55 @@ class _LanesRun:
             (members.omega, ti.f64), (members.phi, ti.f64), (members.amp, ti.f64), (c2_all, real)))
 
     def segment(self, k_start: int, n_seg: int) -> int:
-        dt, P = self.numerics.dt, _interp.POINTS
-        h = dt * 0.5
         live = np.flatnonzero(self.fallen == 0)
         for interpolated in (False, True):
             rows = live[(self.k_of[live] > 0) == interpolated]
-            if rows.size == 0:
-                continue
-            if interpolated:
-                # U, V start P/2 and P/2 + 1 coarse points before the segment (see the kernel)
-                k_u = k_start - (P // 2) * self.k_of[rows]
-                t_u, t_v = k_u * dt, (k_u - self.k_of[rows]) * dt
-            else:
-                t_u = np.full(rows.size, (2 * k_start) * h)
-                t_v = np.full(rows.size, (2 * k_start - 1) * h)
-            spec = KernelSpec(points=P if interpolated else 0, **self.spec)
-            self._launch(_Launch(spec=spec, rows=rows, t_u=t_u, t_v=t_v), k_start, n_seg)
+            if rows.size:
+                self._launch(KernelSpec(points=_interp.POINTS if interpolated else 0, **self.spec), rows,
+                             k_start, n_seg)
         return int(np.count_nonzero(self.fallen == 0))
 
-    def _launch(self, job: _Launch, k_start: int, n_seg: int) -> None:
-        """Pack ``job.rows``, resynchronise them in the workspace, advance them by ``n_seg`` steps
-        and scatter their state back."""
+    def _resync_times(self, member: np.ndarray, k_start: int, interpolated: bool):
+        """The times of U and V (s) for the excitation in each lane (``member``, -1: empty)."""
+        dt, P = self.numerics.dt, _interp.POINTS
+        h = dt * 0.5
+        held = member >= 0
+        t_u, t_v = (np.zeros(member.size) for _ in range(2))
+        if interpolated:
+            # U, V start P/2 and P/2 + 1 coarse points before the segment (see the kernel)
+            k = self.k_of[member[held]]
+            k_u = k_start - (P // 2) * k
+            t_u[held], t_v[held] = k_u * dt, (k_u - k) * dt
+        else:
+            t_u[held], t_v[held] = (2 * k_start) * h, (2 * k_start - 1) * h
+        return t_u, t_v
+
+    def _launch(self, spec: KernelSpec, rows: np.ndarray, k_start: int, n_seg: int) -> None:
+        """Pack the pendulums ``rows``, resynchronise their excitations in the workspace, advance
+        them by ``n_seg`` steps and scatter their state back."""
         members = self.members
-        pack = _pack(members.n_sines, self.k_of, job.rows)
-        B, order, slot, bi, li = pack.n_batches, pack.order, pack.slot, pack.batch, pack.lane
+        pack = _pack(members.n_sines, self.k_of, self.excitation, rows)
+        B, order, row, lane = pack.n_batches, pack.order, pack.row, pack.lane
         n_max = members.omega.shape[1]
-        ws = get_workspace(job.spec.precision, LANES, B, n_max)
-        kernel = get_lanes_kernel(job.spec, ws)
-        member = np.full(B * LANES, -1, dtype=np.int32)  # member of each lane, -1: padding
-        member[slot] = order
-        t_u, t_v = (np.zeros(B * LANES) for _ in range(2))
-        t_u[slot], t_v[slot] = (np.asarray(t, dtype=np.float64)[pack.sort] for t in (job.t_u, job.t_v))
-        get_resync_kernel(ws, members.amp.shape[1] > 1, job.spec.libm)(*self.device, member, t_u, t_v, B, n_max)
-        coarse = (pack.n_coarse,) if job.spec.points else ()
-        w0 = np.zeros((B, LANES))
-        th = np.zeros((B, LANES), dtype=self.theta.dtype)
-        pv = np.zeros((B, LANES), dtype=self.theta.dtype)
-        state = np.full((B, LANES), -1, dtype=np.int32)
-        w0[bi, li] = members.omega0_sq[order]
-        th[bi, li] = self.theta[order]
-        pv[bi, li] = self.dtheta[order]
-        state[bi, li] = 0
-        kernel(B, lanes_grain(self.arch, B), pack.n_terms, *coarse, w0, th, pv, state, k_start, n_seg, self.numerics.dt)
-        self.theta[order] = th[bi, li]
-        self.dtheta[order] = pv[bi, li]
-        self.fallen[order] = state[bi, li]
+        ws = get_workspace(spec.precision, LANES, B, n_max)
+        kernel = get_lanes_kernel(spec, ws)
+        t_u, t_v = self._resync_times(pack.member, k_start, bool(spec.points))
+        get_resync_kernel(ws, members.amp.shape[1] > 1, spec.libm)(*self.device, pack.member, t_u, t_v, B, n_max)
+        R = pack.total_rows
+        w0, amp = np.zeros((R, LANES)), np.zeros((R, LANES))
+        th = np.zeros((R, LANES), dtype=self.theta.dtype)
+        pv = np.zeros((R, LANES), dtype=self.theta.dtype)
+        state = np.full((R, LANES), -1, dtype=np.int32)
+        w0[row, lane] = members.omega0_sq[order]
+        amp[row, lane] = self.scale[order]
+        th[row, lane] = self.theta[order]
+        pv[row, lane] = self.dtheta[order]
+        state[row, lane] = 0
+        kernel(B, lanes_grain(self.arch, B), pack.n_terms, pack.n_coarse, pack.row_start, pack.n_rows, w0, amp, th,
+               pv, state, k_start, n_seg, self.numerics.dt)
+        self.theta[order] = th[row, lane]
+        self.dtheta[order] = pv[row, lane]
+        self.fallen[order] = state[row, lane]
 
     def state(self):
         """(fall step or 0, theta, theta') per member, as NumPy arrays."""

@@ -6,18 +6,21 @@ specialised at compile time on the frozen :class:`KernelSpec` (model, method, pr
 layout), so options are ``ti.static`` branches:
 
 * ``lanes`` (the recurrence's default on the CPU, ``_lanes_kernels``): one thread per batch of
-  16 members that share N, each member one SIMD lane; the per-term state lives in a field
-  workspace (see ``_workspace``) and the term loop keeps four independent add chains.  The host
-  groups members by N, so a ragged ensemble is still one launch.  With ``points`` > 0 (the
-  default, see ``_interp``) the recurrence runs on a coarse grid of K steps and f at the half
-  steps is interpolated; the members with K = 0 (few terms) go to the kernel that sums every
-  half step, in a second launch per segment.  A third small kernel packs and resynchronises the
-  members.
-* ``member`` (``_member_kernels``, the GPU's default): one thread per member, its per-term
-  state in kernel-local vectors of static size N (kept in registers); one compiled kernel per
-  N and scheme (summed, interpolated with the lanes layout's weights), each launched on the
-  members of its (N, K > 0) (a GPU then sets each body's register count on its own, and a
-  kernel compiles once per N).  A launch spans many resynchronisation segments (the kernel
+  16 excitations that share N, each one SIMD lane: the terms of a member, whose sum s(t) drives
+  every pendulum with the same terms (f = A s; the cells of a scan that differ in amplitude,
+  epsilon or length, the amplitudes of a threshold search), held in rows of pendulums under
+  the lane.  The per-term state lives in a field workspace (see ``_workspace``) and the term
+  loop keeps four independent add chains.  The host groups excitations by N, so a ragged
+  ensemble is still one launch.  With ``points`` > 0 (the default, see ``_interp``) the
+  recurrence runs on a coarse grid of K steps and s at the half steps is interpolated; the
+  members with K = 0 (few terms) go to the kernel that sums every half step, in a second launch
+  per segment.  A third small kernel packs and resynchronises the excitations.
+* ``member`` (``_member_kernels``, the GPU's default): one thread per member (f = A s as in
+  the lanes layout, so the two give the same results, but each pendulum computes its own s),
+  its per-term state in kernel-local vectors of static size N (kept in registers); one
+  compiled kernel per N and scheme (summed, interpolated with the lanes layout's weights), each
+  launched on the members of its (N, K > 0) (a GPU then sets each body's register count on its
+  own, and a kernel compiles once per N).  A launch spans many resynchronisation segments (the kernel
   recomputes the sines itself), and the driver re-packs the standing members between launch
   rounds.
 * ``direct`` (``_member_kernels``): one thread per member, f(t) summed with a sine per term per
@@ -143,8 +146,7 @@ def get_lanes_kernel(spec: KernelSpec, workspace):
     """The compiled lanes-layout recurrence kernel for ``spec``, bound to ``workspace``."""
     kernel = workspace.kernels.get(spec)
     if kernel is None:
-        build = _lanes_kernels.build_interpolated if spec.points else _lanes_kernels.build_summed
-        kernel = workspace.kernels[spec] = build(spec, workspace)
+        kernel = workspace.kernels[spec] = _lanes_kernels.build_advance(spec, workspace)
     return kernel
 
 

@@ -1,32 +1,43 @@
 """The lanes-layout kernels, bound to the fields of one workspace (see ``_workspace``):
-``build_resync`` packs members into batches and resynchronises their sines, ``build_summed``
-sums f at every half step, ``build_interpolated`` interpolates it between coarse points (see
-``_interp``).  One thread per batch of ``ws.lanes`` members that share N (and K), each member one
-SIMD lane.
+``build_resync`` packs excitations into batches and resynchronises their sines,
+``build_advance`` sums the excitation at every half step or interpolates it between coarse
+points (see ``_interp``).
+
+One thread per batch of ``ws.lanes`` excitations that share N (and K), each one SIMD lane: the
+terms of one ensemble member, sin(omega_i t + phi_i), whose sum s(t) drives every pendulum that
+has them, f = A s, with the pendulum's own amplitude A and omega0^2 (the cells of a scan that
+differ only in amplitude, epsilon or length share their members' terms: common random
+numbers).  A batch holds ``n_rows`` rows of pendulums, row g lane q the g-th pendulum of lane q's
+excitation (an empty lane where it has fewer).  The kernels compute s at the half steps of a
+block of steps once (``_workspace.BLOCK_STEPS`` steps of the summed scheme, or as many whole
+coarse intervals as fit) and step every row through it.  With the amplitudes per term
+(f = sum_i a_i sin) an excitation is one pendulum's own and A = 1.
 
 (No ``from __future__ import annotations`` here: Taichi reads the kernel annotations.)
 """
 
 from . import _runtime
 from ._sin import phase_sine
-from ._tifuncs import GRID_THREADS, lane_funcs, propagator, real_type, step_funcs, term_sums
+from ._tifuncs import GRID_THREADS, fall_threshold, lane_funcs, real_type, step_funcs, term_sums
+from ._workspace import BLOCK_STEPS
 
-__all__ = ["build_resync", "build_summed", "build_interpolated", "loop_iterations"]
+__all__ = ["build_resync", "build_advance", "loop_iterations"]
 
 
-def loop_iterations(spec, steps: int, n_terms: int, batches: int, k_max: int) -> int:
+def loop_iterations(spec, steps: int, n_terms: int, batches: int, k_max: int, rows: int = 1) -> int:
     """An upper bound on the loop iterations one thread of a lanes launch of ``steps`` steps runs
-    off the CPU (one thread per batch, batches of up to ``n_terms`` terms and K <= ``k_max``;
-    counted as in ``_member_kernels.loop_iterations``).  The threads of a SIMD group on a GPU
-    run their loops together, so a loop runs whenever one of them needs it: with batches of
-    other K in a group, the interpolation of a new interval (2 K loops of P) may come at
-    every step."""
+    off the CPU (one thread per batch, batches of up to ``n_terms`` terms, K <= ``k_max`` and up
+    to ``rows`` rows of pendulums; counted as in ``_member_kernels.loop_iterations``).  The
+    threads of a SIMD group on a GPU run their loops together, so a loop runs whenever one of
+    them needs it: with batches of other K in a group, the interpolation of a new interval
+    (2 K loops of P) and a pass over the rows may come at every step."""
     half = n_terms // 2 + 3  # two_sums: its two loops over the terms
+    over_rows = 2 * rows + 1  # per step: a row's step, and the row loop of a block
     if spec.points:
         P = spec.points
-        per_row = steps * (2 * k_max * (P + 1) + half + 5) + P * (half + 2) + 2
+        per_row = steps * (2 * k_max * (P + 1) + half + 5 + over_rows) + P * (half + 2) + 2
     else:
-        per_row = steps * (half + 1) + n_terms + 3
+        per_row = steps * (half + 2 + over_rows) + n_terms + 3
     return -(-batches // GRID_THREADS) * (per_row + 1)
 
 
@@ -38,7 +49,6 @@ def build_resync(ws, amp_per_term: bool, libm: bool = True):
     sine = phase_sine(libm)
     L = ws.lanes
     U, V, C = ws.u, ws.v, ws.c2
-    pt = 1 if amp_per_term else 0  # amplitude column stride
     nd_f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
     nd_f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
@@ -47,16 +57,17 @@ def build_resync(ws, amp_per_term: bool, libm: bool = True):
     def resync_lanes(
         omega: nd_f64_2,  # (M, Nmax) omega_i, rad/s
         phi: nd_f64_2,  # (M, Nmax) phi_i, rad
-        amp: nd_f64_2,  # (M, 1) or (M, Nmax) a_i, 1/s^2
+        amp: nd_f64_2,  # (M, Nmax) a_i, 1/s^2, where per term (else (M, 1), not read)
         c2: ti.types.ndarray(dtype=real, ndim=2),  # (M, Nmax) 2 cos(omega_i * recurrence step)
-        member: nd_i32_1,  # (B * L,) member in each lane of the packed batches, -1: empty
+        member: nd_i32_1,  # (B * L,) member whose terms each lane holds, -1: empty
         t_u: nd_f64_1,  # (B * L,) time of U (the latest recurrence value) per lane, s
         t_v: nd_f64_1,  # (B * L,) time of V (the one before), s
         n_batches: ti.i32,  # B, batches packed (<= workspace batches)
         n_cols: ti.i32,  # Nmax, terms per member
     ):
-        # U = a sin(omega t_u + phi), V = a sin(omega t_v + phi), C = c2 in every lane that
-        # holds a member (the same formula as _reference), zero in the lanes that pad a batch
+        # U = sin(omega t_u + phi), V = sin(omega t_v + phi) (times a_i where the amplitudes
+        # are per term), C = c2 in every lane that holds an excitation (the formula of
+        # _reference), zero in the lanes that pad a batch
         for b, i in ti.ndrange(n_batches, n_cols):
             u = ti.Vector.zero(real, L)
             v = ti.Vector.zero(real, L)
@@ -64,7 +75,9 @@ def build_resync(ws, amp_per_term: bool, libm: bool = True):
             for q in ti.static(range(L)):
                 m = member[b * L + q]
                 if m >= 0:
-                    a = amp[m, i * pt]
+                    a = 1.0  # the pendulums multiply by their own A (f = A s)
+                    if ti.static(amp_per_term):
+                        a = amp[m, i]
                     u[q] = ti.cast(a * sine(omega[m, i] * t_u[b * L + q] + phi[m, i]), real)
                     v[q] = ti.cast(a * sine(omega[m, i] * t_v[b * L + q] + phi[m, i]), real)
                     c[q] = c2[m, i]
@@ -75,60 +88,75 @@ def build_resync(ws, amp_per_term: bool, libm: bool = True):
     return resync_lanes
 
 
-def build_summed(spec, ws):
-    """The lanes kernel that sums f at every half step (``spec.points == 0``)."""
+def _rows_func(spec, ws, real):
+    """``advance_rows``: every pendulum row of batch b through the J steps whose excitation s
+    the block's ``halves`` field holds; returns the lanes still standing.
+
+    A row first runs the block without testing for falls, keeping only the largest |theta| of
+    each lane; where a standing lane passed pi/2 in it, the row runs the block again from its
+    start, testing every step (``lane_funcs``' advance), so that a fall is dated to its step and
+    the lane keeps the state of its fall.  The first pass does the arithmetic of the second, so
+    the results are the same; a pendulum falls once, so the second pass is rare."""
     ti = _runtime.taichi()
-    real = real_type(spec.precision)
     L = ws.lanes
-    U = ws.u
+    Fb = ws.halves
     vec = ti.types.vector(L, real)
+    bound = fall_threshold(real)
     rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm)
-    two_sums = term_sums(ws, real)
     load, advance, store = lane_funcs(L, real)
-    block_dim = spec.block_dim
 
-    @ti.kernel
-    def advance_lanes(
-        n_batches: ti.i32,  # batches in this launch (<= workspace batches)
-        grain: ti.i32,  # loop slots per batch (see _kernels.lanes_grain)
-        n_terms: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) N shared by a batch's lanes
-        omega0_sq: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (B, L) omega0^2, 1/s^2
-        theta: ti.types.ndarray(dtype=real, ndim=2),  # (B, L) angle, rad (in/out)
-        dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (B, L) angular velocity (in/out)
-        state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (B, L) in: 0 standing, -1 empty lane;
-        #                                                 out: 1-based fall step, else unchanged
-        k_start: ti.i32,  # steps already done
-        n_seg: ti.i32,  # steps in this launch
-        dt: ti.f64,  # step, s
-    ):
-        ti.loop_config(block_dim=block_dim)
-        for slot in range(n_batches * grain):
-            b = slot // grain
-            if slot % grain != 0:
-                continue
-            n = n_terms[b]
-            w0, th, p, alive = load(b, omega0_sq, theta, dtheta, state)
-            fell_at = ti.Vector.zero(ti.i32, L)
-            f0 = vec(0.0)
-            for i in range(n):
-                f0 += U[b, i]
+    @ti.func
+    def advance_rows(b, r0, n_rows, J, k0, dtr, omega0_sq: ti.template(), amplitude: ti.template(),
+                     theta: ti.template(), dtheta: ti.template(), state: ti.template()):
+        # row r0 + g holds pendulum g of each lane's excitation: f = A s with its own A (and
+        # omega0^2), s at the half steps m = 0 .. 2J of the block in Fb[b, m]
+        standing = 0
+        g = 0
+        while g < n_rows:
+            r = r0 + g
+            w0, A, th0, p0, alive = load(r, omega0_sq, amplitude, theta, dtheta, state)
             n_alive = alive.sum()
-            dtr = ti.cast(dt, real)
-            j = 0
-            while j < n_seg and n_alive > 0:
-                f1, f2 = two_sums(b, n)  # the half steps k+1, k+2
-                th_new, p_new = rk4(th, p, w0, f0, f1, f2, dtr)
-                f0 = f2
-                j += 1
-                advance(th, p, th_new, p_new, alive, fell_at, n_alive, k_start + j)
-            store(b, th, p, fell_at, theta, dtheta, state)
+            th = th0
+            p = p0
+            fell_at = ti.Vector.zero(ti.i32, L)
+            if n_alive > 0:
+                largest = vec(0.0)
+                f0 = A * Fb[b, 0]
+                m = 0
+                while m < J:  # (a while loop: see _member_kernels on a serial for before a nested while)
+                    f1 = A * Fb[b, 2 * m + 1]
+                    f2 = A * Fb[b, 2 * m + 2]
+                    th, p = rk4(th, p, w0, f0, f1, f2, dtr)
+                    f0 = f2
+                    largest = ti.max(largest, ti.abs(th))
+                    m += 1
+                if ((largest > ti.cast(bound, real)) & (alive != 0)).any():
+                    # a fall in the block: again from its start, testing every step
+                    th = th0
+                    p = p0
+                    f0 = A * Fb[b, 0]
+                    m = 0
+                    while m < J and n_alive > 0:
+                        f1 = A * Fb[b, 2 * m + 1]
+                        f2 = A * Fb[b, 2 * m + 2]
+                        th_new, p_new = rk4(th, p, w0, f0, f1, f2, dtr)
+                        f0 = f2
+                        m += 1
+                        advance(th, p, th_new, p_new, alive, fell_at, n_alive, k0 + m)
+                else:
+                    th = ti.select(alive != 0, th, th0)  # the fallen lanes keep their state
+                    p = ti.select(alive != 0, p, p0)
+                store(r, th, p, fell_at, theta, dtheta, state)
+            standing += n_alive
+            g += 1
+        return standing
 
-    return advance_lanes
+    return advance_rows
 
 
 def _ring_funcs(ws, real, points: int):
     """``slide``: the coarse points that bring the window (a ring of ``points`` coarse points of
-    f in the window field of ``ws``) on to the next interval."""
+    the excitation in the window field of ``ws``) on to the next interval."""
     ti = _runtime.taichi()
     P = points
     Wf = ws.window(P)[0]
@@ -164,101 +192,78 @@ def _ring_funcs(ws, real, points: int):
     return slide
 
 
-def _interval_funcs(spec, ws, real):
-    """``fill``: f (or the linear model's RK4 propagators) at the half steps of the current
-    interval, from the window of ``ws``; ``interval_step``: RK4 step r of the interval."""
+def _fill_func(spec, ws, real):
+    """``fill``: the excitation at the half steps of the current interval, interpolated from
+    the window of ``ws`` into its ``halves`` field."""
     ti = _runtime.taichi()
     P = spec.points
     left = P // 2 - 1  # window index of the interval's first node
-    Wf, Fb, Pm, Wt = ws.window(P)
+    Wf, Wt = ws.window(P)
+    Fb = ws.halves
     vec = ti.types.vector(ws.lanes, real)
-    linear = spec.model == "linear"
-    prop = propagator()
-    rk4, _ = step_funcs(linear, libm=spec.libm)
 
     @ti.func
     def interpolate(b, pos, k, m):
-        f = vec(0.0)
+        s = vec(0.0)
         for q in range(P):
-            f += Wt[k, m, q] * Wf[b, pos + q]
-        return f
+            s += Wt[k, m, q] * Wf[b, pos + q]
+        return s
 
     @ti.func
-    def fill(b, pos, k, w0, dtr):
-        # for the K RK4 steps of the current interval: the linear model's propagators
-        # P11, P12, P21, P22, else f at the half steps m = 0 .. 2K (rows 0 and 2K of the
-        # weights are exact: the nodes)
-        f0 = Wf[b, pos + left]
-        if ti.static(linear):
-            f1 = vec(0.0)
-            for m in range(1, 2 * k + 1):
-                f = interpolate(b, pos, k, m)
-                if m % 2 == 1:
-                    f1 = f
-                else:
-                    p11, p12, p21, p22 = prop(w0, f0, f1, f, dtr)
-                    r = m // 2 - 1
-                    Pm[b, 4 * r] = p11
-                    Pm[b, 4 * r + 1] = p12
-                    Pm[b, 4 * r + 2] = p21
-                    Pm[b, 4 * r + 3] = p22
-                    f0 = f
-        else:
-            Fb[b, 0] = f0
-            for m in range(1, 2 * k + 1):
-                Fb[b, m] = interpolate(b, pos, k, m)
+    def fill(b, pos, k, off):
+        # s at the half steps m = 0 .. 2K of the interval into halves off + m (rows 0 and 2K of
+        # the weights are exact: the nodes, so that consecutive intervals agree where they meet)
+        Fb[b, off] = Wf[b, pos + left]
+        for m in range(1, 2 * k + 1):
+            Fb[b, off + m] = interpolate(b, pos, k, m)
 
-    @ti.func
-    def interval_step(b, r, th, p, w0, dtr):
-        # RK4 step r of the interval, from what fill stored
-        th_new = th
-        p_new = p
-        if ti.static(linear):
-            th_new = Pm[b, 4 * r] * th + Pm[b, 4 * r + 1] * p
-            p_new = Pm[b, 4 * r + 2] * th + Pm[b, 4 * r + 3] * p
-        else:
-            th_new, p_new = rk4(th, p, w0, Fb[b, 2 * r], Fb[b, 2 * r + 1], Fb[b, 2 * r + 2], dtr)
-        return th_new, p_new
-
-    return fill, interval_step
+    return fill
 
 
-def build_interpolated(spec, ws):
-    """Lanes kernel of the interpolated scheme (see ``_interp``; ``spec.points`` = P > 0).
+def build_advance(spec, ws):
+    """The lanes kernel of ``spec``: the excitation summed at every half step by the recurrence
+    (``spec.points == 0``), in blocks of up to BLOCK_STEPS steps, or interpolated between coarse
+    points (``spec.points`` = P > 0, see ``_interp``), in blocks of whole coarse intervals.
 
-    Per batch the recurrence state (U, V, C) holds, per term and lane, a_i sin(omega_i T + phi_i)
-    at the two latest coarse points and 2 cos(omega_i H), H = K dt; the terms are advanced two
-    coarse points per pass.  The window W holds f at the P coarse points around the current
-    interval (a field ring, see ``_ring_funcs``); f at each half step inside it is the
-    weighted sum of W with the weights of ``_interp.weights(K)``.
-
-    About 70 lines, as one kernel with its commented arguments: its loop is already made of
-    the shared functions, and slide and fill each keep a single call site (inlined Taichi
-    functions compile once per call site).
+    Per batch the recurrence state (U, V, C) holds, per term and lane, sin(omega_i t + phi_i) at
+    the two latest half steps (or coarse points) and 2 cos(omega_i dt / 2) (or of H = K dt); the
+    terms are advanced two points per pass.  Summed, the sums s of a block go to ``halves``
+    directly; interpolated, the window W holds s at the P coarse points around the current
+    interval (a field ring, see ``_ring_funcs``) and s at each half step inside it is the
+    weighted sum of W with the weights of ``_interp.weights(K)``, into ``halves``.  Every row
+    of pendulums of the batch is then stepped through the block (``_rows_func``, f = A s).
     """
     ti = _runtime.taichi()
     real = real_type(spec.precision)
     L = ws.lanes
     P = spec.points
+    interpolated = P > 0
+    U, Fb = ws.u, ws.halves
     vec = ti.types.vector(L, real)
-    load, advance, store = lane_funcs(L, real)
-    slide = _ring_funcs(ws, real, P)
-    fill, interval_step = _interval_funcs(spec, ws, real)
+    slide = fill = two_sums = None  # the functions of the other scheme: never compiled (ti.static)
+    if interpolated:
+        slide = _ring_funcs(ws, real, P)
+        fill = _fill_func(spec, ws, real)
+    else:
+        two_sums = term_sums(ws, real)
+    advance_rows = _rows_func(spec, ws, real)
     block_dim = spec.block_dim
+    block = BLOCK_STEPS
 
-    # The argument list and the batch loop's head repeat advance_lanes's (build_summed) on
-    # purpose: a kernel's parameters are its Python signature, which two kernels cannot share,
-    # and the outermost loop must stay in the kernel for Taichi to parallelise it.
     @ti.kernel
-    def advance_lanes_interp(
+    def advance_lanes(
         n_batches: ti.i32,  # batches in this launch (<= workspace batches)
         grain: ti.i32,  # loop slots per batch (see _kernels.lanes_grain)
         n_terms: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) N shared by a batch's lanes
-        n_coarse: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) K shared by a batch's lanes
-        omega0_sq: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (B, L) omega0^2, 1/s^2
-        theta: ti.types.ndarray(dtype=real, ndim=2),  # (B, L) angle, rad (in/out)
-        dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (B, L) angular velocity (in/out)
-        state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (B, L) as in advance_lanes
+        n_coarse: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) K shared by a batch's lanes (0: summed)
+        row_start: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) first pendulum row of each batch
+        n_rows: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) pendulum rows of each batch
+        omega0_sq: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) omega0^2 per pendulum, 1/s^2
+        amplitude: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) A per pendulum: f = A s, 1/s^2
+        theta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angle, rad (in/out)
+        dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angular velocity (in/out)
+        state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (R, L) in: 0 standing, -1 empty lane;
+        #                                                 out: 1-based fall step, else unchanged
         k_start: ti.i32,  # steps already done
         n_seg: ti.i32,  # steps in this launch
         dt: ti.f64,  # step, s
@@ -270,30 +275,44 @@ def build_interpolated(spec, ws):
                 continue
             n = n_terms[b]
             k = n_coarse[b]
-            w0, th, p, alive = load(b, omega0_sq, theta, dtheta, state)
-            fell_at = ti.Vector.zero(ti.i32, L)
             dtr = ti.cast(dt, real)
-            # The host starts U (latest) and V at coarse points -P/2 and -P/2-1.  Before the
-            # first interval P points fill the window (f at -P/2+1 .. P/2 around [0, 1]), before
-            # each later one a single point slides it on.  (One call site for fill keeps the
-            # kernel small to compile.)
+            # Summed: U holds the terms at the segment's first half step.  Interpolated: the host
+            # starts U (latest) and V at coarse points -P/2 and -P/2-1; before the first interval
+            # P points fill the window (s at -P/2+1 .. P/2 around [0, 1]), before each later one
+            # a single point slides it on.  (One call site each for two_sums, slide, fill and
+            # advance_rows keeps the kernel small to compile.)
+            s0 = vec(0.0)
+            if ti.static(not interpolated):
+                for i in range(n):
+                    s0 += U[b, i]
             pos = 0
             need = P
             pending = vec(0.0)
             have = 0
-            n_alive = alive.sum()
             j = 0
-            r = k  # RK4 steps done in the current interval: start with a new one
-            while j < n_seg and n_alive > 0:
-                if r == k:
-                    slide(b, n, pos, need, pending, have)
-                    fill(b, pos, k, w0, dtr)
-                    need = 1
-                    r = 0
-                th_new, p_new = interval_step(b, r, th, p, w0, dtr)
-                r += 1
-                j += 1
-                advance(th, p, th_new, p_new, alive, fell_at, n_alive, k_start + j)
-            store(b, th, p, fell_at, theta, dtheta, state)
+            standing = 1
+            while j < n_seg and standing > 0:
+                J = 0
+                if ti.static(interpolated):
+                    q = 0
+                    while q < block // k and j + q * k < n_seg:  # whole intervals per block
+                        slide(b, n, pos, need, pending, have)
+                        need = 1
+                        fill(b, pos, k, 2 * k * q)
+                        q += 1
+                    J = ti.min(q * k, n_seg - j)
+                else:
+                    J = ti.min(block, n_seg - j)
+                    Fb[b, 0] = s0
+                    m = 0
+                    while m < J:
+                        s1, s2 = two_sums(b, n)  # the half steps 2m+1, 2m+2 of the block
+                        Fb[b, 2 * m + 1] = s1
+                        Fb[b, 2 * m + 2] = s2
+                        s0 = s2
+                        m += 1
+                standing = advance_rows(b, row_start[b], n_rows[b], J, k_start + j, dtr, omega0_sq, amplitude,
+                                        theta, dtheta, state)
+                j += J
 
-    return advance_lanes_interp
+    return advance_lanes

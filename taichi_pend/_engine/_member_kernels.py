@@ -6,9 +6,12 @@ A launch advances standing members of the packed ``rows`` (the driver packs them
 launch rounds, sorted by N and K, so that the threads of a warp share a body and fallen members
 leave no idle lanes; a recurrence kernel takes the range of its N and scheme, the direct kernel
 all of them) by ``n_run`` steps from step ``k_start``.  A launch spans many
-resynchronisation segments: the recurrence kernel recomputes the sines a_i sin(omega_i t + phi_i)
+resynchronisation segments: the recurrence kernel recomputes the sines sin(omega_i t + phi_i)
 itself at every step k that is a multiple of ``resync_every`` (the driver's launches start at
-such steps), so the host neither computes nor uploads anything per segment.
+such steps), so the host neither computes nor uploads anything per segment.  As in the lanes
+layout, f = A s with the member's amplitude A and s the sum of the sines (with amplitudes per
+term, a_i multiplies each sine and A = 1), so the two layouts give the same results; here each
+member computes its own s (see ``docs/backends.rst`` on sharing it).
 
 Per-term state and registers.  The recurrence keeps u, v and c2 of each term in kernel-local
 vectors of static size N (``ti.static(range(N))``): 3N values per thread, kept in registers on
@@ -76,20 +79,22 @@ def _term_funcs(spec, real, N):
     """``resync``: the sines of member m's N terms at two times into slot t of the scratch;
     ``load``: them from the scratch into the register vectors u, v."""
     ti = _runtime.taichi()
-    pt = 1 if spec.amp_per_term else 0  # amplitude column stride
     sine = phase_sine(spec.libm)
 
     @ti.func
     def resync(t, m, t_u, t_v, omega: ti.template(), phi: ti.template(), amp: ti.template(),
                u0: ti.template(), v0: ti.template()):
-        # u = a sin(omega t_u + phi), v = a sin(omega t_v + phi) in float64, then rounded to the
-        # real type (the formula of _reference and of the lanes resync kernel); a loop, not
+        # u = sin(omega t_u + phi), v = sin(omega t_v + phi) (times a_i where the amplitudes are
+        # per term: f = A s, see scale) in float64, then rounded to the real type (the formula
+        # of _reference and of the lanes resync kernel); a loop, not
         # unrolled: one sine call site.  A while loop: Taichi 1.7 miscompiles a serial
         # ``for`` placed directly in a while loop's body ahead of a nested while loop (the
         # nested loop's updates were lost: tests/test_member_layout.py, every member wrong)
         i = 0
         while i < N:
-            a = amp[m, i * pt]
+            a = 1.0
+            if ti.static(spec.amp_per_term):
+                a = amp[m, i]
             u0[i, t] = ti.cast(a * sine(omega[m, i] * t_u + phi[m, i]), real)
             v0[i, t] = ti.cast(a * sine(omega[m, i] * t_v + phi[m, i]), real)
             i += 1
@@ -100,7 +105,15 @@ def _term_funcs(spec, real, N):
             u[i] = u0[i, t]
             v[i] = v0[i, t]
 
-    return resync, load
+    @ti.func
+    def scale(m, amp: ti.template()):
+        # A in f = A s: the member's amplitude, or 1 where the amplitudes are per term (in s)
+        A = ti.cast(1.0, real)
+        if ti.static(not spec.amp_per_term):
+            A = ti.cast(amp[m, 0], real)
+        return A
+
+    return resync, load, scale
 
 
 def _summed_body(spec, N):
@@ -110,13 +123,14 @@ def _summed_body(spec, N):
     real = real_type(spec.precision)
     rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
     store = _store_funcs()
-    resync, load = _term_funcs(spec, real, N)
+    resync, load, scale = _term_funcs(spec, real, N)
 
     @ti.func
     def body(t, m, omega: ti.template(), phi: ti.template(), amp: ti.template(), c2a: ti.template(),
              u0: ti.template(), v0: ti.template(), w0, theta: ti.template(), dtheta: ti.template(),
              fallen: ti.template(), k_start, n_run, resync_every, dt):
-        u = ti.Vector.zero(real, N)  # a_i sin(omega_i t_k + phi_i) at the current half step
+        A = scale(m, amp)  # f = A s
+        u = ti.Vector.zero(real, N)  # sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i dt / 2)
         for i in ti.static(range(N)):
@@ -135,13 +149,13 @@ def _summed_body(spec, N):
             k = k_start + j
             resync(t, m, ti.cast(2 * k, ti.f64) * h, ti.cast(2 * k - 1, ti.f64) * h, omega, phi, amp, u0, v0)
             load(t, u0, v0, u, v)
-            f0 = u.sum()
+            f0 = A * u.sum()
             end = ti.min(n_run, j + resync_every - k % resync_every)
             while j < end and fell == 0:
                 v = c2 * u - v  # now the half step 2k+1
-                f1 = v.sum()
+                f1 = A * v.sum()
                 u = c2 * v - u  # now the half step 2k+2
-                f2 = u.sum()
+                f2 = A * u.sum()
                 th, p = rk4(th, p, w0, f0, f1, f2, dtr)
                 f0 = f2
                 j += 1
@@ -155,7 +169,7 @@ def _interpolated_body(spec, N):
     """``n_run`` steps of one member with N terms and K = ``kc`` >= 1 RK4 steps per coarse
     interval: the recurrence advances the terms once per coarse point, f at the half steps is
     interpolated through the P coarse points around the interval (``_interp``), as the lanes
-    layout's ``build_interpolated`` does; the window of P points is a shift register."""
+    layout's ``build_advance`` does; the window of P points is a shift register."""
     ti = _runtime.taichi()
     real = real_type(spec.precision)
     P = spec.points
@@ -163,11 +177,11 @@ def _interpolated_body(spec, N):
     left = half - 1  # window index of the interval's first node
     rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
     store = _store_funcs()
-    resync, load = _term_funcs(spec, real, N)
+    resync, load, scale = _term_funcs(spec, real, N)
 
     @ti.func
     def interpolate(wts: ti.template(), kc, mm, win):
-        # f at half step mm of the interval: sum_q w[mm, q] F_q (the lanes kernel's order)
+        # s at half step mm of the interval: sum_q w[mm, q] S_q (the lanes kernel's order)
         f = ti.cast(0.0, real)
         for q in ti.static(range(P)):
             f += wts[kc, mm, q] * win[q]
@@ -177,10 +191,11 @@ def _interpolated_body(spec, N):
     def body(t, m, kc, omega: ti.template(), phi: ti.template(), amp: ti.template(), c2a: ti.template(),
              wts: ti.template(), u0: ti.template(), v0: ti.template(), w0, theta: ti.template(),
              dtheta: ti.template(), fallen: ti.template(), k_start, n_run, resync_every, dt):
-        u = ti.Vector.zero(real, N)  # a_i sin(omega_i T_j + phi_i) at the latest coarse point
+        A = scale(m, amp)  # f = A s
+        u = ti.Vector.zero(real, N)  # sin(omega_i T_j + phi_i) at the latest coarse point
         v = ti.Vector.zero(real, N)  # ... at the one before
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i K dt)
-        win = ti.Vector.zero(real, P)  # f at the P coarse points around the interval, oldest first
+        win = ti.Vector.zero(real, P)  # s at the P coarse points around the interval, oldest first
         for i in ti.static(range(N)):
             c2[i] = c2a[m, i]
         th = theta[m]
@@ -214,9 +229,9 @@ def _interpolated_body(spec, N):
                         need -= 1
                     need = 1
                     r = 0
-                    f0 = win[left]  # the interval's first node, exact
-                f1 = interpolate(wts, kc, 2 * r + 1, win)
-                f2 = interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
+                    f0 = A * win[left]  # the interval's first node, exact
+                f1 = A * interpolate(wts, kc, 2 * r + 1, win)
+                f2 = A * interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
                 th, p = rk4(th, p, w0, f0, f1, f2, dtr)
                 f0 = f2
                 r += 1

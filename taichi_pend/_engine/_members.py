@@ -16,7 +16,9 @@ class Members:
     """A validated ensemble, C-contiguous and typed for the kernels.
 
     omega, phi : (M, Nmax) float64;  amp : (M, 1) or (M, Nmax) float64;
-    omega0_sq : (M,) float64;  n_sines : (M,) int32, each in [1, Nmax].
+    omega0_sq : (M,) float64;  n_sines : (M,) int32, each in [1, Nmax];
+    excitation : (M,) int64 or None: where the maker knows it, the first member with the same
+    terms as each (N, omega_i and phi_i; see ``_driver.excitations``, which finds it otherwise).
     """
 
     omega: np.ndarray
@@ -24,6 +26,7 @@ class Members:
     amp: np.ndarray
     omega0_sq: np.ndarray
     n_sines: np.ndarray
+    excitation: np.ndarray | None = None
 
     @property
     def size(self) -> int:

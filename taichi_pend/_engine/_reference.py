@@ -104,9 +104,13 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
 
     Parameters
     ----------
-    omega, phi, amp : ndarray, shape (M, N)
-        Frequencies (rad/s), phases (rad) and amplitudes (1/s^2); a zero amplitude switches a
-        term off (that is how a ragged ensemble is represented here).
+    omega, phi : ndarray, shape (M, N)
+        Frequencies (rad/s) and phases (rad).
+    amp : float or ndarray, shape (M,), (M, 1) or (M, N)
+        Amplitudes (1/s^2).  One per member: f = A s with s = sum_i sin(omega_i t + phi_i) over
+        the member's first ``n_sines`` terms, as the kernels form it.  One per term (N > 1
+        columns): f = sum_i a_i sin(omega_i t + phi_i), a zero amplitude switching a term off
+        (a ragged ensemble).
     omega0_sq : ndarray, shape (M,)
     numerics : Numerics
     n_sines : ndarray of int, shape (M,), optional
@@ -122,32 +126,38 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     """
     omega = np.asarray(omega, float)
     phi = np.asarray(phi, float)
-    amp = np.broadcast_to(np.asarray(amp, float), omega.shape)
+    M, N = omega.shape
+    if n_sines is None:
+        n_sines = np.full(M, N)
+    amp = np.asarray(amp, float)
+    if amp.ndim == 2 and amp.shape[1] > 1:  # per term: f = sum_i a_i sin
+        terms, scale = np.broadcast_to(amp, omega.shape), np.ones(M)
+    else:  # per member: f = A s, s over the member's first n_sines terms
+        scale = np.broadcast_to(amp.reshape(-1) if amp.ndim else amp, (M,))
+        terms = (np.arange(N)[None, :] < np.asarray(n_sines)[:, None]).astype(float)
     w0 = np.broadcast_to(np.asarray(omega0_sq, float), omega.shape[:1])
-    M = omega.shape[0]
     dt = numerics.dt
     h = dt * 0.5
     th = np.full(M, numerics.theta0)
     p = np.full(M, numerics.dtheta0)
     fallen = np.zeros(M, dtype=np.int64)
     c2 = 2.0 * np.cos(omega * h)
-    if n_sines is None:
-        n_sines = np.full(M, omega.shape[1])
     coarse_k = _interp.member_steps(omega, n_sines, numerics)
+    direct = terms * scale[:, None]  # the direct method's a_i (as its kernel forms f)
 
     with np.errstate(over="ignore", invalid="ignore"):
         for k_start in range(0, numerics.n_steps, numerics.resync_every):
             n_seg = min(numerics.resync_every, numerics.n_steps - k_start)
             k = 2 * k_start
             if numerics.method == "recurrence":
-                f_half = _recurrence_excitation(omega, phi, amp, c2, coarse_k, k_start, n_seg, dt)
+                f_half = scale[:, None] * _recurrence_excitation(omega, phi, terms, c2, coarse_k, k_start, n_seg, dt)
             for j in range(1, n_seg + 1):
                 if numerics.method == "recurrence":
                     f0, f1, f2 = f_half[:, 2 * j - 2], f_half[:, 2 * j - 1], f_half[:, 2 * j]
                 else:
-                    f0 = excitation_direct(omega, phi, amp, k * h)
-                    f1 = excitation_direct(omega, phi, amp, (k + 1) * h)
-                    f2 = excitation_direct(omega, phi, amp, (k + 2) * h)
+                    f0 = excitation_direct(omega, phi, direct, k * h)
+                    f1 = excitation_direct(omega, phi, direct, (k + 1) * h)
+                    f2 = excitation_direct(omega, phi, direct, (k + 2) * h)
                 th_new, p_new = _rk4_step(th, p, w0, f0, f1, f2, dt, numerics.model)
                 alive = fallen == 0
                 th = np.where(alive, th_new, th)

@@ -152,7 +152,7 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True):
 
 def term_sums(ws, real):
     """``two_sums(b, n)``: every term of batch b of ``ws`` two recurrence steps on, and the sums
-    of f at both (lane vectors of the real type ``real``)."""
+    of the terms at both (lane vectors of the real type ``real``)."""
     ti = _runtime.taichi()
     U, V, C = ws.u, ws.v, ws.c2
     vec = ti.types.vector(ws.lanes, real)
@@ -173,7 +173,7 @@ def term_sums(ws, real):
 
     @ti.func
     def two_sums(b, n):
-        # every term of batch b two recurrence steps on; the sums of f at both.  Two terms per
+        # every term of batch b two recurrence steps on; the sums of the terms at both.  Two terms per
         # iteration with their own accumulators: four independent add chains, so consecutive
         # terms do not wait on each other.  (Four terms per iteration ran no faster and took
         # ~1.3 s longer to compile.)
@@ -195,27 +195,31 @@ def term_sums(ws, real):
 
 
 def lane_funcs(lanes: int, real):
-    """Taichi functions on one batch's ``lanes`` lanes, shared by the lanes kernels: ``load``,
-    ``advance`` (keep the new state of the standing lanes, then test for falls) and ``store``."""
+    """Taichi functions on the ``lanes`` lanes of one row of pendulums, shared by the lanes
+    kernels: ``load``, ``advance`` (keep the new state of the standing lanes, then test for
+    falls) and ``store``."""
     ti = _runtime.taichi()
     L = lanes
     vec = ti.types.vector(L, real)
     half_pi = fall_threshold(real)
 
     @ti.func
-    def load(b, omega0_sq: ti.template(), theta: ti.template(), dtheta: ti.template(),
-             state: ti.template()):
-        # a batch's lanes: omega0^2, theta, theta', and 1 where a member stands
+    def load(r, omega0_sq: ti.template(), amplitude: ti.template(), theta: ti.template(),
+             dtheta: ti.template(), state: ti.template()):
+        # the lanes of pendulum row r: omega0^2, the amplitude A, theta, theta', and 1 where a
+        # pendulum stands
         w0 = vec(0.0)
+        A = vec(0.0)
         th = vec(0.0)
         p = vec(0.0)
         alive = ti.Vector.zero(ti.i32, L)
         for lane in ti.static(range(L)):
-            w0[lane] = ti.cast(omega0_sq[b, lane], real)
-            th[lane] = theta[b, lane]
-            p[lane] = dtheta[b, lane]
-            alive[lane] = 1 if state[b, lane] == 0 else 0
-        return w0, th, p, alive
+            w0[lane] = ti.cast(omega0_sq[r, lane], real)
+            A[lane] = ti.cast(amplitude[r, lane], real)
+            th[lane] = theta[r, lane]
+            p[lane] = dtheta[r, lane]
+            alive[lane] = 1 if state[r, lane] == 0 else 0
+        return w0, A, th, p, alive
 
     @ti.func
     def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):
@@ -239,11 +243,11 @@ def lane_funcs(lanes: int, real):
         check_falls(th, alive, fell_at, n_alive, step)
 
     @ti.func
-    def store(b, th, p, fell_at, theta: ti.template(), dtheta: ti.template(), state: ti.template()):
+    def store(r, th, p, fell_at, theta: ti.template(), dtheta: ti.template(), state: ti.template()):
         for lane in ti.static(range(L)):
-            theta[b, lane] = th[lane]
-            dtheta[b, lane] = p[lane]
+            theta[r, lane] = th[lane]
+            dtheta[r, lane] = p[lane]
             if fell_at[lane] > 0:
-                state[b, lane] = fell_at[lane]
+                state[r, lane] = fell_at[lane]
 
     return load, advance, store

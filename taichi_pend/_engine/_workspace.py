@@ -21,7 +21,8 @@ from . import _runtime
 from ._interp import K_MAX, POINTS, weight_table
 from ._tifuncs import numpy_real, real_type
 
-__all__ = ["Workspace", "get_workspace", "MIN_BATCHES", "MIN_TERMS", "member_share", "floor_bytes", "workspace_terms"]
+__all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "MIN_BATCHES", "MIN_TERMS", "member_share", "floor_bytes",
+           "workspace_terms"]
 
 #: Smallest workspace, in batches: one that covers the chunks of typical scans, so that a scan
 #: after a small call (a warm-up, a ``simulate``) reuses the compiled kernels (measured: the
@@ -43,9 +44,22 @@ def recurrence_shapes(batches: int, n_terms: int) -> dict:
     return {"u": (batches, n_terms), "v": (batches, n_terms), "c2": (batches, n_terms)}
 
 
+#: Steps per block of the lanes kernels: the excitation at the half steps of a block (up to
+#: BLOCK_STEPS steps of the summed scheme, or as many whole coarse intervals of K <= K_MAX steps
+#: as fit) is stored in the ``halves`` field, then every row of pendulums is stepped through it.
+#: Longer blocks load and store a row's state less often.
+BLOCK_STEPS = 32
+
+
+def halves_shape(batches: int) -> tuple:
+    """Shape of the lane-vector field of the excitation at the half steps of one block of steps
+    (see :data:`BLOCK_STEPS`)."""
+    return (batches, 2 * BLOCK_STEPS + 1)
+
+
 def window_shapes(batches: int, points: int) -> dict:
     """Shapes of the interpolated scheme's lane-vector fields (see :meth:`Workspace.window`)."""
-    return {"window": (batches, 2 * points), "halves": (batches, 2 * K_MAX + 1), "steps": (batches, 4 * K_MAX)}
+    return {"window": (batches, 2 * points)}
 
 
 def weights_shape(points: int) -> tuple:
@@ -60,7 +74,8 @@ def _itemsize(precision: str) -> int:
 def member_share(precision: str, n_max: int, points: int = POINTS) -> int:
     """Bytes of workspace fields per member (one lane) for members of up to ``n_max`` terms: the
     recurrence's fields at the term count a workspace is allocated with and the window fields."""
-    shapes = {**recurrence_shapes(1, workspace_terms(n_max)), **window_shapes(1, points)}
+    shapes = {**recurrence_shapes(1, workspace_terms(n_max)), "halves": halves_shape(1),
+              **window_shapes(1, points)}
     return sum(int(np.prod(s)) for s in shapes.values()) * _itemsize(precision)
 
 
@@ -85,10 +100,14 @@ def workspace_batches(batches: int) -> int:
 
 
 class Workspace:
-    """u, v, c2 of the recurrence as (batches, n_terms) fields of ``lanes``-vectors.
+    """u, v, c2 of the recurrence as (batches, n_terms) fields of ``lanes``-vectors, and the
+    excitation at the half steps of a block, ``halves``, (batches, 2 BLOCK_STEPS + 1).
 
-    u, v : a_i sin(omega_i t_k + phi_i) at the current and previous half steps;
-    c2   : 2 cos(omega_i dt / 2); lane l of batch b is one ensemble member.
+    u, v : sin(omega_i t_k + phi_i) (times a_i where the amplitudes are per term) at the current
+    and previous half steps (or coarse points);  c2 : 2 cos(omega_i dt / 2) (or of K dt);
+    halves : the sum s of the terms at the half steps of the block the pendulums are stepped
+    through.  Lane l of batch b is one excitation (the terms of one ensemble member, shared by
+    every pendulum that has them).
     """
 
     def __init__(self, precision: str, lanes: int, batches: int, n_terms: int):
@@ -97,15 +116,16 @@ class Workspace:
         self.shape = (batches, n_terms)
         self.dtype = numpy_real(precision)
         self._real = real_type(precision)
-        fields, self._tree = self._allocate(recurrence_shapes(batches, n_terms), True)
-        self.u, self.v, self.c2 = fields["u"], fields["v"], fields["c2"]
+        fields, self._tree = self._allocate(recurrence_shapes(batches, n_terms), True,
+                                            halves=halves_shape(batches))
+        self.u, self.v, self.c2, self.halves = fields["u"], fields["v"], fields["c2"], fields["halves"]
         self.kernels = {}
         self._windows = {}  # points -> (window, halves, steps, weights, tree), see window()
 
-    def _allocate(self, shapes: dict, together: bool, weights: tuple | None = None):
+    def _allocate(self, shapes: dict, together: bool, weights: tuple | None = None, halves: tuple | None = None):
         """Lane-vector fields of ``shapes`` (placed together, array-of-structures, if
-        ``together``: they share one shape) and a scalar field of shape ``weights``, in one new
-        SNode tree; returns ({name: field}, tree)."""
+        ``together``: they share one shape), a lane-vector field of shape ``halves`` and a
+        scalar field of shape ``weights``, in one new SNode tree; returns ({name: field}, tree)."""
         ti = _runtime.taichi()
         builder = ti.FieldsBuilder()
         fields = {}
@@ -116,23 +136,24 @@ class Workspace:
         else:
             for name, shape in shapes.items():
                 builder.dense(ti.ij, shape).place(fields[name])
+        if halves is not None:
+            fields["halves"] = ti.Vector.field(self.lanes, self._real)
+            builder.dense(ti.ij, halves).place(fields["halves"])
         if weights is not None:
             fields["weights"] = ti.field(self._real)
             builder.dense(ti.ijk, weights).place(fields["weights"])
         return fields, builder.finalize()
 
     def window(self, points: int):
-        """The interpolated scheme's scratch: three fields of lane vectors, the window of f at
-        the coarse points, (batches, 2 * points), f at the half steps of the current
-        interval, (batches, 2 * K_MAX + 1), and its K RK4 propagators P11, P12, P21, P22 of the
-        linear model, (batches, 4 * K_MAX); and the interpolation weights of every K,
+        """The interpolated scheme's scratch: the window of the excitation at the coarse points,
+        a field of lane vectors (batches, 2 * points), and the interpolation weights of every K,
         (K_MAX + 1, 2 * K_MAX + 1, points) (see ``_interp.weight_table``)."""
         if points not in self._windows:
             fields, tree = self._allocate(window_shapes(self.shape[0], points), False,
                                           weights_shape(points))
             fields["weights"].from_numpy(weight_table(K_MAX, points).astype(self.dtype))
             self._windows[points] = (*fields.values(), tree)
-        return self._windows[points][:4]
+        return self._windows[points][:2]
 
     def fits(self, batches: int, n_terms: int) -> bool:
         return batches <= self.shape[0] and n_terms <= self.shape[1]

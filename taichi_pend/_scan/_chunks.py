@@ -55,22 +55,25 @@ class ChunkTask:
 
 
 def members_of(task: ChunkTask) -> Members:
-    """The task's members, cell-major, padded to ``n_max`` columns (padding is never read)."""
+    """The task's members, cell-major, padded to ``n_max`` columns (padding is never read), with
+    the excitation each shares (``Members.excitation``)."""
     k, n_runs = task.cells.size, task.n_runs
     omega = np.ones((k * n_runs, task.n_max))
     phi = np.zeros((k * n_runs, task.n_max))
-    drawn = {}
+    drawn, first = {}, np.empty(k, dtype=np.int64)  # first: the first cell with the cell's draws
     for j in range(k):
         key = (float(task.wmin[j]), float(task.wmax[j]), int(task.nsin[j]))
         if key not in drawn:
-            drawn[key] = draw_cell(task.root, key[0], key[1], key[2], n_runs)
-        om, ph = drawn[key]
+            drawn[key] = (*draw_cell(task.root, key[0], key[1], key[2], n_runs), j)
+        om, ph, first[j] = drawn[key]
         rows = slice(j * n_runs, (j + 1) * n_runs)
         omega[rows, : key[2]] = om
         phi[rows, : key[2]] = ph
     rep = lambda a, dtype=np.float64: np.repeat(a, n_runs).astype(dtype)  # noqa: E731
+    # run r of every cell with the same draws has the same terms (common random numbers)
+    excitation = (first[:, None] * n_runs + np.arange(n_runs)[None, :]).reshape(-1)
     return Members(omega=omega, phi=phi, amp=rep(task.amp)[:, None], omega0_sq=rep(task.w0),
-                   n_sines=rep(task.nsin, np.int32))
+                   n_sines=rep(task.nsin, np.int32), excitation=excitation)
 
 
 def run_chunk(task: ChunkTask, progress=None) -> dict:

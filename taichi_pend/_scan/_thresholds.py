@@ -12,14 +12,16 @@ the smallest A from which the member stands at every larger amplitude of the bra
 as follows.
 
 1. A coarse pass over ``coarse + 1`` evenly spaced ratios A/A_c of the bracket, from the top
-   down: each member is integrated at successive grid amplitudes until it first falls.  The
+   down: each member is integrated at successive grid amplitudes until it first falls
+   (:data:`COARSE_AMPLITUDES` of them in one launch, which share the member's excitation).  The
    highest grid amplitude where it falls, a_k, and the next one up, a_{k+1} (where it stands,
    as at every grid amplitude above), bracket its upper edge.
 2. Bisection of [a_k, a_{k+1}] until the bracket is narrower than ``rtol`` times its top; A*_r
-   is the top (an amplitude at which the member was seen to stand).
+   is the top (an amplitude at which the member was seen to stand).  :data:`BISECTION_LEVELS`
+   steps a launch, from the midpoints of every bracket they may reach, integrated together.
 
-All members of all cells of a chunk advance together: one ensemble launch per pass and per
-bisection step, each with only the members still undecided.  A fall window narrower than the
+All members of all cells of a chunk advance together: one ensemble launch per coarse pass and
+per bisection step, each with only the members still undecided.  A fall window narrower than the
 coarse spacing above a_{k+1} is not seen (the member is then counted as standing there); a
 window inside [a_k, a_{k+1}] can make the bisection settle below the true upper edge.  Both are
 what :func:`thresholds` verifies: every member is integrated again at A*_r (1 + 2 rtol) (it must
@@ -65,6 +67,56 @@ FIELDS = {"ratio": Field(np.float64, np.nan, per_run=True), "status": Field(np.i
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
+#: Coarse amplitudes integrated together, per member, in one launch of the coarse pass (None:
+#: all of them).  Integrated together, the pendulums of a member share one computation of its
+#: excitation (``_engine._driver.excitations``); the results are those of one amplitude at a
+#: time, from the top down, whatever this is (a member's fate at one amplitude does not depend on
+#: what else is integrated beside it).  Three: a member usually stands at the top amplitudes of
+#: the bracket for the whole horizon, and those share best; below, where it falls, one
+#: amplitude at a time spares the pendulums under the first fall (measured on the
+#: ``thresholds`` experiment with 200 runs per N: 1 amplitude 11.1-11.7 s, 2 10.3 s, 3 9.7-9.9 s,
+#: all 9.9 s).
+COARSE_AMPLITUDES = None
+
+
+#: Bisection steps taken per launch: the midpoints of the next BISECTION_LEVELS steps, whichever
+#: way each goes (2^levels - 1 amplitudes a member), are integrated together and share the
+#: member's excitation; the steps then follow, one by one, from the fates known.  The results
+#: are those of one step a launch whatever this is: each step tests the amplitude that plain
+#: bisection would, 0.5 (low + high) of the same bracket.
+BISECTION_LEVELS = 2
+
+
+def _bisect(state: "_Bisection", active: np.ndarray, rtol: float, survives) -> np.ndarray:
+    """BISECTION_LEVELS bisection steps of the members ``active`` from one call of
+    ``survives(ratios, rows)``; returns the members whose bracket is still wider than ``rtol``
+    times its top."""
+    low, high = state.low[active].copy(), state.high[active].copy()
+    # the midpoints of every bracket the next steps may reach, in heap order: node i's bracket
+    # [a, b] has midpoint m; its children are [a, m] (2i + 1: the member stands at m) and [m, b]
+    points, brackets = [], [(low, high)]
+    for _ in range(BISECTION_LEVELS):
+        following = []
+        for a, b in brackets:
+            m = 0.5 * (a + b)
+            points.append(m)
+            following += [(a, m), (m, b)]
+        brackets = following
+    points = np.array(points)
+    stands = survives(points.reshape(-1), np.tile(active, len(points))).reshape(points.shape)
+    members = np.arange(active.size)
+    node = np.zeros(active.size, dtype=np.int64)
+    going = np.ones(active.size, dtype=bool)
+    for _ in range(BISECTION_LEVELS):
+        mid, up = points[node, members], stands[node, members]
+        high = np.where(going & up, mid, high)
+        low = np.where(going & ~up, mid, low)
+        going &= high - low > rtol * high
+        node = 2 * node + np.where(up, 1, 2)
+    state.low[active], state.high[active] = low, high
+    return active[going]
+
+
 @dataclasses.dataclass
 class _Bisection:
     """Bisection state of the members of one chunk (ratios A/A_c; arrays of shape (M,))."""
@@ -77,8 +129,12 @@ class _Bisection:
 def _survives(members, a_c, ratios, rows, numerics, n_values) -> np.ndarray:
     """Whether members ``rows`` survive tau_max at amplitude ``ratios * a_c`` (one launch)."""
     amp = (ratios * a_c[rows])[:, None]
+    # rows of one member share its excitation: the subset's first row of it
+    shared = members.excitation[rows]
+    _, first, inverse = np.unique(shared, return_index=True, return_inverse=True)
     subset = dataclasses.replace(members, omega=members.omega[rows], phi=members.phi[rows], amp=amp,
-                                 omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows])
+                                 omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows],
+                                 excitation=first[inverse.ravel()].astype(np.int64))
     return ~integrate(subset, numerics, n_values=n_values).fell
 
 
@@ -92,32 +148,35 @@ def _search_members(task, search: Search, bar) -> dict:
     grid = np.linspace(low, high, coarse + 1)
     state = _Bisection(low=np.full(M, grid[0]), high=np.full(M, grid[-1]), status=np.full(M, BELOW, np.int8))
     undecided = np.arange(M)
-    for j in range(coarse, -1, -1):  # coarse pass, from the top down
-        stands = _survives(members, a_c, np.full(undecided.size, grid[j]), undecided, task.numerics, task.n_values)
-        fell = undecided[~stands]
-        state.status[fell] = ABOVE if j == coarse else INSIDE
-        state.low[fell] = grid[j]
-        state.high[fell] = grid[min(j + 1, coarse)]
-        undecided = undecided[stands]
-        bar.add(1)
-        if undecided.size == 0:
-            break
+    top = coarse
+    while top >= 0 and undecided.size:  # coarse pass, from the top down, COARSE_AMPLITUDES at a time
+        js = np.arange(top, max(top - (COARSE_AMPLITUDES or coarse + 1), -1), -1)
+        rows = np.tile(undecided, js.size)
+        stands = _survives(members, a_c, np.repeat(grid[js], undecided.size), rows, task.numerics,
+                           task.n_values).reshape(js.size, undecided.size)
+        falls = ~stands
+        fell = falls.any(axis=0)
+        j = js[np.argmax(falls, axis=0)[fell]]  # the highest grid amplitude where the member falls
+        decided = undecided[fell]
+        state.status[decided] = np.where(j == coarse, ABOVE, INSIDE)
+        state.low[decided] = grid[j]
+        state.high[decided] = grid[np.minimum(j + 1, coarse)]
+        undecided = undecided[~fell]
+        bar.add(int(js.size))
+        top -= js.size
     active = np.flatnonzero(state.status == INSIDE)
-    while active.size:  # bisection, every member of the chunk in one launch per step
-        mid = 0.5 * (state.low[active] + state.high[active])
-        stands = _survives(members, a_c, mid, active, task.numerics, task.n_values)
-        state.high[active[stands]] = mid[stands]
-        state.low[active[~stands]] = mid[~stands]
-        active = active[state.high[active] - state.low[active] > rtol * state.high[active]]
-        bar.add(1)
+    while active.size:  # bisection, every member of the chunk in one launch per BISECTION_LEVELS steps
+        active = _bisect(state, active, rtol, lambda ratios, rows: _survives(members, a_c, ratios, rows,
+                                                                             task.numerics, task.n_values))
+        bar.add(BISECTION_LEVELS)
     inside = np.flatnonzero(state.status == INSIDE)
     verified = np.zeros(M, bool)
-    if inside.size:
+    if inside.size:  # both amplitudes in one launch: they share the member's excitation
         top = state.high[inside]
-        above = _survives(members, a_c, top * (1 + 2 * rtol), inside, task.numerics, task.n_values)
-        below = ~_survives(members, a_c, top * (1 - 2 * rtol), inside, task.numerics, task.n_values)
-        verified[inside] = above & below
-    bar.add(2)  # the two verification launches
+        stands = _survives(members, a_c, np.concatenate([top * (1 + 2 * rtol), top * (1 - 2 * rtol)]),
+                           np.tile(inside, 2), task.numerics, task.n_values).reshape(2, inside.size)
+        verified[inside] = stands[0] & ~stands[1]
+    bar.add(2)  # the two verification amplitudes
     ratio = np.where(state.status == INSIDE, state.high, np.nan)
     k = task.cells.size
     return {"cells": np.asarray(task.cells, np.int64), "ratio": ratio.reshape(k, task.n_runs),

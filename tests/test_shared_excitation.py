@@ -1,0 +1,167 @@
+"""One excitation for every pendulum that shares it (``_engine._driver.excitations``).
+
+Cells of a scan that differ only in amplitude, epsilon or length have the same members' terms
+(common random numbers), so the lanes layout integrates their pendulums from one computation of
+s(t) = sum_i sin(omega_i t + phi_i), f = A s.  Every kernel forms f = A s, grouped or not, so
+grouping changes the work and never a result: these tests compare grouped with ungrouped runs,
+the member layout and the float64 reference member by member, bit for bit.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from helpers import force_interpolation
+
+import taichi_pend as tp
+from taichi_pend._engine import _driver, integrate, prepare_members
+from taichi_pend._engine._reference import simulate_reference
+from taichi_pend._scan import _thresholds
+
+#: a grid of every kind that shares: amplitude ratios, epsilon and lengths over ragged N, with
+#: pendulums that fall within a few steps (epsilon near A_c, short lengths), late, and never
+GRID = dict(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=[0.05, 0.5], amplitude="critical",
+            amplitude_ratio=[0.6, 1.0, 1.4], epsilon=[0.0, 300.0], n_runs=8, seed=7, theta0=0.3, n_steps=6000,
+            resync_every=700, keep_tau=True)
+
+
+def _scan(monkeypatch, share, **kw):
+    monkeypatch.setattr(_driver, "SHARE_EXCITATIONS", share)
+    return tp.scan(**{**GRID, **kw})
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+@pytest.mark.parametrize("interpolate", [True, False, "N20"])
+def test_grouped_and_ungrouped_lanes_give_the_same_members(monkeypatch, model, interpolate):
+    force_interpolation(monkeypatch, (lambda n: n == 20) if interpolate == "N20" else interpolate)
+    grouped = _scan(monkeypatch, True, model=model)
+    alone = _scan(monkeypatch, False, model=model)
+    tau = grouped.tau.values
+    fell = tau < GRID["n_steps"]
+    assert 0.2 < fell.mean() < 0.9, f"fell fraction {fell.mean()} is uninformative"
+    early, late = np.quantile(tau[fell], [0.1, 0.9])
+    assert late > 3 * early, f"the falls must spread over the horizon: {early}..{late}"
+    np.testing.assert_array_equal(tau, alone.tau.values, err_msg="grouping changed a survival time")
+    np.testing.assert_array_equal(grouped.p.values, alone.p.values)
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+def test_grouped_lanes_match_the_member_layout_and_the_reference(monkeypatch, model):
+    # members that share terms, as a scan draws them: 6 excitations, each with 5 pendulums of
+    # their own A and omega0^2, ragged N, interpolated (N = 20) and summed (N = 3)
+    force_interpolation(monkeypatch, lambda n: n == 20)
+    rng = np.random.default_rng(3)
+    n_sines = np.repeat([3, 20, 20, 3, 20, 3], 5).astype(np.int32)
+    omega = np.repeat(rng.uniform(300.0, 600.0, (6, 20)), 5, axis=0)
+    phi = np.repeat(rng.uniform(-np.pi, np.pi, (6, 20)), 5, axis=0)
+    w0 = rng.choice([100.0, 400.0, 900.0], 30)
+    amp = rng.uniform(0.5, 1.5, 30) * np.sqrt(2 * w0 * 300 * 600 / n_sines)  # about the Kapitza A_c
+    members = prepare_members(omega, phi, amp, w0, n_sines)
+    assert np.unique(_driver.excitations(members)).size == 6
+    numerics = tp.Numerics(n_steps=2500, model=model, theta0=0.3, resync_every=600)
+    lanes = integrate(members, numerics, layout="lanes")
+    member = integrate(members, numerics, layout="member")
+    fallen, theta, _ = simulate_reference(omega, phi, amp, w0, numerics, n_sines=n_sines)
+    assert 0.2 < lanes.fell.mean() < 0.95, f"fell fraction {lanes.fell.mean()} is uninformative"
+    np.testing.assert_array_equal(lanes.tau, member.tau)
+    np.testing.assert_array_equal(lanes.tau, np.where(fallen > 0, fallen, 2500))
+    np.testing.assert_allclose(lanes.theta, theta, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("hashes", ["own", "all equal"])
+def test_excitations_group_equal_terms_only(monkeypatch, hashes):
+    if hashes == "all equal":  # every row collides: the rows themselves decide
+        monkeypatch.setattr(_driver, "_row_hashes", lambda key: np.zeros(key.shape[0], dtype=np.uint64))
+    rng = np.random.default_rng(0)
+    omega = rng.uniform(1.0, 2.0, (6, 4))
+    phi = rng.uniform(-1.0, 1.0, (6, 4))
+    omega[1], phi[1] = omega[0], phi[0]  # the same terms as member 0
+    omega[2], phi[2] = omega[0], phi[0]
+    phi[2, 3] += 1e-12  # ... but for one phase
+    omega[4, :2], phi[4, :2] = omega[3, :2], phi[3, :2]  # 3 and 4 share their first two terms
+    n = np.array([4, 4, 4, 2, 2, 3], dtype=np.int32)
+    shared = _driver.excitations(prepare_members(omega, phi, np.arange(6.0), 1.0, n))
+    np.testing.assert_array_equal(shared, [0, 0, 2, 3, 3, 5])
+    per_term = prepare_members(omega, phi, np.ones((6, 4)), 1.0, n)  # f = sum a_i sin: nothing to share
+    np.testing.assert_array_equal(_driver.excitations(per_term), np.arange(6))
+
+
+def test_the_packing_gives_every_pendulum_one_place_with_its_excitation():
+    rng = np.random.default_rng(1)
+    M = 500
+    drawn = rng.integers(0, 60, M)
+    excitation = np.array([np.flatnonzero(drawn == e)[0] for e in drawn])  # the first member as its id
+    n_sines = np.where(drawn % 2, 4, 30).astype(np.int32)  # an excitation has one N
+    k_of = np.where(n_sines == 30, 5, 0)
+    rows = np.sort(rng.choice(M, 400, replace=False))
+    pack = _driver._pack(n_sines, k_of, excitation, rows)
+    assert sorted(pack.order) == sorted(rows)
+    places = pack.row * _driver.LANES + pack.lane
+    assert np.unique(places).size == rows.size, "two pendulums in one place"
+    batch = np.searchsorted(pack.row_start, pack.row, side="right") - 1
+    assert np.all(pack.row < pack.row_start[batch] + pack.n_rows[batch])
+    held = pack.member[batch * _driver.LANES + pack.lane]
+    np.testing.assert_array_equal(excitation[held], excitation[pack.order])
+    np.testing.assert_array_equal(n_sines[held], n_sines[pack.order])
+    np.testing.assert_array_equal(pack.n_terms[batch], n_sines[pack.order])
+    np.testing.assert_array_equal(pack.n_coarse[batch], k_of[pack.order])
+    counts = np.bincount(excitation[rows])
+    assert pack.n_batches < -(-rows.size // _driver.LANES), "the pendulums must share batches"
+    assert pack.n_rows.max() == counts.max()
+
+
+def test_a_cell_computed_alone_is_the_same_as_in_a_grid_that_shares(monkeypatch):
+    grid = _scan(monkeypatch, True)
+    cell = dict(omega_min=350.0, n_sines=20, length=0.5, amplitude_ratio=1.0, epsilon=300.0)
+    alone = tp.scan(**{**GRID, **cell})
+    np.testing.assert_array_equal(grid.tau.sel(**cell).values, alone.tau.values.reshape(-1))
+
+
+def test_chunks_that_split_the_groups_give_the_same_result(monkeypatch):
+    whole = _scan(monkeypatch, True)
+    chunked = _scan(monkeypatch, True, chunk_members=24)  # 3 cells a chunk: groups cut across chunks
+    np.testing.assert_array_equal(whole.tau.values, chunked.tau.values)
+
+
+@pytest.mark.parametrize("width, levels", [(1, 1), (2, 3), (3, 1), (None, 4)])
+def test_the_search_gives_the_same_thresholds_whatever_it_integrates_together(monkeypatch, width, levels):
+    # plain search: one coarse amplitude and one bisection step a launch, as (1, 1)
+    kw = dict(omega_min=300.0, omega_max=600.0, n_sines=[10, 40], length=[0.02, 0.05], n_runs=12, seed=2,
+              theta0=0.3, n_steps=3000, bracket=(0.0, 2.0), coarse=6, rtol=1e-2)
+    together = tp.thresholds(**kw)  # the defaults: COARSE_AMPLITUDES and BISECTION_LEVELS
+    monkeypatch.setattr(_thresholds, "COARSE_AMPLITUDES", width)
+    monkeypatch.setattr(_thresholds, "BISECTION_LEVELS", levels)
+    apart = tp.thresholds(**kw)
+    for name in ("A_star", "bracket_status", "verified"):
+        np.testing.assert_array_equal(together[name].values, apart[name].values, err_msg=name)
+    assert 0.3 < float((together.bracket_status == 0).mean()), "most thresholds must lie inside the bracket"
+
+
+def test_a_threshold_search_launch_shares_each_members_excitation(monkeypatch):
+    seen = []
+    real = _driver._pack
+
+    def pack(n_sines, k_of, excitation, rows):
+        seen.append(rows.size / np.unique(excitation[rows]).size)
+        return real(n_sines, k_of, excitation, rows)
+
+    monkeypatch.setattr(_driver, "_pack", pack)
+    tp.thresholds(omega_min=300.0, omega_max=600.0, n_sines=10, length=0.02, n_runs=4, seed=2, theta0=0.3,
+                  n_steps=3000, bracket=(0.0, 2.0), coarse=6, rtol=1e-2)
+    together = min(_thresholds.COARSE_AMPLITUDES or 7, 7)  # coarse = 6: 7 amplitudes
+    assert max(seen) == pytest.approx(together), (
+        f"the coarse pass must integrate {together} amplitudes of a member together")
+    assert 2 ** _thresholds.BISECTION_LEVELS - 1 in seen, "a bisection launch must share the member's midpoints"
+
+
+def test_sharing_is_off_with_amplitudes_per_term():
+    rng = np.random.default_rng(4)
+    omega = np.repeat(rng.uniform(300.0, 600.0, (1, 5)), 4, axis=0)
+    phi = np.repeat(rng.uniform(-np.pi, np.pi, (1, 5)), 4, axis=0)
+    amp = np.outer([0.5, 1.0, 1.5, 2.0], np.full(5, 400.0))
+    members = prepare_members(omega, phi, amp, 9.8, None)
+    res = integrate(members, tp.Numerics(n_steps=2000, theta0=0.3))
+    scaled = integrate(dataclasses.replace(members, amp=amp[:, :1].copy()), tp.Numerics(n_steps=2000, theta0=0.3))
+    # sum_i a sin and A sum_i sin agree up to rounding: the fates, not necessarily the last bits
+    np.testing.assert_array_equal(res.fell, scaled.fell)
+    assert np.unique(_driver.excitations(members)).size == 4
