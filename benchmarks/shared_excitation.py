@@ -46,6 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .benchmark import steal_fraction, steal_ticks
+
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = ("fig1", "fig3", "fig4", "fig5a", "thresholds")
 
@@ -107,13 +109,6 @@ def differences(old: Path, new: Path, name: str) -> str:
     return f"{tau} of {a['a'].size} tau; p in {cells} of {a['b'].size} cells"
 
 
-def steal_ticks():
-    with open("/proc/stat") as fh:
-        fields = fh.readline().split()[1:]
-    values = [int(v) for v in fields]
-    return values[7] if len(values) > 7 else 0, sum(values)
-
-
 def main(argv=None) -> list:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--baseline", required=True, help="git revision of the package before the change")
@@ -131,7 +126,7 @@ def main(argv=None) -> list:
         p.error("--repeat must be >= 1")
     models = ("linear", "nonlinear") if args.models == "both" else (args.models,)
     rows = []
-    steal0, total0 = steal_ticks()
+    before = steal_ticks()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "old").mkdir()
@@ -152,9 +147,9 @@ def main(argv=None) -> list:
                        "member_steps": best["new"]["member_steps"],
                        "differ": differences(files["old"], files["new"], name)}
                 rows.append(row)
-    steal1, total1 = steal_ticks()
+    steal = steal_fraction(before, steal_ticks())
     print(f"\nbaseline {args.baseline}; {'quick' if args.quick else 'full'} size; best of {args.repeat}; "
-          f"steal {100 * (steal1 - steal0) / max(1, total1 - total0):.2f} %, load average "
+          f"steal {'not measured' if steal is None else f'{100 * steal:.2f} %'}, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print("| experiment | model | new/old speed | old | new | member-steps | results that differ |")
     print("|---|---|---|---|---|---|---|")

@@ -28,7 +28,7 @@ def scan_file(tmp_path):
 
 @pytest.fixture
 def restore_runtime():
-    """Give the rest of the session back the thread setting it had."""
+    """Give the tests that follow back the thread setting they had."""
     before = tp.runtime_info()["threads"]
     yield
     if tp.runtime_info()["threads"] != before:

@@ -71,11 +71,11 @@ QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 #: all of them).  Integrated together, the pendulums of a member share one computation of its
 #: excitation (``_engine._driver.excitations``); the results are those of one amplitude at a
 #: time, from the top down, whatever this is (a member's fate at one amplitude does not depend on
-#: what else is integrated beside it).  Three: a member usually stands at the top amplitudes of
-#: the bracket for the whole horizon, and those share best; below, where it falls, one
-#: amplitude at a time spares the pendulums under the first fall (measured on the
-#: ``thresholds`` experiment with 200 runs per N: 1 amplitude 11.1-11.7 s, 2 10.3 s, 3 9.7-9.9 s,
-#: all 9.9 s).
+#: what else is integrated beside it).  All of them: a pendulum that shares its member's
+#: excitation costs little beside it, so the pendulums below the first fall, integrated for
+#: nothing, cost less than the launches one amplitude at a time would repeat the excitation in
+#: (measured on the ``thresholds`` experiment with 200 runs per N, bisection 2 levels a launch:
+#: all 5.7-6.2 s, 5 at a time 5.9 s, 3 at a time 6.1 s).
 COARSE_AMPLITUDES = None
 
 
