@@ -9,6 +9,7 @@ Fernandes.  Nothing initialises Taichi at import; see :func:`init`.
 from ._analysis._amplitudes import p_of_amplitude, verified_fraction
 from ._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from ._analysis._fits import BoltzmannFit, boltzmann, fit_boltzmann, numerical_critical_amplitude
+from ._analysis._member_thresholds import compare_member_thresholds, plot_member_thresholds
 from ._analysis._plotting import (
     plot_collapse,
     plot_critical_amplitude,
@@ -19,11 +20,12 @@ from ._analysis._plotting import (
     plot_vs_ratio,
 )
 from ._analysis._stats import wilson_interval
+from ._analysis._survival_curves import plot_survival, survival_curve
 from ._config import Grid, Numerics, RunOptions, Search
 from ._engine import MemberResult, simulate
 from ._engine._runtime import init, runtime_info
 from ._paper._reproduce import experiment_config
-from ._physics import critical_amplitude
+from ._physics import critical_amplitude, member_critical_amplitude
 from ._scan._io import load, save
 from ._scan._shards import merge_shards
 from ._scan._survival import scan
@@ -40,11 +42,13 @@ __all__ = [
     "__version__",
     "boltzmann",
     "boltzmann_intervals",
+    "compare_member_thresholds",
     "critical_amplitude",
     "experiment_config",
     "fit_boltzmann",
     "init",
     "load",
+    "member_critical_amplitude",
     "merge_shards",
     "numerical_critical_amplitude",
     "p_of_amplitude",
@@ -52,13 +56,16 @@ __all__ = [
     "plot_critical_amplitude",
     "plot_diagram",
     "plot_diagrams",
+    "plot_member_thresholds",
     "plot_p_vs_amplitude",
+    "plot_survival",
     "plot_threshold_map",
     "plot_vs_ratio",
     "runtime_info",
     "save",
     "scan",
     "simulate",
+    "survival_curve",
     "thresholds",
     "threshold_intervals",
     "verified_fraction",

@@ -6,7 +6,7 @@ import numpy as np
 
 from ._validation import as_finite_array, check_choice
 
-__all__ = ["PROBLEMS", "critical_amplitude", "omega0_squared"]
+__all__ = ["PROBLEMS", "averaged_threshold", "critical_amplitude", "member_critical_amplitude", "omega0_squared"]
 
 PROBLEMS = ("pendulum", "cosmological")
 
@@ -56,3 +56,58 @@ def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, prob
         raise ValueError("critical_amplitude needs length > 0 and g > 0")
     out = np.sqrt(2.0 * w0 * wmax * wmin / n)
     return float(out) if out.ndim == 0 else out
+
+
+def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem="pendulum"):
+    r"""Each member's own perturbative threshold A_c,r: the averaged potential for its own
+    frequencies.
+
+    Averaging theta'' = (omega0^2 - A sum_i sin(omega_i t + phi_i)) theta over the fast
+    oscillations (Kapitza) gives the effective restoring term omega0^2 - A^2 sum_i 1/(2 omega_i^2),
+    whatever the phases; the member stands above
+
+    .. math:: A_{c,r} = \sqrt{\frac{2\,\omega_0^2}{\sum_{i=1}^{N} \omega_{ri}^{-2}}},
+
+    which is :func:`critical_amplitude` with the member's own sum in place of its mean
+    N / (omega_min omega_max) over the uniform law.
+
+    Parameters
+    ----------
+    omega : array_like, shape (..., N)
+        The member's angular frequencies omega_i, rad/s (> 0).
+    n_sines : array_like of int, shape (...), optional
+        Ragged members: member r uses only its first ``n_sines[r]`` columns (default all N).
+    length, g, problem
+        As for :func:`critical_amplitude` (broadcast over the members).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        A_c,r in 1/s^2.
+    """
+    omega = as_finite_array("omega", omega)
+    if omega.ndim < 1 or omega.shape[-1] < 1:
+        raise ValueError(f"omega must hold each member's frequencies along its last axis; got shape {omega.shape}")
+    n = omega.shape[-1] if n_sines is None else as_finite_array("n_sines", n_sines)
+    if np.any(np.asarray(n) < 1) or np.any(np.asarray(n) > omega.shape[-1]) or np.any(n != np.round(n)):
+        raise ValueError(f"n_sines must be integers in [1, {omega.shape[-1]}] (the columns of omega)")
+    if np.ndim(n) and np.shape(n) != omega.shape[:-1]:
+        raise ValueError(f"n_sines of shape {np.shape(n)} must have omega's shape without its last axis, "
+                         f"{omega.shape[:-1]}")
+    used = np.arange(omega.shape[-1]) < np.asarray(n)[..., None]
+    if np.any(np.where(used, omega, 1.0) <= 0):
+        raise ValueError("member_critical_amplitude needs omega > 0")
+    if np.any(as_finite_array("length", length) <= 0) or np.any(as_finite_array("g", g) <= 0):
+        raise ValueError("member_critical_amplitude needs length > 0 and g > 0")
+    inverse_sq = np.where(used, 1.0 / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
+    out = averaged_threshold(omega0_squared(problem, length=length, g=g), inverse_sq)
+    if not np.all(np.isfinite(out)):
+        raise ValueError("member_critical_amplitude: omega (or length, g) so large or small that A_c,r overflows; "
+                         "give frequencies in rad/s")
+    return out
+
+
+def averaged_threshold(omega0_sq, inverse_sq_sum):
+    """sqrt(2 omega0^2 / sum_i omega_i^-2): the amplitude A at which the averaged potential's
+    A^2 sum_i 1/(2 omega_i^2) balances omega0^2 (1/s^2), for every a_i = A."""
+    return np.sqrt(2.0 * np.asarray(omega0_sq, dtype=float) / inverse_sq_sum)

@@ -310,6 +310,17 @@ def probes(results):
     out["plot_threshold_map"] = field_probes(tp.plot_threshold_map, dict(ds=th), ["ds", "var"])
     for name in ("plot_p_vs_amplitude", "plot_collapse", "plot_critical_amplitude"):
         out[name] = field_probes(getattr(tp, name), dict(ds=sweep), ["ds"])
+    out["member_critical_amplitude"] = field_probes(
+        tp.member_critical_amplitude, dict(omega=np.full((2, 3), 300.0), n_sines=[3, 2], length=9.8, g=9.8,
+                                           problem="pendulum"), ["omega", "n_sines", "length", "g", "problem"])
+    out["survival_curve"] = field_probes(tp.survival_curve, dict(ds=scan, times=[0.0, 0.01], confidence=0.9),
+                                         ["ds", "times", "confidence"])
+    out["plot_survival"] = field_probes(tp.plot_survival, dict(curves=scan.isel(omega_min=0)),
+                                        ["curves", "dim", "band"])
+    out["compare_member_thresholds"] = field_probes(tp.compare_member_thresholds,
+                                                    dict(ds=th, n_boot=20, confidence=0.9, seed=0),
+                                                    ["ds", "n_boot", "confidence", "seed"])
+    out["plot_member_thresholds"] = field_probes(tp.plot_member_thresholds, dict(ds=th), ["ds", "dim"])
     out["runtime_info"] = []  # takes no input
     out["BoltzmannFit"] = out["MemberResult"] = []  # records the package makes, not input
     out["__version__"] = []
@@ -318,8 +329,8 @@ def probes(results):
 
 #: What a probe's message may name instead of the parameter
 _A_FILE = ("no scan result at", "taichi-pend result", "is a folder")  # a message that names the file
-ALIASES = {"data": ("ds",), "grid": ("omega_min", "Grid"), "parts": ("merge", "shard", "part", *_A_FILE),
-           "path": _A_FILE, "A": ("A ", "A=")}
+ALIASES = {"data": ("ds",), "curves": ("ds",), "grid": ("omega_min", "Grid"),
+           "parts": ("merge", "shard", "part", *_A_FILE), "path": _A_FILE, "A": ("A ", "A=")}
 
 
 def test_every_public_name_is_probed(results):

@@ -52,10 +52,12 @@ from .._config import (
     route_keywords,
 )
 from .._engine import _runtime, integrate
+from .._physics import averaged_threshold
 from . import _chunked_run
 from ._chunked_run import ChunkedRun, Field
 from ._chunks import ChunkTask, members_of
 from ._plan import plain, plan_scan
+from ._sampling import draw_cell
 
 __all__ = ["QUANTILES", "search_chunk", "thresholds", "thresholds_fingerprint"]
 
@@ -321,6 +323,21 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
 thresholds.__signature__ = keyword_signature(thresholds, Grid, Numerics, RunOptions, Search, leading=("grid",))
 
 
+def _member_thresholds(plan) -> np.ndarray:
+    """A_c,r of every member of every cell, shape (n_cells, n_runs), 1/s^2: the averaged
+    potential's threshold sqrt(2 omega0^2 / sum_i omega_i^-2) for the member's own frequencies,
+    drawn again on the host as the chunks drew them (the draws depend on the cell's
+    (omega_min, omega_max, N) alone; every cell, computed or not)."""
+    cells, out, drawn = plan.cells, np.empty((plan.n_cells, plan.n_runs)), {}
+    for c in range(plan.n_cells):
+        key = (float(cells["wmin"][c]), float(cells["wmax"][c]), int(cells["nsin"][c]))
+        if key not in drawn:
+            omega, _ = draw_cell(plan.root, *key, plan.n_runs)
+            drawn[key] = (1.0 / omega**2).sum(axis=1)
+        out[c] = averaged_threshold(cells["w0"][c], drawn[key])
+    return out
+
+
 def _dataset(outcome, search: Search):
     """The labelled result of a thresholds run from its members' ratios (NaN and NOT_COMPUTED
     where a shard left a cell)."""
@@ -342,6 +359,9 @@ def _dataset(outcome, search: Search):
                         {"long_name": "largest A_star: the smallest A with p = 1", "units": "1/s^2"}),
         "A_quantile": (dims + ["quantile"], cell(quantiles), {"long_name": "quantiles of A_star", "units": "1/s^2"}),
         "A_c": (dims, cell(a_c), {"long_name": "perturbative critical amplitude", "units": "1/s^2"}),
+        "A_c_member": (dims + ["run"], cell(_member_thresholds(plan)),
+                       {"long_name": "perturbative critical amplitude of the member's own frequencies",
+                        "units": "1/s^2"}),
     }
     # the amplitude is each member's own, searched; the search's fields become attributes
     # (netCDF has no tuples: the bracket an array)
