@@ -31,6 +31,10 @@ Usage (from the repository's root)::
     python -m benchmarks.shared_excitation --baseline REV                 # full size, linear
     python -m benchmarks.shared_excitation --baseline REV --models both --only fig3,fig4
     python -m benchmarks.shared_excitation --baseline REV --quick         # smoke test
+    python -m benchmarks.shared_excitation --baseline REV --layout member --only fig5a,thresholds
+
+``--layout member`` runs the scans and searches through the member layout (one thread per row
+of pendulums, a GPU's default) on the CPU.
 """
 
 from __future__ import annotations
@@ -53,10 +57,14 @@ EXPERIMENTS = ("fig1", "fig3", "fig4", "fig5a", "thresholds")
 
 #: What the child process runs: the experiment at its quick size (warm-up), then timed.
 CHILD = textwrap.dedent("""
-    import json, sys, time
+    import functools, json, sys, time
     import numpy as np
     import taichi_pend as tp
-    name, model, quick, out = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4]
+    name, model, quick, out, layout = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4], sys.argv[5]
+    if layout == "member":  # the GPU's layout on the CPU: scans and searches integrate through it
+        from taichi_pend._engine import integrate
+        from taichi_pend._scan import _chunks, _thresholds
+        _chunks.integrate = _thresholds.integrate = functools.partial(integrate, layout="member")
 
     def run(q):
         cfg = tp.experiment_config(name, quick=q, model=model)
@@ -86,9 +94,9 @@ def export(rev: str, into: Path) -> Path:
     return into
 
 
-def run_child(tree: Path, name: str, model: str, quick: bool, out: Path) -> dict:
+def run_child(tree: Path, name: str, model: str, quick: bool, out: Path, layout: str = "lanes") -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    proc = subprocess.run([sys.executable, "-c", CHILD, name, model, "1" if quick else "0", str(out)],
+    proc = subprocess.run([sys.executable, "-c", CHILD, name, model, "1" if quick else "0", str(out), layout],
                           env=env, capture_output=True, text=True, cwd=tree)
     if proc.returncode:
         raise RuntimeError(f"{name} ({model}) in {tree} failed:\n{proc.stderr[-3000:]}")
@@ -116,6 +124,8 @@ def main(argv=None) -> list:
     p.add_argument("--only", default=",".join(EXPERIMENTS), help=f"experiments, of {', '.join(EXPERIMENTS)}")
     p.add_argument("--repeat", type=int, default=1, help="timed runs of each tree per row (best reported)")
     p.add_argument("--quick", action="store_true", help="the experiments' quick sizes: a smoke test")
+    p.add_argument("--layout", choices=("lanes", "member"), default="lanes",
+                   help="the kernels' layout: lanes (the CPU's default) or member (a GPU's, here on the CPU)")
     p.add_argument("--json", help="write the rows to this file")
     args = p.parse_args(argv)
     names = [n for n in args.only.split(",") if n]
@@ -137,7 +147,7 @@ def main(argv=None) -> list:
                 for k in range(args.repeat):
                     for label, tree in trees.items():
                         files[label] = tmp / f"{label}-{name}-{model}.npz"
-                        res = run_child(tree, name, model, args.quick, files[label])
+                        res = run_child(tree, name, model, args.quick, files[label], args.layout)
                         if label not in best or res["seconds"] < best[label]["seconds"]:
                             best[label] = res
                         print(f"  {name} {model} {label} run {k + 1}: {res['seconds']:.1f} s "
@@ -148,7 +158,8 @@ def main(argv=None) -> list:
                        "differ": differences(files["old"], files["new"], name)}
                 rows.append(row)
     steal = steal_fraction(before, steal_ticks())
-    print(f"\nbaseline {args.baseline}; {'quick' if args.quick else 'full'} size; best of {args.repeat}; "
+    print(f"\nbaseline {args.baseline}; {args.layout} layout; {'quick' if args.quick else 'full'} size; "
+          f"best of {args.repeat}; "
           f"steal {'not measured' if steal is None else f'{100 * steal:.2f} %'}, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print("| experiment | model | new/old speed | old | new | member-steps | results that differ |")

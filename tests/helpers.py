@@ -180,11 +180,11 @@ def compare_with_reference(monkeypatch, path, ensemble, *, amp=None, n_steps=300
 
 
 def record_member_launches(monkeypatch, calls=None):
-    """Wrap the member kernels: record each launch round as (n_rows, rows, k_start, n_run), the
-    rows of its launches joined in launch order (the recurrence launches one kernel per (N,
-    scheme) in a round, the direct method one, each in pieces of at most GRID_THREADS rows
-    where the device has a loop limit); ``calls`` (a list) receives ((spec, rows), k_start) of
-    every single launch."""
+    """Wrap the member kernels: record each launch round as (n_members, members, k_start, n_run),
+    the members of its launches joined in launch order (the recurrence launches one kernel per
+    (N, scheme) in a round, the direct method one, each in pieces of at most GRID_THREADS rows
+    where the device has a loop limit; a recurrence row's pendulums in row order); ``calls`` (a
+    list) receives ((spec, members), k_start) of every single launch."""
     launches = []
     real = _driver.get_advance_kernel
 
@@ -197,13 +197,14 @@ def record_member_launches(monkeypatch, calls=None):
             k_start, n_run = tail[-4:-2] if spec.method == "recurrence" else tail[-3:-1]
             args = (row0, n_rows, *tail)
             mine = rows.to_numpy()[row0:row0 + n_rows].copy()
+            mine = mine[mine >= 0]  # the recurrence's rows of pendulums, flattened in launch order
             if calls is not None:
                 calls.append(((spec, mine), k_start))
             if launches and launches[-1][2] == k_start:  # another (N, scheme) of the same round
-                launches[-1][0] += n_rows
+                launches[-1][0] += mine.size
                 launches[-1][1] = np.concatenate([launches[-1][1], mine])
             else:
-                launches.append([n_rows, mine, k_start, n_run])
+                launches.append([mine.size, mine, k_start, n_run])
             return kernel(rows, *args)
 
         return launch

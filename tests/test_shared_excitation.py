@@ -1,22 +1,24 @@
 """One excitation for every pendulum that shares it (``_engine._driver.excitations``).
 
 Cells of a scan that differ only in amplitude, epsilon or length have the same members' terms
-(common random numbers), so the lanes layout integrates their pendulums from one computation of
-s(t) = sum_i sin(omega_i t + phi_i), f = A s.  Every kernel forms f = A s, grouped or not, so
-grouping changes the work and never a result: these tests compare grouped with ungrouped runs,
-the member layout and the float64 reference member by member, bit for bit.
+(common random numbers), so both layouts integrate their pendulums from one computation of
+s(t) = sum_i sin(omega_i t + phi_i), f = A s: the lanes layout in rows under a SIMD lane, the
+member layout in rows of ``MEMBER_GROUP`` pendulums a thread.  Every kernel forms f = A s,
+grouped or not, so grouping changes the work and never a result: these tests compare grouped
+with ungrouped runs, the two layouts and the float64 reference member by member, bit for bit.
 """
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
-from helpers import force_interpolation
+from helpers import force_interpolation, record_member_launches
 
 import taichi_pend as tp
 from taichi_pend._engine import _driver, integrate, prepare_members
 from taichi_pend._engine._reference import simulate_reference
-from taichi_pend._scan import _thresholds
+from taichi_pend._scan import _chunks, _thresholds
 
 #: a grid of every kind that shares: amplitude ratios, epsilon and lengths over ragged N, with
 #: pendulums that fall within a few steps (epsilon near A_c, short lengths), late, and never
@@ -165,3 +167,83 @@ def test_sharing_is_off_with_amplitudes_per_term():
     # sum_i a sin and A sum_i sin agree up to rounding: the fates, not necessarily the last bits
     np.testing.assert_array_equal(res.fell, scaled.fell)
     assert np.unique(_driver.excitations(members)).size == 4
+
+
+def _member_layout(monkeypatch):
+    # scans and searches through the member layout (the GPU's default) on the CPU
+    monkeypatch.setattr(_chunks, "integrate", functools.partial(integrate, layout="member"))
+    monkeypatch.setattr(_thresholds, "integrate", functools.partial(integrate, layout="member"))
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+@pytest.mark.parametrize("interpolate", [True, "N20"])
+def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypatch, model, interpolate):
+    # rows of up to MEMBER_GROUP pendulums of one excitation against one pendulum a row, and
+    # against the lanes layout; 2 x 2 x 3 cells share each run's terms: 12 pendulums, rows of 4
+    force_interpolation(monkeypatch, (lambda n: n == 20) if interpolate == "N20" else interpolate)
+    lanes = _scan(monkeypatch, True, model=model)
+    _member_layout(monkeypatch)
+    calls, widths = [], []
+    record_member_launches(monkeypatch, calls)
+    real_rows = _driver._member_rows
+
+    def rows(*args):
+        out = real_rows(*args)
+        widths.append(int((out >= 0).sum(axis=1).max()))
+        return out
+
+    monkeypatch.setattr(_driver, "_member_rows", rows)
+    grouped = _scan(monkeypatch, True, model=model)
+    assert calls and all(spec.group == _driver.MEMBER_GROUP for (spec, _), _k in calls)
+    assert widths[0] == _driver.MEMBER_GROUP, f"the first launch's rows hold at most {widths[0]} pendulums"
+    alone = _scan(monkeypatch, False, model=model)
+    tau = grouped.tau.values
+    fell = tau < GRID["n_steps"]
+    assert 0.2 < fell.mean() < 0.9, f"fell fraction {fell.mean()} is uninformative"
+    np.testing.assert_array_equal(tau, alone.tau.values, err_msg="rows of pendulums changed a survival time")
+    np.testing.assert_array_equal(tau, lanes.tau.values, err_msg="the layouts differ")
+    np.testing.assert_array_equal(grouped.p.values, lanes.p.values)
+
+
+def test_the_member_layouts_rows_hold_one_excitation_each():
+    rng = np.random.default_rng(2)
+    M, G = 600, 4
+    drawn = rng.integers(0, 70, M)
+    excitation = np.array([np.flatnonzero(drawn == e)[0] for e in drawn])
+    key = np.where(drawn % 3, 5, 31 * 8 + 2)  # an excitation has one (N, K)
+    live = np.sort(rng.choice(M, 450, replace=False))
+    rows = _driver._member_rows(key, excitation, live, G)
+    placed = rows[rows >= 0]
+    assert sorted(placed) == sorted(live), "every standing pendulum in one place"
+    assert np.all(rows[:, 0] >= 0), "a row starts with a pendulum"
+    for row in rows:
+        mine = row[row >= 0]
+        assert np.unique(excitation[mine]).size == 1, f"a row of two excitations: {row}"
+        assert np.all(row[mine.size:] == -1), f"empty places only at a row's end: {row}"
+    assert np.all(np.diff(key[rows[:, 0]]) >= 0), "rows not sorted by (N, K)"
+    counts = np.bincount(excitation[live])
+    assert rows.shape[0] == int(np.sum(-(-counts // G))), "an excitation's pendulums must fill its rows"
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+def test_the_member_layouts_rows_do_not_depend_on_their_width(monkeypatch, model):
+    # rows of 1, 3 and 4 pendulums (another kernel each: the same tau, final angles to rounding),
+    # and a search through the member layout equal to the lanes layout's
+    force_interpolation(monkeypatch, lambda n: n == 20)
+    _member_layout(monkeypatch)
+    runs = {}
+    for width in (1, 3, 4):
+        monkeypatch.setattr(_driver, "MEMBER_GROUP", width)
+        runs[width] = _scan(monkeypatch, True, model=model)
+    for width in (1, 3):
+        np.testing.assert_array_equal(runs[width].tau.values, runs[4].tau.values, err_msg=f"rows of {width}")
+
+
+def test_a_threshold_search_in_the_member_layout_is_the_lanes_layouts(monkeypatch):
+    cfg = dict(omega_min=300.0, omega_max=600.0, n_sines=[3, 20], n_runs=6, seed=4, n_steps=3000, theta0=0.3,
+               resync_every=700, rtol=0.02)
+    lanes = tp.thresholds(**cfg)
+    _member_layout(monkeypatch)
+    member = tp.thresholds(**cfg)
+    np.testing.assert_array_equal(member.A_star.values, lanes.A_star.values)
+    np.testing.assert_array_equal(member.bracket_status.values, lanes.bracket_status.values)

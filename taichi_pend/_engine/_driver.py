@@ -37,6 +37,12 @@ __all__ = ["integrate", "member_bytes", "members_that_fit", "simulate", "LANES",
 #: ends loops early (llvmpipe) the rounds are shorter (:func:`member_stride`).  Results do not
 #: depend on it.
 MEMBER_LAUNCHES = 16
+#: Pendulums a thread of the member layout's recurrence steps through one computation of their
+#: shared excitation s(t) (a row; see :func:`_member_rows`), where members share one: the cells
+#: of a scan that differ in amplitude, epsilon or length, a threshold search's amplitudes.  Each
+#: row costs one s and G pendulum steps, so the excitation's work falls G-fold while the
+#: threads stay many (51 amplitudes make 13 rows, not one thread).  Results do not depend on it.
+MEMBER_GROUP = 4
 LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers of float64)
 LAYOUTS = ("lanes", "member")
 #: Members (lanes) the minimum workspace holds.  A launch packs fewer: see members_that_fit.
@@ -114,7 +120,9 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
         run = _LanesRun(members, numerics, arch)
     else:
         k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
-        run = _MemberRun(members, numerics, _member_spec(members, numerics, n_values, arch, k_of), k_of)
+        excitation = excitations(members) if numerics.method == "recurrence" else np.arange(members.size)
+        spec = _member_spec(members, numerics, n_values, arch, k_of, excitation)
+        run = _MemberRun(members, numerics, spec, k_of, excitation)
     _run_segments(run, members.size, numerics, progress)
     fallen, theta, dtheta = run.state()
     fell = fallen > 0
@@ -231,10 +239,13 @@ def member_stride(spec: KernelSpec, numerics: Numerics, members: Members, limit:
     return fit
 
 
-def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray) -> KernelSpec:
+def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray,
+                 excitation: np.ndarray) -> KernelSpec:
     """The spec of the one-thread-per-member kernels of a call (the driver builds one kernel
     per (N, scheme) from it, :func:`_group_spec`); refuses members whose N is not among the
-    call's ``n_values``.
+    call's ``n_values``.  A thread of the recurrence steps up to :data:`MEMBER_GROUP` pendulums
+    of one ``excitation`` (:func:`excitations`), whether or not the members share any: one
+    kernel for every call, so that a member's arithmetic does not depend on the others.
 
     With a nonzero ``excitation_tol`` the N that may interpolate f (any K <= K_MAX cheaper than
     summing, :func:`._interp.uses_interpolation`) get an interpolated kernel too: that depends
@@ -264,6 +275,7 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of
                       layout="member", block_dim=block_dim(arch, "member"),
                       n_sines=n_values if recurrence else (), n_interpolated=interpolated,
                       points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1,
+                      group=MEMBER_GROUP if recurrence else 1,
                       libm=libm_sines(arch))
 
 
@@ -280,8 +292,26 @@ def _to_device(ti, arr, dtype):
     return nd
 
 
+def _member_rows(key: np.ndarray, excitation: np.ndarray, live: np.ndarray, group: int) -> np.ndarray:
+    """The standing members ``live`` in the rows of a member-layout launch, shape (T, group),
+    -1 for an empty place: in the order of their ``key`` (N and K: the rows of one kernel
+    together), each excitation's pendulums in rows of ``group`` (the last one of an excitation
+    may hold fewer), in member order within one."""
+    order = live[np.lexsort((live, excitation[live], key[live]))]
+    ex = excitation[order]
+    first = np.flatnonzero(np.r_[True, ex[1:] != ex[:-1]])
+    count = np.diff(np.r_[first, order.size])
+    rank = np.arange(order.size) - np.repeat(first, count)  # the pendulum's place in its excitation
+    per = -(-count // group)  # rows per excitation
+    row = np.repeat(np.cumsum(per) - per, count) + rank // group
+    rows = np.full((int(per.sum()), group), -1, dtype=np.int32)
+    rows[row, rank % group] = order
+    return rows
+
+
 class _MemberRun:
-    """One thread per member (the member layout of the recurrence, and the direct method).
+    """One thread per member (the direct method) or per row of up to ``spec.group`` pendulums
+    that share an excitation (the member layout of the recurrence: s(t) computed once a row).
 
     Each launch round advances the standing members, packed in the order of their (N, K) (a
     warp then runs one body), by ``stride`` steps (whole resync segments: the recurrence kernel
@@ -292,7 +322,8 @@ class _MemberRun:
     Taichi side.
     """
 
-    def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray):
+    def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray,
+                 excitation: np.ndarray):
         ti = _runtime.taichi()
         self.numerics = numerics
         self.recurrence = spec.method == "recurrence"
@@ -304,10 +335,10 @@ class _MemberRun:
         # the direct method: one kernel for every member; the recurrence: one per (N, scheme)
         # present (see _member_kernels.build_recurrence), built here, before the first launch
         if self.recurrence:
-            # each member's kernel, 2 N + (K > 0): the rows sorted by (N, K) keep a group together
-            self.group = 2 * members.n_sines.astype(np.int64) + (k_of > 0)
-            self.kernels = {int(g): get_advance_kernel(_group_spec(spec, int(g) // 2, bool(g % 2)))
-                            for g in np.unique(self.group)}
+            # each member's kernel, 2 N + (K > 0): the rows sorted by (N, K) keep a body together
+            self.body = 2 * members.n_sines.astype(np.int64) + (k_of > 0)
+            self.kernels = {int(b): get_advance_kernel(_group_spec(spec, int(b) // 2, bool(b % 2)))
+                            for b in np.unique(self.body)}
         else:
             self.kernel = get_advance_kernel(spec)
         real = real_type(numerics.precision)
@@ -315,8 +346,9 @@ class _MemberRun:
         M = members.size
         # thread order: by N, then K, then member index (stable), see segment
         self.key = members.n_sines.astype(np.int64) * (_interp.K_MAX + 1) + k_of
-        self.rows = np.zeros(M, dtype=np.int32)
-        self.d_rows = ti.ndarray(ti.i32, (M,))
+        self.excitation, self.width = excitation, spec.group
+        self.rows = np.zeros((M, spec.group) if self.recurrence else M, dtype=np.int32)
+        self.d_rows = ti.ndarray(ti.i32, self.rows.shape)
         self.d_theta = _to_device(ti, np.full(M, numerics.theta0, dtype=np_real), real)
         self.d_dtheta = _to_device(ti, np.full(M, numerics.dtheta0, dtype=np_real), real)
         self.d_fallen = _to_device(ti, np.zeros(M, dtype=np.int32), ti.i32)
@@ -337,8 +369,12 @@ class _MemberRun:
 
     def segment(self, k_start: int, n_seg: int) -> int:
         live = np.flatnonzero(self.fallen == 0)
-        order = live[np.argsort(self.key[live], kind="stable")]
-        self.rows[:order.size] = order
+        if self.recurrence:  # rows of pendulums that share an excitation
+            rows = _member_rows(self.key, self.excitation, live, self.width)
+            order = rows[:, 0]
+        else:
+            rows = order = live[np.argsort(self.key[live], kind="stable")]
+        self.rows[:order.size] = rows
         self.d_rows.from_numpy(self.rows)
         R = self.numerics.resync_every
         assert not self.recurrence or k_start % R == 0, "a member-layout launch must start at a resync step"
@@ -346,10 +382,10 @@ class _MemberRun:
         # at step 0 all the same
         tail = (k_start, n_seg, min(R, 1 << 30)) if self.recurrence else (k_start, n_seg)
         if self.recurrence:  # a launch per (N, scheme), each on its range of the sorted rows
-            group = self.group[order]
-            bounds = np.r_[np.flatnonzero(np.diff(group, prepend=-1)), order.size]  # where groups begin
-            ranges = [(int(lo), int(hi), self.kernels[int(group[lo])]) for lo, hi in zip(bounds[:-1], bounds[1:],
-                                                                                         strict=True)]
+            body = self.body[order]
+            bounds = np.r_[np.flatnonzero(np.diff(body, prepend=-1)), order.size]  # where bodies begin
+            ranges = [(int(lo), int(hi), self.kernels[int(body[lo])]) for lo, hi in zip(bounds[:-1], bounds[1:],
+                                                                                        strict=True)]
         else:
             ranges = [(0, order.size, self.kernel)]
         for lo, hi, kernel in ranges:
@@ -364,9 +400,10 @@ class _MemberRun:
         return self.d_fallen.to_numpy().astype(np.int64), self.d_theta.to_numpy(), self.d_dtheta.to_numpy()
 
 
-#: Whether the lanes layout integrates every pendulum that shares an excitation from one
-#: computation of it (see :func:`excitations`); results do not depend on it (f = A s either way),
-#: only the work does.  Off, every pendulum has an excitation of its own (for benchmarks).
+#: Whether the kernels integrate every pendulum that shares an excitation from one computation
+#: of it (see :func:`excitations`; the lanes layout in rows under a lane, the member layout in
+#: rows of :data:`MEMBER_GROUP` a thread); results do not depend on it (f = A s either way), only
+#: the work does.  Off, every pendulum has an excitation of its own (for benchmarks).
 SHARE_EXCITATIONS = True
 
 

@@ -15,9 +15,10 @@ layout), so options are ``ti.static`` branches:
   recurrence runs on a coarse grid of K steps and s at the half steps is interpolated; the
   members with K = 0 (few terms) go to the kernel that sums every half step, in a second launch
   per segment.  A third small kernel packs and resynchronises the excitations.
-* ``member`` (``_member_kernels``, the GPU's default): one thread per member (f = A s as in
-  the lanes layout, so the two give the same results, but each pendulum computes its own s),
-  its per-term state in kernel-local vectors of static size N (kept in registers); one
+* ``member`` (``_member_kernels``, the GPU's default): one thread per row of up to four
+  pendulums that share an excitation (f = A s as in the lanes layout, so the two give the same
+  results; s computed once a row), the excitation's per-term state in kernel-local vectors of
+  static size N (kept in registers); one
   compiled kernel per N and scheme (summed, interpolated with the lanes layout's weights), each
   launched on the members of its (N, K > 0) (a GPU then sets each body's register count on its
   own, and a kernel compiles once per N).  A launch spans many resynchronisation segments (the kernel
@@ -98,6 +99,10 @@ class KernelSpec:
         half steps in between is interpolated through P coarse points (see ``_interp``): in the
         lanes layout for every member of the launch; in the member layout the kernel of the
         members with K > 0 of its N (those with K = 0 have the kernel with ``points`` = 0).
+    group : int
+        Member-layout recurrence only: the pendulums a thread steps through one computation of
+        their shared excitation s(t) (1: a thread per pendulum).  Rows of the launch hold the
+        pendulums of one excitation, up to ``group`` of them (-1 for an empty place).
     libm : bool
         The float64 sines (the excitation's a_i sin(omega_i t + phi_i), the nonlinear sine's
         far range) are libm's: on the CPU.  False on every other arch: the package's own
@@ -115,6 +120,7 @@ class KernelSpec:
     n_interpolated: tuple = ()
     amp_per_term: bool = False
     points: int = 0
+    group: int = 1
     libm: bool = True
 
     def __post_init__(self):
@@ -125,6 +131,9 @@ class KernelSpec:
                              "recurrence only; use layout='member'")
         if self.points and self.method != "recurrence":
             raise ValueError(f"points={self.points} needs method='recurrence', not {self.method!r}")
+        if self.group < 1 or (self.group > 1 and (self.layout, self.method) != ("member", "recurrence")):
+            raise ValueError(f"group={self.group}: a thread steps several pendulums in the member layout's "
+                             "recurrence only; use group=1")
         if not set(self.n_interpolated) <= set(self.n_sines):
             raise ValueError(f"n_interpolated={self.n_interpolated} must be among n_sines={self.n_sines}")
 

@@ -5,13 +5,15 @@ with a sine per term per half step).
 A launch advances standing members of the packed ``rows`` (the driver packs them between
 launch rounds, sorted by N and K, so that the threads of a warp share a body and fallen members
 leave no idle lanes; a recurrence kernel takes the range of its N and scheme, the direct kernel
-all of them) by ``n_run`` steps from step ``k_start``.  A launch spans many
+all of them) by ``n_run`` steps from step ``k_start``.  A thread of the recurrence takes a row
+of up to G = ``spec.group`` pendulums that share one excitation (``_driver._member_rows``): it
+computes s(t) once per half step and steps each standing pendulum of the row through it, with
+its own A and omega0^2 (f = A s); the direct method takes one member a thread.  A launch spans many
 resynchronisation segments: the recurrence kernel recomputes the sines sin(omega_i t + phi_i)
 itself at every step k that is a multiple of ``resync_every`` (the driver's launches start at
 such steps), so the host neither computes nor uploads anything per segment.  As in the lanes
 layout, f = A s with the member's amplitude A and s the sum of the sines (with amplitudes per
-term, a_i multiplies each sine and A = 1), so the two layouts give the same results; here each
-member computes its own s (see ``docs/backends.rst`` on sharing it).
+term, a_i multiplies each sine and A = 1), so the two layouts give the same results.
 
 Per-term state and registers.  The recurrence keeps u, v and c2 of each term in kernel-local
 vectors of static size N (``ti.static(range(N))``): 3N values per thread, kept in registers on
@@ -85,7 +87,7 @@ def _term_funcs(spec, real, N):
     def resync(t, m, t_u, t_v, omega: ti.template(), phi: ti.template(), amp: ti.template(),
                u0: ti.template(), v0: ti.template()):
         # u = sin(omega t_u + phi), v = sin(omega t_v + phi) (times a_i where the amplitudes are
-        # per term: f = A s, see scale) in float64, then rounded to the real type (the formula
+        # per term: f = A s, see _row_funcs) in float64, then rounded to the real type (the formula
         # of _reference and of the lanes resync kernel); a loop, not
         # unrolled: one sine call site.  A while loop: Taichi 1.7 miscompiles a serial
         # ``for`` placed directly in a while loop's body ahead of a nested while loop (the
@@ -105,79 +107,136 @@ def _term_funcs(spec, real, N):
             u[i] = u0[i, t]
             v[i] = v0[i, t]
 
-    @ti.func
-    def scale(m, amp: ti.template()):
-        # A in f = A s: the member's amplitude, or 1 where the amplitudes are per term (in s)
-        A = ti.cast(1.0, real)
-        if ti.static(not spec.amp_per_term):
-            A = ti.cast(amp[m, 0], real)
-        return A
+    return resync, load
 
-    return resync, load, scale
+
+def _row_funcs(spec, real):
+    """The G = ``spec.group`` pendulums of a launch row, which share the excitation s(t) of the
+    row's first one: ``load`` their A (f = A s), omega0^2 and state into register vectors,
+    ``step`` them by one RK4 step from their f at its three half steps, ``store`` them.  A
+    pendulum's ``fell`` is 0 while it stands, then the 1-based step of the launch at which it
+    fell; -1 marks an empty place of the row (or a member that had fallen), never stepped."""
+    ti = _runtime.taichi()
+    G = spec.group
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
+
+    @ti.func
+    def load(row, rows: ti.template(), amp: ti.template(), omega0_sq: ti.template(), theta: ti.template(),
+             dtheta: ti.template(), fallen: ti.template()):
+        A = ti.Vector.zero(real, G)
+        w0 = ti.Vector.zero(real, G)
+        th = ti.Vector.zero(real, G)
+        p = ti.Vector.zero(real, G)
+        fell = ti.Vector([-1] * G, dt=ti.i32)
+        standing = 0
+        for g in ti.static(range(G)):
+            m = rows[row, g]
+            if m >= 0:
+                if fallen[m] == 0:
+                    # A in f = A s: the member's amplitude, or 1 where the amplitudes are per term (in s)
+                    if ti.static(not spec.amp_per_term):
+                        A[g] = ti.cast(amp[m, 0], real)
+                    else:
+                        A[g] = ti.cast(1.0, real)
+                    w0[g] = ti.cast(omega0_sq[m], real)
+                    th[g] = theta[m]
+                    p[g] = dtheta[m]
+                    fell[g] = 0
+                    standing += 1
+        return A, w0, th, p, fell, standing
+
+    @ti.func
+    def step(w0, th, p, fell, f0, f1, f2, dtr, j):
+        # step j (1-based) of the launch for every standing pendulum; f0, f1, f2: each one's
+        # f = A s at the step's half steps
+        standing = 0
+        for g in ti.static(range(G)):
+            if fell[g] == 0:
+                th_new, p_new = rk4(th[g], p[g], w0[g], f0[g], f1[g], f2[g], dtr)
+                th[g] = th_new
+                p[g] = p_new
+                if has_fallen(th_new):
+                    fell[g] = j
+                else:
+                    standing += 1
+        return th, p, fell, standing
+
+    @ti.func
+    def store(row, rows: ti.template(), th, p, fell, theta: ti.template(), dtheta: ti.template(),
+              fallen: ti.template(), k_start):
+        # each pendulum's final (or fall) state; its 1-based fall step if it fell
+        for g in ti.static(range(G)):
+            if fell[g] >= 0:
+                m = rows[row, g]
+                theta[m] = th[g]
+                dtheta[m] = p[g]
+                if fell[g] > 0:
+                    fallen[m] = k_start + fell[g]
+
+    return load, step, store
 
 
 def _summed_body(spec, N):
-    """``n_run`` steps of one member with N terms, f summed at every half step by the
-    recurrence (K = 0); its per-term state in registers."""
+    """``n_run`` steps of the pendulums of one row, whose excitation has N terms, s summed at
+    every half step by the recurrence (K = 0); its per-term state in registers."""
     ti = _runtime.taichi()
     real = real_type(spec.precision)
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
-    store = _store_funcs()
-    resync, load, scale = _term_funcs(spec, real, N)
+    G = spec.group
+    resync, load_terms = _term_funcs(spec, real, N)
+    load, step, store = _row_funcs(spec, real)
 
     @ti.func
-    def body(t, m, omega: ti.template(), phi: ti.template(), amp: ti.template(), c2a: ti.template(),
-             u0: ti.template(), v0: ti.template(), w0, theta: ti.template(), dtheta: ti.template(),
-             fallen: ti.template(), k_start, n_run, resync_every, dt):
-        A = scale(m, amp)  # f = A s
+    def body(row, m, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
+             c2a: ti.template(), u0: ti.template(), v0: ti.template(), omega0_sq: ti.template(),
+             theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_run,
+             resync_every, dt):
+        # m: the member whose terms are the row's excitation
+        A, w0, th, p, fell, standing = load(row, rows, amp, omega0_sq, theta, dtheta, fallen)
         u = ti.Vector.zero(real, N)  # sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i dt / 2)
         for i in ti.static(range(N)):
             c2[i] = c2a[m, i]
-        th = theta[m]
-        p = dtheta[m]
         dtr = ti.cast(dt, real)
         h = dt * 0.5  # float64, as the host's and the reference's t_k = k h
-        f0 = ti.cast(0.0, real)
+        f0 = ti.Vector.zero(real, G)  # f = A s of each pendulum at the step's first half step
         j = 0
-        fell = 0
-        while j < n_run and fell == 0:
+        while j < n_run and standing > 0:
             # a segment starts (the launch starts at a multiple of resync_every): the exact
             # sines at t_2k and t_2k-1, then the recurrence up to the next resync, in a loop
             # of its own so that u and v stay in registers through it
             k = k_start + j
-            resync(t, m, ti.cast(2 * k, ti.f64) * h, ti.cast(2 * k - 1, ti.f64) * h, omega, phi, amp, u0, v0)
-            load(t, u0, v0, u, v)
+            resync(row, m, ti.cast(2 * k, ti.f64) * h, ti.cast(2 * k - 1, ti.f64) * h, omega, phi, amp, u0, v0)
+            load_terms(row, u0, v0, u, v)
             f0 = A * u.sum()
             end = ti.min(n_run, j + resync_every - k % resync_every)
-            while j < end and fell == 0:
+            while j < end and standing > 0:
                 v = c2 * u - v  # now the half step 2k+1
                 f1 = A * v.sum()
                 u = c2 * v - u  # now the half step 2k+2
                 f2 = A * u.sum()
-                th, p = rk4(th, p, w0, f0, f1, f2, dtr)
-                f0 = f2
                 j += 1
-                fell = has_fallen(th)
-        store(m, th, p, fell, j, theta, dtheta, fallen, k_start)
+                th, p, fell, standing = step(w0, th, p, fell, f0, f1, f2, dtr, j)
+                f0 = f2
+        store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
 
     return body
 
 
 def _interpolated_body(spec, N):
-    """``n_run`` steps of one member with N terms and K = ``kc`` >= 1 RK4 steps per coarse
-    interval: the recurrence advances the terms once per coarse point, f at the half steps is
-    interpolated through the P coarse points around the interval (``_interp``), as the lanes
-    layout's ``build_advance`` does; the window of P points is a shift register."""
+    """``n_run`` steps of the pendulums of one row, whose excitation has N terms and K = ``kc``
+    >= 1 RK4 steps per coarse interval: the recurrence advances the terms once per coarse
+    point, s at the half steps is interpolated through the P coarse points around the interval
+    (``_interp``), as the lanes layout's ``build_advance`` does; the window of P points is a
+    shift register."""
     ti = _runtime.taichi()
     real = real_type(spec.precision)
+    G = spec.group
     P = spec.points
     half = P // 2
     left = half - 1  # window index of the interval's first node
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
-    store = _store_funcs()
-    resync, load, scale = _term_funcs(spec, real, N)
+    resync, load_terms = _term_funcs(spec, real, N)
+    load, step, store = _row_funcs(spec, real)
 
     @ti.func
     def interpolate(wts: ti.template(), kc, mm, win):
@@ -188,35 +247,33 @@ def _interpolated_body(spec, N):
         return f
 
     @ti.func
-    def body(t, m, kc, omega: ti.template(), phi: ti.template(), amp: ti.template(), c2a: ti.template(),
-             wts: ti.template(), u0: ti.template(), v0: ti.template(), w0, theta: ti.template(),
-             dtheta: ti.template(), fallen: ti.template(), k_start, n_run, resync_every, dt):
-        A = scale(m, amp)  # f = A s
+    def body(row, m, kc, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
+             c2a: ti.template(), wts: ti.template(), u0: ti.template(), v0: ti.template(),
+             omega0_sq: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
+             k_start, n_run, resync_every, dt):
+        A, w0, th, p, fell, standing = load(row, rows, amp, omega0_sq, theta, dtheta, fallen)
         u = ti.Vector.zero(real, N)  # sin(omega_i T_j + phi_i) at the latest coarse point
         v = ti.Vector.zero(real, N)  # ... at the one before
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i K dt)
         win = ti.Vector.zero(real, P)  # s at the P coarse points around the interval, oldest first
         for i in ti.static(range(N)):
             c2[i] = c2a[m, i]
-        th = theta[m]
-        p = dtheta[m]
         dtr = ti.cast(dt, real)
         j = 0
-        fell = 0
-        while j < n_run and fell == 0:
+        while j < n_run and standing > 0:
             # a segment starts (the launch starts at a multiple of resync_every): U and V at
             # coarse points -P/2 and -P/2 - 1 of it (exact sines), then P points fill the
-            # window (f at -P/2+1 .. P/2 around [0, 1]); the steps up to the next resync in a
+            # window (s at -P/2+1 .. P/2 around [0, 1]); the steps up to the next resync in a
             # loop of their own
             k = k_start + j
             k_u = k - half * kc
-            resync(t, m, ti.cast(k_u, ti.f64) * dt, ti.cast(k_u - kc, ti.f64) * dt, omega, phi, amp, u0, v0)
-            load(t, u0, v0, u, v)
+            resync(row, m, ti.cast(k_u, ti.f64) * dt, ti.cast(k_u - kc, ti.f64) * dt, omega, phi, amp, u0, v0)
+            load_terms(row, u0, v0, u, v)
             need = P
             r = kc  # RK4 steps done in the current interval: start a new one
-            f0 = ti.cast(0.0, real)
+            f0 = ti.Vector.zero(real, G)
             end = ti.min(n_run, j + resync_every - k % resync_every)
-            while j < end and fell == 0:
+            while j < end and standing > 0:
                 if r == kc:
                     while need > 0:  # the window slides on by ``need`` coarse points
                         nu = c2 * u - v
@@ -232,12 +289,11 @@ def _interpolated_body(spec, N):
                     f0 = A * win[left]  # the interval's first node, exact
                 f1 = A * interpolate(wts, kc, 2 * r + 1, win)
                 f2 = A * interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
-                th, p = rk4(th, p, w0, f0, f1, f2, dtr)
-                f0 = f2
                 r += 1
                 j += 1
-                fell = has_fallen(th)
-        store(m, th, p, fell, j, theta, dtheta, fallen, k_start)
+                th, p, fell, standing = step(w0, th, p, fell, f0, f1, f2, dtr, j)
+                f0 = f2
+        store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
 
     return body
 
@@ -265,18 +321,19 @@ def build_recurrence(spec):
     nd_f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
     nd_f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+    nd_i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
     @ti.kernel
     def advance_recurrence(
-        rows: nd_i32_1,  # (>= row0 + n_rows,) the members to advance, in thread order
-        row0: ti.i32,  # this launch's first row: thread t advances rows[row0 + t]
-        n_rows: ti.i32,  # members in this launch (all of them with this kernel's N and scheme)
+        rows: nd_i32_2,  # (>= row0 + n_rows, group) the pendulums to advance, a row a thread (-1: none)
+        row0: ti.i32,  # this launch's first row: thread t advances the pendulums of row row0 + t
+        n_rows: ti.i32,  # rows in this launch (all with this kernel's N and scheme)
         omega: nd_f64_2,  # (M, Nmax) angular frequencies omega_i, rad/s
         phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
         amp: nd_f64_2,  # (M, 1) or (M, Nmax) amplitudes a_i, 1/s^2
         c2: nd_real_2,  # (M, Nmax) 2 cos(omega_i s), s = dt/2 (K = 0) or K dt
         weights: nd_real_3,  # (K_MAX + 1, 2 K_MAX + 1, P) interpolation weights (_interp.weight_table)
-        u0: nd_real_2,  # (Nmax, >= row0 + n_rows) scratch of the resync, column = row0 + thread
+        u0: nd_real_2,  # (Nmax, >= row0 + n_rows) scratch of the resync, column = the thread's row
         v0: nd_real_2,  # (Nmax, >= row0 + n_rows) the same
         omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
@@ -291,16 +348,14 @@ def build_recurrence(spec):
     ):
         ti.loop_config(block_dim=block_dim)
         for t in range(n_rows):
-            slot = row0 + t
-            m = rows[slot]
-            if fallen[m] == 0:
-                w0 = ti.cast(omega0_sq[m], real)
-                if ti.static(interpolated):
-                    ti.static(interp)(slot, m, n_coarse[m], omega, phi, amp, c2, weights, u0, v0, w0, theta,
-                                      dtheta, fallen, k_start, n_run, resync_every, dt)
-                else:
-                    ti.static(summed)(slot, m, omega, phi, amp, c2, u0, v0, w0, theta, dtheta, fallen,
-                                      k_start, n_run, resync_every, dt)
+            row = row0 + t
+            m = rows[row, 0]  # the row's first pendulum: its terms are the row's excitation
+            if ti.static(interpolated):
+                ti.static(interp)(row, m, n_coarse[m], rows, omega, phi, amp, c2, weights, u0, v0, omega0_sq,
+                                  theta, dtheta, fallen, k_start, n_run, resync_every, dt)
+            else:
+                ti.static(summed)(row, m, rows, omega, phi, amp, c2, u0, v0, omega0_sq, theta, dtheta, fallen,
+                                  k_start, n_run, resync_every, dt)
 
     return advance_recurrence
 
