@@ -247,3 +247,20 @@ def test_a_threshold_search_in_the_member_layout_is_the_lanes_layouts(monkeypatc
     member = tp.thresholds(**cfg)
     np.testing.assert_array_equal(member.A_star.values, lanes.A_star.values)
     np.testing.assert_array_equal(member.bracket_status.values, lanes.bracket_status.values)
+
+
+def test_the_member_layouts_rows_are_decided_by_the_grid_not_the_chunk(monkeypatch):
+    # a grid whose cells share draws: rows of MEMBER_GROUP in every chunk, even a chunk of one
+    # cell; a grid that shares nothing: rows of one (the kernel that pays there)
+    _member_layout(monkeypatch)
+    calls = []
+    record_member_launches(monkeypatch, calls)
+    whole = _scan(monkeypatch, True)
+    one_cell = _scan(monkeypatch, True, chunk_members=GRID["n_runs"])
+    assert {spec.group for (spec, _), _k in calls} == {_driver.MEMBER_GROUP}
+    np.testing.assert_array_equal(whole.tau.values, one_cell.tau.values)
+    calls.clear()
+    alone = tp.scan(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=0.05, amplitude_ratio=0.8,
+                    n_runs=8, seed=7, theta0=0.3, n_steps=3000, resync_every=700)
+    assert {spec.group for (spec, _), _k in calls} == {1}
+    assert 0 < float(alone.p.mean()) < 1

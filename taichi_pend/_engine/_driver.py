@@ -83,14 +83,14 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
 
 
 def integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
-              layout: str | None = None) -> MemberResult:
+              layout: str | None = None, shared: bool | None = None) -> MemberResult:
     """See :func:`_integrate`; runs on the thread Taichi may be used from."""
     return _runtime.on_taichi_thread(_integrate, members, numerics, n_values=n_values, progress=progress,
-                                     layout=layout)
+                                     layout=layout, shared=shared)
 
 
 def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
-               layout: str | None = None) -> MemberResult:
+               layout: str | None = None, shared: bool | None = None) -> MemberResult:
     """Launch the kernels until every member has fallen or n_steps are done.
 
     Parameters
@@ -107,6 +107,12 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
         Receives ``update(member_steps)`` after every launch of the lanes layout (a resync
         segment) and every launch round of the member layout (whole segments, up to
         1/:data:`MEMBER_LAUNCHES` of the horizon).
+    shared : bool, optional
+        Whether pendulums share excitations, which decides the member layout's rows (up to
+        :data:`MEMBER_GROUP` pendulums a thread, or one: a kernel that pays only where they
+        share); default: whether any of ``members`` do.  A scan passes whether its grid's cells
+        share any, and a threshold search True, the same for every chunk, so that a member's
+        arithmetic does not depend on the chunk.
     """
     if layout is not None and layout not in LAYOUTS:
         raise ValueError(f"layout={layout!r} is not one of {LAYOUTS}; leave it out for the arch's default")
@@ -121,7 +127,9 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     else:
         k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
         excitation = excitations(members) if numerics.method == "recurrence" else np.arange(members.size)
-        spec = _member_spec(members, numerics, n_values, arch, k_of, excitation)
+        if shared is None:
+            shared = bool(np.unique(excitation).size < members.size)
+        spec = _member_spec(members, numerics, n_values, arch, k_of, excitation, shared)
         run = _MemberRun(members, numerics, spec, k_of, excitation)
     _run_segments(run, members.size, numerics, progress)
     fallen, theta, dtheta = run.state()
@@ -240,12 +248,11 @@ def member_stride(spec: KernelSpec, numerics: Numerics, members: Members, limit:
 
 
 def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray,
-                 excitation: np.ndarray) -> KernelSpec:
+                 excitation: np.ndarray, shared: bool = True) -> KernelSpec:
     """The spec of the one-thread-per-member kernels of a call (the driver builds one kernel
     per (N, scheme) from it, :func:`_group_spec`); refuses members whose N is not among the
-    call's ``n_values``.  A thread of the recurrence steps up to :data:`MEMBER_GROUP` pendulums
-    of one ``excitation`` (:func:`excitations`), whether or not the members share any: one
-    kernel for every call, so that a member's arithmetic does not depend on the others.
+    call's ``n_values``.  Where the call is ``shared``, a thread of the recurrence steps up to
+    :data:`MEMBER_GROUP` pendulums of one ``excitation`` (:func:`excitations`), else one.
 
     With a nonzero ``excitation_tol`` the N that may interpolate f (any K <= K_MAX cheaper than
     summing, :func:`._interp.uses_interpolation`) get an interpolated kernel too: that depends
@@ -275,7 +282,7 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of
                       layout="member", block_dim=block_dim(arch, "member"),
                       n_sines=n_values if recurrence else (), n_interpolated=interpolated,
                       points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1,
-                      group=MEMBER_GROUP if recurrence else 1,
+                      group=MEMBER_GROUP if recurrence and shared else 1,
                       libm=libm_sines(arch))
 
 

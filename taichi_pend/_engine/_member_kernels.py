@@ -150,15 +150,24 @@ def _row_funcs(spec, real):
         # step j (1-based) of the launch for every standing pendulum; f0, f1, f2: each one's
         # f = A s at the step's half steps
         standing = 0
-        for g in ti.static(range(G)):
-            if fell[g] == 0:
-                th_new, p_new = rk4(th[g], p[g], w0[g], f0[g], f1[g], f2[g], dtr)
-                th[g] = th_new
-                p[g] = p_new
-                if has_fallen(th_new):
-                    fell[g] = j
-                else:
-                    standing += 1
+        if ti.static(G == 1):  # a row of one runs only while it stands: no test before the step
+            th_new, p_new = rk4(th[0], p[0], w0[0], f0[0], f1[0], f2[0], dtr)
+            th[0] = th_new
+            p[0] = p_new
+            if has_fallen(th_new):
+                fell[0] = j
+            else:
+                standing = 1
+        else:
+            for g in ti.static(range(G)):
+                if fell[g] == 0:
+                    th_new, p_new = rk4(th[g], p[g], w0[g], f0[g], f1[g], f2[g], dtr)
+                    th[g] = th_new
+                    p[g] = p_new
+                    if has_fallen(th_new):
+                        fell[g] = j
+                    else:
+                        standing += 1
         return th, p, fell, standing
 
     @ti.func

@@ -38,6 +38,7 @@ class ChunkTask:
     n_max: int
     n_values: tuple
     keep_tau: bool
+    shared: bool = True
     arch: str = "auto"
     threads: int | None = None
 
@@ -47,6 +48,7 @@ class ChunkTask:
         per_cell = {k: plan.cells[k][cells] for k in ("wmin", "wmax", "nsin", "w0", "amp")}
         return cls(cells=cells, a_c=plan.a_c.reshape(-1)[cells], root=plan.root, numerics=plan.numerics,
                    n_runs=plan.n_runs, n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau,
+                   shared=plan.shares_excitations,
                    arch=arch, threads=threads, **per_cell)
 
     @property
@@ -89,7 +91,7 @@ def run_chunk(task: ChunkTask, progress=None) -> dict:
 
 def _run_chunk(task: ChunkTask, progress) -> dict:
     _runtime.ensure_init(task.arch, threads=task.threads)
-    res = integrate(members_of(task), task.numerics, n_values=task.n_values, progress=progress)
+    res = integrate(members_of(task), task.numerics, n_values=task.n_values, progress=progress, shared=task.shared)
     k = task.cells.size
     tau = res.tau.astype(np.int64).reshape(k, task.n_runs)
     out = {"cells": task.cells, "n_survived": (~res.fell).reshape(k, task.n_runs).sum(axis=1).astype(np.int64),

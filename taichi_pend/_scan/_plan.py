@@ -74,6 +74,13 @@ class ScanPlan:
         return int(self.cells["nsin"].max())
 
     @property
+    def shares_excitations(self) -> bool:
+        """Whether cells share their members' terms (cells that differ only in amplitude,
+        epsilon or length: the same draws of (omega_min, omega_max, N))."""
+        keys = np.stack([self.cells["wmin"], self.cells["wmax"], self.cells["nsin"].astype(float)], axis=1)
+        return bool(np.unique(keys, axis=0).shape[0] < self.n_cells)
+
+    @property
     def n_values(self) -> tuple:
         return tuple(sorted(set(int(n) for n in np.unique(self.cells["nsin"]))))
 

@@ -135,7 +135,7 @@ def _survives(members, a_c, ratios, rows, numerics, n_values) -> np.ndarray:
     subset = dataclasses.replace(members, omega=members.omega[rows], phi=members.phi[rows], amp=amp,
                                  omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows],
                                  excitation=first[inverse.ravel()].astype(np.int64))
-    return ~integrate(subset, numerics, n_values=n_values).fell
+    return ~integrate(subset, numerics, n_values=n_values, shared=True).fell
 
 
 def _search_members(task, search: Search, bar) -> dict:
