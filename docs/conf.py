@@ -42,7 +42,7 @@ extensions = [
 # figures are drawn then); an output that differs from the page stops the build.
 executed_examples = ["getting-started", "tutorial"]
 
-exclude_patterns = ["_build", "_generated", "README.md", "figures/report.rst"]
+exclude_patterns = ["_build", "_generated", "README.md", "figures/report.rst", "figures/beyond/report.rst"]
 templates_path = ["_templates"]
 default_role = "code"
 

@@ -2,6 +2,8 @@
 
     taichi-pend reproduce --out results            # the full size (minutes); --model both for both models
     python docs/copy_figures.py results            # -> docs/figures/*.png, report.rst, provenance.json
+    taichi-pend reproduce --only beyond --model both --out results-beyond
+    python docs/copy_figures.py results-beyond --dest docs/figures/beyond   # the "Beyond the paper" page
 
 Reads a ``taichi-pend reproduce --out DIR`` folder and writes to ``docs/figures/``:
 
@@ -86,7 +88,11 @@ def main(argv=None) -> int:
     for png in pngs:
         downsize(png, args.dest / png.name, args.width)
         total += (args.dest / png.name).stat().st_size
-    (args.dest / "report.rst").write_text(report_rst(markdown), encoding="utf-8")
+    try:  # the figures' address on the site: their folder under docs/
+        url = "/" + args.dest.resolve().relative_to(HERE).as_posix()
+    except ValueError:
+        url = "/figures"
+    (args.dest / "report.rst").write_text(report_rst(markdown, url), encoding="utf-8")
     from taichi_pend import __version__
 
     provenance = {

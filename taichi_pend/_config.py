@@ -204,8 +204,9 @@ class Numerics:
         """Integrated time span n_steps * dt in seconds."""
         return self.n_steps * self.dt
 
-    def check_resolution(self, omega_max: float, max_rate_sq: float) -> None:
-        """Refuse a step too coarse for the fastest drive term or for the excitation amplitude.
+    def check_resolution(self, omega_max: float, max_rate_sq: float, max_damping: float = 0.0) -> None:
+        """Refuse a step too coarse for the fastest drive term, for the excitation amplitude or
+        for the friction.
 
         Parameters
         ----------
@@ -213,7 +214,15 @@ class Numerics:
             Largest angular frequency in the ensemble (rad/s).
         max_rate_sq : float
             Largest |omega0^2| + sum_i |a_i| over members (1/s^2).
+        max_damping : float
+            Largest damping gamma (1/s).
         """
+        if max_damping * self.dt > MAX_STIFFNESS_DT:
+            raise ValueError(
+                f"dt={self.dt:g} s is too coarse for damping={max_damping:g} 1/s: damping*dt="
+                f"{max_damping * self.dt:.3g} > {MAX_STIFFNESS_DT}; use dt <= {MAX_STIFFNESS_DT / max_damping:.3g} s "
+                "or less damping"
+            )
         if omega_max * self.dt > MAX_OMEGA_DT:
             raise ValueError(
                 f"dt={self.dt:g} s is too coarse for omega_max={omega_max:g} rad/s: "
@@ -238,6 +247,7 @@ UNITS = {
     "omega_max": "rad/s",
     "n_sines": "1",
     "length": "m",
+    "damping": "1/s",
     "amplitude": "1/s^2",
     "amplitude_ratio": "1",
     "epsilon": "1/s^2",
@@ -285,6 +295,9 @@ class Grid:
         Number of sines N (a sequence gives a ragged ensemble, still one launch).
     length : float or 1-D sequence
         Pendulum length l in m (omega0^2 = g/l); a single number for ``"cosmological"``.
+    damping : float or 1-D sequence
+        Friction rate gamma >= 0 in 1/s: theta'' + gamma theta' = (omega0^2 - f) g(theta).
+        Default 0, the paper's undamped pendulum (its results and fingerprints unchanged).
     amplitude : "critical", float or 1-D sequence
         A in 1/s^2.  ``"critical"`` sets A = amplitude_ratio * A_c - epsilon with the
         perturbative A_c (:func:`taichi_pend.critical_amplitude`).
@@ -307,6 +320,7 @@ class Grid:
     omega_max: Any = dataclasses.field(metadata=_toml("grid"))
     n_sines: Any = dataclasses.field(metadata=_toml("int_grid"))
     length: Any = dataclasses.field(default=9.8, metadata=_toml("grid"))
+    damping: Any = dataclasses.field(default=0.0, metadata=_toml("grid"))
     amplitude: Any = dataclasses.field(default="critical", metadata=_toml("amplitude"))
     amplitude_ratio: Any = dataclasses.field(default=1.0, metadata=_toml("grid"))
     epsilon: Any = dataclasses.field(default=0.0, metadata=_toml("grid"))
@@ -326,6 +340,9 @@ class Grid:
             values = np.atleast_1d(getattr(self, name))
             if np.any(values <= 0):
                 raise ValueError(f"{name} must be > 0, got {values.tolist()}")
+        put("damping", _axis("damping", self.damping))
+        if np.any(np.atleast_1d(self.damping) < 0):
+            raise ValueError(f"damping must be >= 0 (the friction rate gamma in 1/s), got {shown(self.damping)}")
         put("n_sines", _axis("n_sines", self.n_sines, integer=True))
         if isinstance(self.amplitude, str):
             if self.amplitude != "critical":

@@ -69,7 +69,8 @@ def test_updating_the_precision_of_a_given_numerics_updates_its_resync_default()
 @pytest.mark.parametrize("change", [dict(dt=5e-5), dict(n_steps=51), dict(theta0=0.2), dict(dtheta0=1.0),
                                     dict(model="nonlinear"), dict(method="direct"), dict(precision="float32"),
                                     dict(resync_every=7), dict(excitation_tol=1e-11), dict(n_runs=13),
-                                    dict(g=9.81), dict(seed=5), dict(keep_tau=True), dict(length=0.06)])
+                                    dict(g=9.81), dict(seed=5), dict(keep_tau=True), dict(length=0.06),
+                                    dict(damping=0.5)])
 def test_every_input_that_changes_results_changes_the_fingerprint(change):
     from taichi_pend._scan._survival import scan_fingerprint
 

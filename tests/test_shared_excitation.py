@@ -210,7 +210,8 @@ def test_the_member_layouts_rows_hold_one_excitation_each():
     M, G = 600, 4
     drawn = rng.integers(0, 70, M)
     excitation = np.array([np.flatnonzero(drawn == e)[0] for e in drawn])
-    key = np.where(drawn % 3, 5, 31 * 8 + 2)  # an excitation has one (N, K)
+    # an excitation has one (N, K); its pendulums with friction run another kernel (another key)
+    key = np.where(drawn % 3, 5, 31 * 8 + 2) + 1000 * (rng.random(M) < 0.3)
     live = np.sort(rng.choice(M, 450, replace=False))
     rows = _driver._member_rows(key, excitation, live, G)
     placed = rows[rows >= 0]
@@ -219,9 +220,10 @@ def test_the_member_layouts_rows_hold_one_excitation_each():
     for row in rows:
         mine = row[row >= 0]
         assert np.unique(excitation[mine]).size == 1, f"a row of two excitations: {row}"
+        assert np.unique(key[mine]).size == 1, f"a row of two kernels: {row}"
         assert np.all(row[mine.size:] == -1), f"empty places only at a row's end: {row}"
     assert np.all(np.diff(key[rows[:, 0]]) >= 0), "rows not sorted by (N, K)"
-    counts = np.bincount(excitation[live])
+    _, counts = np.unique(np.stack([excitation[live], key[live]]), axis=1, return_counts=True)
     assert rows.shape[0] == int(np.sum(-(-counts // G))), "an excitation's pendulums must fill its rows"
 
 

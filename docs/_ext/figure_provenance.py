@@ -1,6 +1,7 @@
-"""``.. figure-provenance::``: what run the figures in ``docs/figures/`` come from.
+"""``.. figure-provenance::``: what run the figures in ``docs/figures/`` come from
+(``.. figure-provenance:: beyond``: those in ``docs/figures/beyond/``).
 
-Reads ``docs/figures/provenance.json`` (written by ``docs/copy_figures.py``) and says, above the
+Reads the folder's ``provenance.json`` (written by ``docs/copy_figures.py``) and says, above the
 figures, whether they are the full-size reproduction or quick-size placeholders, with the
 version, commit and date; ``|figures-run|`` says the same in a few words in any caption. So a
 page never presents quick-size figures as full size.
@@ -35,10 +36,11 @@ def provenance_rst(path: Path) -> str:
 
 class FigureProvenance(Directive):
     has_content = False
+    optional_arguments = 1
 
     def run(self):
         env = self.state.document.settings.env
-        path = Path(env.srcdir) / "figures" / "provenance.json"
+        path = Path(env.srcdir) / "figures" / (self.arguments[0] if self.arguments else "") / "provenance.json"
         env.note_dependency(str(path))
         container = nodes.section()
         container.document = self.state.document

@@ -81,7 +81,7 @@ def _reproduce(args) -> int:
     arch = start_runtime(args)
     only = [s.strip() for s in args.only.split(",")] if args.only else None
     print(f"taichi-pend {__version__} on {arch}: reproducing "
-          f"{', '.join(only) if only else 'every experiment'} ({'quick' if args.quick else 'full'} size) "
+          f"{', '.join(only) if only else 'the paper and the members'} ({'quick' if args.quick else 'full'} size) "
           f"into {args.out}/", flush=True)
     t0 = time.perf_counter()
     report = reproduce(only=only, out_dir=args.out, quick=args.quick, model=args.model,
@@ -120,7 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="the paper's figures, their data and report.md")
     r.add_argument("--quick", action="store_true", help="the same pipeline at a small size")
     r.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig1,fig2, or the groups paper "
-                   "(the figures and Table I) and members (thresholds, maps)")
+                   "(the figures and Table I), members (thresholds, maps) and beyond (damping, own_thresholds, "
+                   "survival; not run without --only)")
     r.add_argument("--out", default="results", help="output folder (default results/)")
     r.add_argument("--model", choices=(*MODELS, "both"), default=_NUMERICS.model)
     r.add_argument("--recompute", action="store_true", help="ignore cached data")

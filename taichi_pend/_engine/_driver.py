@@ -65,7 +65,7 @@ def members_that_fit(n_values: int = 1) -> int:
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     """Memory one member of up to ``n_max`` terms needs while integrated, in bytes.
 
-    Its omega, phi, amplitude (``amp_cols`` columns) and omega0^2 in float64 on the host and
+    Its omega, phi, amplitude (``amp_cols`` columns), omega0^2 and damping in float64 on the host and
     the Taichi side, N, its state (theta, theta', fall step, tau), and the larger of the two
     layouts' per-term scratch: the lanes layout's c2 (host and Taichi side), its share of the
     workspace fields (:func:`._workspace.member_share`, as allocated) and the packing arrays of
@@ -74,7 +74,7 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     (:func:`._workspace.floor_bytes`) is not per member and not included.
     """
     real = np.dtype(numpy_real(precision)).itemsize
-    inputs = 2 * 8 * (2 * n_max + amp_cols + 1) + 4
+    inputs = 2 * 8 * (2 * n_max + amp_cols + 2) + 4
     state = 4 * real + 16
     packing = 10 * 8 + 2 * real  # per lane: member, t_u, t_v, omega0^2, A, sort keys, slots, rows; theta, theta'
     lanes = real * n_max * 2 + _workspace.member_share(precision, n_max) + packing
@@ -286,6 +286,14 @@ def _member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of
                       libm=libm_sines(arch))
 
 
+def _body_spec(spec: KernelSpec, body: int) -> KernelSpec:
+    """The kernel of one body (:meth:`_MemberRun.bodies`): the direct method's, damped or not;
+    the recurrence's of one N, scheme and damping."""
+    if spec.method == "direct":
+        return dataclasses.replace(spec, damped=bool(body))
+    return dataclasses.replace(_group_spec(spec, body // 4, bool(body % 2)), damped=bool(body // 2 % 2))
+
+
 def _group_spec(spec: KernelSpec, n: int, interpolated: bool) -> KernelSpec:
     """The recurrence kernel of the members with N = ``n`` and f ``interpolated`` (K > 0) or
     summed (K = 0), from the spec of the whole call (which checked that every N is compiled)."""
@@ -301,12 +309,12 @@ def _to_device(ti, arr, dtype):
 
 def _member_rows(key: np.ndarray, excitation: np.ndarray, live: np.ndarray, group: int) -> np.ndarray:
     """The standing members ``live`` in the rows of a member-layout launch, shape (T, group),
-    -1 for an empty place: in the order of their ``key`` (N and K: the rows of one kernel
-    together), each excitation's pendulums in rows of ``group`` (the last one of an excitation
+    -1 for an empty place: in the order of their ``key`` (the kernel and K: the rows of one
+    kernel together), each excitation's pendulums of one key in rows of ``group`` (the last one
     may hold fewer), in member order within one."""
     order = live[np.lexsort((live, excitation[live], key[live]))]
-    ex = excitation[order]
-    first = np.flatnonzero(np.r_[True, ex[1:] != ex[:-1]])
+    ex, kk = excitation[order], key[order]
+    first = np.flatnonzero(np.r_[True, (ex[1:] != ex[:-1]) | (kk[1:] != kk[:-1])])  # one key, one excitation
     count = np.diff(np.r_[first, order.size])
     rank = np.arange(order.size) - np.repeat(first, count)  # the pendulum's place in its excitation
     per = -(-count // group)  # rows per excitation
@@ -320,14 +328,24 @@ class _MemberRun:
     """One thread per member (the direct method) or per row of up to ``spec.group`` pendulums
     that share an excitation (the member layout of the recurrence: s(t) computed once a row).
 
-    Each launch round advances the standing members, packed in the order of their (N, K) (a
-    warp then runs one body), by ``stride`` steps (whole resync segments: the recurrence kernel
-    resynchronises itself at every multiple of resync_every); the recurrence launches one kernel
-    per (N, scheme) on its range of the packed rows, the direct method one for all.  Between
-    rounds the host reads the fall steps back and packs the members still standing.  Nothing
-    else crosses to the host: the members' arrays, c2, the weights and the state stay on the
-    Taichi side.
+    Each launch round advances the standing members, packed in the order of their body (the
+    kernel: N, scheme and damping for the recurrence, damping for the direct method; a warp then
+    runs one body) and K, by ``stride`` steps (whole resync segments: the recurrence kernel
+    resynchronises itself at every multiple of resync_every), a launch per body on its range of
+    the packed rows.  Pendulums with gamma = 0 run the undamped kernel whatever else the call
+    holds.  Between rounds the host reads the fall steps back and packs the members still
+    standing.  Nothing else crosses to the host: the members' arrays, c2, the weights and the
+    state stay on the Taichi side.
     """
+
+    @staticmethod
+    def bodies(members: Members, k_of: np.ndarray, recurrence: bool) -> np.ndarray:
+        """Each member's kernel: 4 N + 2 damped + (K > 0) for the recurrence, damped for the
+        direct method."""
+        damped = (members.damping > 0).astype(np.int64)
+        if not recurrence:
+            return damped
+        return 4 * members.n_sines.astype(np.int64) + 2 * damped + (k_of > 0)
 
     def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray,
                  excitation: np.ndarray):
@@ -339,20 +357,14 @@ class _MemberRun:
         limit = _runtime.loop_limit()
         self.stride = member_stride(spec, numerics, members, limit)
         self.max_rows = GRID_THREADS if limit else max(1, members.size)
-        # the direct method: one kernel for every member; the recurrence: one per (N, scheme)
-        # present (see _member_kernels.build_recurrence), built here, before the first launch
-        if self.recurrence:
-            # each member's kernel, 2 N + (K > 0): the rows sorted by (N, K) keep a body together
-            self.body = 2 * members.n_sines.astype(np.int64) + (k_of > 0)
-            self.kernels = {int(b): get_advance_kernel(_group_spec(spec, int(b) // 2, bool(b % 2)))
-                            for b in np.unique(self.body)}
-        else:
-            self.kernel = get_advance_kernel(spec)
+        # a kernel per body present (see _member_kernels), built here, before the first launch
+        self.body = self.bodies(members, k_of, self.recurrence)
+        self.kernels = {int(b): get_advance_kernel(_body_spec(spec, int(b))) for b in np.unique(self.body)}
         real = real_type(numerics.precision)
         np_real = numpy_real(numerics.precision)
         M = members.size
-        # thread order: by N, then K, then member index (stable), see segment
-        self.key = members.n_sines.astype(np.int64) * (_interp.K_MAX + 1) + k_of
+        # thread order: by body, then K, then member index (stable), see segment
+        self.key = self.body * (_interp.K_MAX + 1) + k_of
         self.excitation, self.width = excitation, spec.group
         self.rows = np.zeros((M, spec.group) if self.recurrence else M, dtype=np.int32)
         self.d_rows = ti.ndarray(ti.i32, self.rows.shape)
@@ -361,6 +373,7 @@ class _MemberRun:
         self.d_fallen = _to_device(ti, np.zeros(M, dtype=np.int32), ti.i32)
         om, ph, amp = (_to_device(ti, a, ti.f64) for a in (members.omega, members.phi, members.amp))
         d_w0 = _to_device(ti, members.omega0_sq, ti.f64)
+        d_gamma = _to_device(ti, members.damping, ti.f64)
         d_n = _to_device(ti, members.n_sines, ti.i32)
         state = (self.d_theta, self.d_dtheta, self.d_fallen)
         if self.recurrence:
@@ -369,9 +382,10 @@ class _MemberRun:
             c2 = _to_device(ti, (2.0 * np.cos(members.omega * step[:, None])).astype(np_real), real)
             weights = _to_device(ti, _interp.weight_table(_interp.K_MAX, _interp.POINTS).astype(np_real), real)
             scratch = tuple(ti.ndarray(real, (members.omega.shape[1], M)) for _ in range(2))
-            self.fixed = (om, ph, amp, c2, weights, *scratch, d_w0, d_n, _to_device(ti, k_of, ti.i32), *state)
+            self.fixed = (om, ph, amp, c2, weights, *scratch, d_w0, d_gamma, d_n, _to_device(ti, k_of, ti.i32),
+                          *state)
         else:
-            self.fixed = (om, ph, amp, d_w0, d_n, *state)
+            self.fixed = (om, ph, amp, d_w0, d_gamma, d_n, *state)
         self.fallen = np.zeros(M, dtype=np.int32)
 
     def segment(self, k_start: int, n_seg: int) -> int:
@@ -388,13 +402,11 @@ class _MemberRun:
         # the kernel holds steps in 32 bits: a period beyond 2^30 (> MAX_STEPS) resyncs only
         # at step 0 all the same
         tail = (k_start, n_seg, min(R, 1 << 30)) if self.recurrence else (k_start, n_seg)
-        if self.recurrence:  # a launch per (N, scheme), each on its range of the sorted rows
-            body = self.body[order]
-            bounds = np.r_[np.flatnonzero(np.diff(body, prepend=-1)), order.size]  # where bodies begin
-            ranges = [(int(lo), int(hi), self.kernels[int(body[lo])]) for lo, hi in zip(bounds[:-1], bounds[1:],
-                                                                                        strict=True)]
-        else:
-            ranges = [(0, order.size, self.kernel)]
+        # a launch per body, each on its range of the sorted rows
+        body = self.body[order]
+        bounds = np.r_[np.flatnonzero(np.diff(body, prepend=-1)), order.size]  # where bodies begin
+        ranges = [(int(lo), int(hi), self.kernels[int(body[lo])]) for lo, hi in zip(bounds[:-1], bounds[1:],
+                                                                                    strict=True)]
         for lo, hi, kernel in ranges:
             for start in range(lo, hi, self.max_rows):  # one launch, or pieces a thread each
                 kernel(self.d_rows, start, min(hi, start + self.max_rows) - start, *self.fixed, *tail,
@@ -561,11 +573,13 @@ class _LanesRun:
 
     def segment(self, k_start: int, n_seg: int) -> int:
         live = np.flatnonzero(self.fallen == 0)
-        for interpolated in (False, True):
-            rows = live[(self.k_of[live] > 0) == interpolated]
-            if rows.size:
-                self._launch(KernelSpec(points=_interp.POINTS if interpolated else 0, **self.spec), rows,
-                             k_start, n_seg)
+        damped = self.members.damping > 0  # a launch of their own: gamma = 0 runs the undamped step
+        for friction in (False, True):
+            for interpolated in (False, True):
+                rows = live[((self.k_of[live] > 0) == interpolated) & (damped[live] == friction)]
+                if rows.size:
+                    spec = KernelSpec(points=_interp.POINTS if interpolated else 0, damped=friction, **self.spec)
+                    self._launch(spec, rows, k_start, n_seg)
         return int(np.count_nonzero(self.fallen == 0))
 
     def _resync_times(self, member: np.ndarray, k_start: int, interpolated: bool):
@@ -595,17 +609,18 @@ class _LanesRun:
         t_u, t_v = self._resync_times(pack.member, k_start, bool(spec.points))
         get_resync_kernel(ws, members.amp.shape[1] > 1, spec.libm)(*self.device, pack.member, t_u, t_v, B, n_max)
         R = pack.total_rows
-        w0, amp = np.zeros((R, LANES)), np.zeros((R, LANES))
+        w0, amp, gamma = np.zeros((R, LANES)), np.zeros((R, LANES)), np.zeros((R, LANES))
         th = np.zeros((R, LANES), dtype=self.theta.dtype)
         pv = np.zeros((R, LANES), dtype=self.theta.dtype)
         state = np.full((R, LANES), -1, dtype=np.int32)
         w0[row, lane] = members.omega0_sq[order]
         amp[row, lane] = self.scale[order]
+        gamma[row, lane] = members.damping[order]
         th[row, lane] = self.theta[order]
         pv[row, lane] = self.dtheta[order]
         state[row, lane] = 0
-        kernel(B, lanes_grain(self.arch, B), pack.n_terms, pack.n_coarse, pack.row_start, pack.n_rows, w0, amp, th,
-               pv, state, k_start, n_seg, self.numerics.dt)
+        kernel(B, lanes_grain(self.arch, B), pack.n_terms, pack.n_coarse, pack.row_start, pack.n_rows, w0, amp, gamma,
+               th, pv, state, k_start, n_seg, self.numerics.dt)
         self.theta[order] = th[row, lane]
         self.dtheta[order] = pv[row, lane]
         self.fallen[order] = state[row, lane]
@@ -615,13 +630,13 @@ class _LanesRun:
         return self.fallen.astype(np.int64), self.theta, self.dtheta
 
 
-def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, numerics: Numerics | None = None,
+def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, numerics: Numerics | None = None,
              return_state: bool = False, **numerics_fields):
     r"""Integrate an ensemble of driven inverted pendulums, one Taichi thread per member.
 
-    Each member m solves the paper's Eq. (General),
+    Each member m solves the paper's Eq. (General), with friction where ``damping`` > 0,
 
-    .. math:: \ddot\theta = \bigl(\omega_0^2 - f(t)\bigr)\,\theta, \qquad
+    .. math:: \ddot\theta + \gamma_m \dot\theta = \bigl(\omega_0^2 - f(t)\bigr)\,\theta, \qquad
               f(t) = \sum_{i=1}^{N_m} a_{mi} \sin(\omega_{mi} t + \varphi_{mi}),
 
     (``model="nonlinear"`` replaces the last theta by sin theta) with classic fixed-step RK4
@@ -639,6 +654,9 @@ def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, numerics: Numeri
         omega0^2 in 1/s^2: g/l for the pendulum, 1 for the cosmological problem.
     n_sines : array_like of int, shape (M,), optional
         Ragged ensembles: member m uses only its first ``n_sines[m]`` columns.
+    damping : float or array_like, shape (M,)
+        The friction rate gamma >= 0 in 1/s (default 0: the paper's undamped pendulum, whose
+        results do not change with the damped members beside it).
     numerics : Numerics, optional
         How to integrate (default ``Numerics()``: dt = 1e-4 s, n_steps = 1e5, theta0 = 1 degree).
     **numerics_fields
@@ -655,11 +673,11 @@ def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, numerics: Numeri
         exactly the last step also has tau = n_steps; ``return_state`` tells them apart).
     """
     numerics = route_keywords("simulate", numerics_fields, numerics=(Numerics, numerics))["numerics"]
-    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines)
-    numerics.check_resolution(members.max_omega(), members.max_rate_sq())
+    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines, damping)
+    numerics.check_resolution(members.max_omega(), members.max_rate_sq(), float(members.damping.max()))
     result = integrate(members, numerics)
     return result if return_state else result.tau
 
 
 simulate.__signature__ = keyword_signature(simulate, Numerics,
-                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"))
+                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping"))

@@ -103,6 +103,10 @@ class KernelSpec:
         Member-layout recurrence only: the pendulums a thread steps through one computation of
         their shared excitation s(t) (1: a thread per pendulum).  Rows of the launch hold the
         pendulums of one excitation, up to ``group`` of them (-1 for an empty place).
+    damped : bool
+        The step has the friction term -gamma theta' (each pendulum's gamma, 1/s).  False: the
+        undamped step, operation for operation (gamma is not read), for the pendulums with
+        gamma = 0, which the driver launches apart, so their results never depend on others'.
     libm : bool
         The float64 sines (the excitation's a_i sin(omega_i t + phi_i), the nonlinear sine's
         far range) are libm's: on the CPU.  False on every other arch: the package's own
@@ -121,6 +125,7 @@ class KernelSpec:
     amp_per_term: bool = False
     points: int = 0
     group: int = 1
+    damped: bool = False
     libm: bool = True
 
     def __post_init__(self):

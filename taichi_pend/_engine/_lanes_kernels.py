@@ -102,19 +102,19 @@ def _rows_func(spec, ws, real):
     Fb = ws.halves
     vec = ti.types.vector(L, real)
     bound = fall_threshold(real)
-    rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm)
-    load, advance, store = lane_funcs(L, real)
+    rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm, damped=spec.damped)
+    load, advance, store = lane_funcs(L, real, spec.damped)
 
     @ti.func
     def advance_rows(b, r0, n_rows, J, k0, dtr, omega0_sq: ti.template(), amplitude: ti.template(),
-                     theta: ti.template(), dtheta: ti.template(), state: ti.template()):
+                     damping: ti.template(), theta: ti.template(), dtheta: ti.template(), state: ti.template()):
         # row r0 + g holds pendulum g of each lane's excitation: f = A s with its own A (and
-        # omega0^2), s at the half steps m = 0 .. 2J of the block in Fb[b, m]
+        # omega0^2 and damping), s at the half steps m = 0 .. 2J of the block in Fb[b, m]
         standing = 0
         g = 0
         while g < n_rows:
             r = r0 + g
-            w0, A, th0, p0, alive = load(r, omega0_sq, amplitude, theta, dtheta, state)
+            w0, A, gamma, th0, p0, alive = load(r, omega0_sq, amplitude, damping, theta, dtheta, state)
             n_alive = alive.sum()
             th = th0
             p = p0
@@ -126,7 +126,7 @@ def _rows_func(spec, ws, real):
                 while m < J:  # (a while loop: see _member_kernels on a serial for before a nested while)
                     f1 = A * Fb[b, 2 * m + 1]
                     f2 = A * Fb[b, 2 * m + 2]
-                    th, p = rk4(th, p, w0, f0, f1, f2, dtr)
+                    th, p = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
                     f0 = f2
                     largest = ti.max(largest, ti.abs(th))
                     m += 1
@@ -139,7 +139,7 @@ def _rows_func(spec, ws, real):
                     while m < J and n_alive > 0:
                         f1 = A * Fb[b, 2 * m + 1]
                         f2 = A * Fb[b, 2 * m + 2]
-                        th_new, p_new = rk4(th, p, w0, f0, f1, f2, dtr)
+                        th_new, p_new = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
                         f0 = f2
                         m += 1
                         advance(th, p, th_new, p_new, alive, fell_at, n_alive, k0 + m)
@@ -260,6 +260,7 @@ def build_advance(spec, ws):
         n_rows: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) pendulum rows of each batch
         omega0_sq: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) omega0^2 per pendulum, 1/s^2
         amplitude: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) A per pendulum: f = A s, 1/s^2
+        damping: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) gamma per pendulum, 1/s (read if damped)
         theta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angle, rad (in/out)
         dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angular velocity (in/out)
         state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (R, L) in: 0 standing, -1 empty lane;
@@ -312,7 +313,7 @@ def build_advance(spec, ws):
                         s0 = s2
                         m += 1
                 standing = advance_rows(b, row_start[b], n_rows[b], J, k_start + j, dtr, omega0_sq, amplitude,
-                                        theta, dtheta, state)
+                                        damping, theta, dtheta, state)
                 j += J
 
     return advance_lanes

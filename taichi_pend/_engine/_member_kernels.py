@@ -118,13 +118,14 @@ def _row_funcs(spec, real):
     fell; -1 marks an empty place of the row (or a member that had fallen), never stepped."""
     ti = _runtime.taichi()
     G = spec.group
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, damped=spec.damped)
 
     @ti.func
-    def load(row, rows: ti.template(), amp: ti.template(), omega0_sq: ti.template(), theta: ti.template(),
-             dtheta: ti.template(), fallen: ti.template()):
+    def load(row, rows: ti.template(), amp: ti.template(), omega0_sq: ti.template(), damping: ti.template(),
+             theta: ti.template(), dtheta: ti.template(), fallen: ti.template()):
         A = ti.Vector.zero(real, G)
         w0 = ti.Vector.zero(real, G)
+        gamma = ti.Vector.zero(real, G)
         th = ti.Vector.zero(real, G)
         p = ti.Vector.zero(real, G)
         fell = ti.Vector([-1] * G, dt=ti.i32)
@@ -139,19 +140,21 @@ def _row_funcs(spec, real):
                     else:
                         A[g] = ti.cast(1.0, real)
                     w0[g] = ti.cast(omega0_sq[m], real)
+                    if ti.static(spec.damped):
+                        gamma[g] = ti.cast(damping[m], real)
                     th[g] = theta[m]
                     p[g] = dtheta[m]
                     fell[g] = 0
                     standing += 1
-        return A, w0, th, p, fell, standing
+        return A, w0, gamma, th, p, fell, standing
 
     @ti.func
-    def step(w0, th, p, fell, f0, f1, f2, dtr, j):
+    def step(w0, gamma, th, p, fell, f0, f1, f2, dtr, j):
         # step j (1-based) of the launch for every standing pendulum; f0, f1, f2: each one's
         # f = A s at the step's half steps
         standing = 0
         if ti.static(G == 1):  # a row of one runs only while it stands: no test before the step
-            th_new, p_new = rk4(th[0], p[0], w0[0], f0[0], f1[0], f2[0], dtr)
+            th_new, p_new = rk4(th[0], p[0], w0[0], f0[0], f1[0], f2[0], dtr, gamma[0])
             th[0] = th_new
             p[0] = p_new
             if has_fallen(th_new):
@@ -161,7 +164,7 @@ def _row_funcs(spec, real):
         else:
             for g in ti.static(range(G)):
                 if fell[g] == 0:
-                    th_new, p_new = rk4(th[g], p[g], w0[g], f0[g], f1[g], f2[g], dtr)
+                    th_new, p_new = rk4(th[g], p[g], w0[g], f0[g], f1[g], f2[g], dtr, gamma[g])
                     th[g] = th_new
                     p[g] = p_new
                     if has_fallen(th_new):
@@ -197,10 +200,10 @@ def _summed_body(spec, N):
     @ti.func
     def body(row, m, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
              c2a: ti.template(), u0: ti.template(), v0: ti.template(), omega0_sq: ti.template(),
-             theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_run,
-             resync_every, dt):
+             damping: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start,
+             n_run, resync_every, dt):
         # m: the member whose terms are the row's excitation
-        A, w0, th, p, fell, standing = load(row, rows, amp, omega0_sq, theta, dtheta, fallen)
+        A, w0, gamma, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta, fallen)
         u = ti.Vector.zero(real, N)  # sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i dt / 2)
@@ -225,7 +228,7 @@ def _summed_body(spec, N):
                 u = c2 * v - u  # now the half step 2k+2
                 f2 = A * u.sum()
                 j += 1
-                th, p, fell, standing = step(w0, th, p, fell, f0, f1, f2, dtr, j)
+                th, p, fell, standing = step(w0, gamma, th, p, fell, f0, f1, f2, dtr, j)
                 f0 = f2
         store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
 
@@ -258,9 +261,9 @@ def _interpolated_body(spec, N):
     @ti.func
     def body(row, m, kc, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
              c2a: ti.template(), wts: ti.template(), u0: ti.template(), v0: ti.template(),
-             omega0_sq: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
-             k_start, n_run, resync_every, dt):
-        A, w0, th, p, fell, standing = load(row, rows, amp, omega0_sq, theta, dtheta, fallen)
+             omega0_sq: ti.template(), damping: ti.template(), theta: ti.template(), dtheta: ti.template(),
+             fallen: ti.template(), k_start, n_run, resync_every, dt):
+        A, w0, gamma, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta, fallen)
         u = ti.Vector.zero(real, N)  # sin(omega_i T_j + phi_i) at the latest coarse point
         v = ti.Vector.zero(real, N)  # ... at the one before
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i K dt)
@@ -300,7 +303,7 @@ def _interpolated_body(spec, N):
                 f2 = A * interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
                 r += 1
                 j += 1
-                th, p, fell, standing = step(w0, th, p, fell, f0, f1, f2, dtr, j)
+                th, p, fell, standing = step(w0, gamma, th, p, fell, f0, f1, f2, dtr, j)
                 f0 = f2
         store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
 
@@ -345,6 +348,7 @@ def build_recurrence(spec):
         u0: nd_real_2,  # (Nmax, >= row0 + n_rows) scratch of the resync, column = the thread's row
         v0: nd_real_2,  # (Nmax, >= row0 + n_rows) the same
         omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
+        damping: nd_f64_1,  # (M,) gamma, 1/s (read where damped)
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
         n_coarse: nd_i32_1,  # (M,) K of each member (0: f summed at every half step)
         theta: nd_real_1,  # (M,) angle, rad (in/out)
@@ -361,10 +365,10 @@ def build_recurrence(spec):
             m = rows[row, 0]  # the row's first pendulum: its terms are the row's excitation
             if ti.static(interpolated):
                 ti.static(interp)(row, m, n_coarse[m], rows, omega, phi, amp, c2, weights, u0, v0, omega0_sq,
-                                  theta, dtheta, fallen, k_start, n_run, resync_every, dt)
+                                  damping, theta, dtheta, fallen, k_start, n_run, resync_every, dt)
             else:
-                ti.static(summed)(row, m, rows, omega, phi, amp, c2, u0, v0, omega0_sq, theta, dtheta, fallen,
-                                  k_start, n_run, resync_every, dt)
+                ti.static(summed)(row, m, rows, omega, phi, amp, c2, u0, v0, omega0_sq, damping, theta, dtheta,
+                                  fallen, k_start, n_run, resync_every, dt)
 
     return advance_recurrence
 
@@ -375,7 +379,7 @@ def _direct_body(spec):
     ti = _runtime.taichi()
     real = real_type(spec.precision)
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, damped=spec.damped)
     store = _store_funcs()
     sine = phase_sine(spec.libm)
 
@@ -388,7 +392,7 @@ def _direct_body(spec):
         return ti.cast(s, real)
 
     @ti.func
-    def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), w0, n,
+    def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), w0, gamma, n,
              theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_run, dt):
         h = dt * 0.5
         th = theta[m]
@@ -401,7 +405,7 @@ def _direct_body(spec):
         while j < n_run and fell == 0:
             f1 = direct_f(m, n, ti.cast(k + 1, ti.f64) * h, omega, phi, amp)
             f2 = direct_f(m, n, ti.cast(k + 2, ti.f64) * h, omega, phi, amp)
-            th, p = rk4(th, p, w0, f0, f1, f2, dtr)
+            th, p = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
             f0 = f2
             k += 2
             j += 1
@@ -433,6 +437,7 @@ def build_direct(spec):
         phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
         amp: nd_f64_2,  # (M, 1) or (M, Nmax) amplitudes a_i, 1/s^2
         omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
+        damping: nd_f64_1,  # (M,) gamma, 1/s (read where damped)
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
         theta: nd_real_1,  # (M,) angle, rad (in/out)
         dtheta: nd_real_1,  # (M,) angular velocity, rad/s (in/out)
@@ -445,7 +450,10 @@ def build_direct(spec):
         for t in range(n_rows):
             m = rows[row0 + t]
             if fallen[m] == 0:
-                body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), n_sines[m], theta, dtheta, fallen,
+                gamma = ti.cast(0.0, real)
+                if ti.static(spec.damped):
+                    gamma = ti.cast(damping[m], real)
+                body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), gamma, n_sines[m], theta, dtheta, fallen,
                      k_start, n_run, dt)
 
     return advance_direct

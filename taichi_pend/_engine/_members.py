@@ -18,7 +18,8 @@ class Members:
     omega, phi : (M, Nmax) float64;  amp : (M, 1) or (M, Nmax) float64;
     omega0_sq : (M,) float64;  n_sines : (M,) int32, each in [1, Nmax];
     excitation : (M,) int64 or None: where the maker knows it, the first member with the same
-    terms as each (N, omega_i and phi_i; see ``_driver.excitations``, which finds it otherwise).
+    terms as each (N, omega_i and phi_i; see ``_driver.excitations``, which finds it otherwise);
+    damping : (M,) float64 gamma >= 0 in 1/s (None: 0 for every member).
     """
 
     omega: np.ndarray
@@ -27,6 +28,11 @@ class Members:
     omega0_sq: np.ndarray
     n_sines: np.ndarray
     excitation: np.ndarray | None = None
+    damping: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.damping is None:
+            object.__setattr__(self, "damping", np.zeros(self.omega.shape[0]))
 
     @property
     def size(self) -> int:
@@ -57,7 +63,7 @@ class MemberResult:
     dtheta: np.ndarray
 
 
-def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None) -> Members:
+def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0) -> Members:
     """Check shapes and values of a member-level ensemble; see :func:`simulate`."""
     omega = as_finite_array("omega", omega, ndim=(2,))
     phi = as_finite_array("phi", phi, ndim=(2,))
@@ -81,6 +87,12 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None) -> Members:
     w0 = np.broadcast_to(w0, (M,)) if w0.ndim == 0 else w0
     if w0.shape != (M,):
         raise ValueError(f"omega0_sq has shape {w0.shape}; use a float or shape (M,)=({M},)")
+    gamma = as_finite_array("damping", damping, ndim=(0, 1))
+    gamma = np.broadcast_to(gamma, (M,)) if gamma.ndim == 0 else gamma
+    if gamma.shape != (M,):
+        raise ValueError(f"damping has shape {gamma.shape}; use a float or shape (M,)=({M},)")
+    if np.any(gamma < 0):
+        raise ValueError("damping must be >= 0 (the friction rate gamma in 1/s; 0: none)")
     if n_sines is None:
         ns = np.full(M, N, dtype=np.int32)
     else:
@@ -96,4 +108,5 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None) -> Members:
         amp=np.ascontiguousarray(amp),
         omega0_sq=np.ascontiguousarray(w0, dtype=np.float64),
         n_sines=ns,
+        damping=np.ascontiguousarray(gamma, dtype=np.float64),
     )

@@ -82,24 +82,24 @@ def _recurrence_excitation(omega, phi, amp, c2, coarse_k, k_start, n_seg, dt):
     return f_half
 
 
-def _rk4_step(th, p, w0, f0, f1, f2, dt, model):
-    """One classic RK4 step of theta'' = (w0 - f) g(theta) with f0, f1, f2 at the step's start,
-    middle and end; returns (theta, theta') after it."""
+def _rk4_step(th, p, w0, f0, f1, f2, dt, model, gamma=0.0):
+    """One classic RK4 step of theta'' + gamma theta' = (w0 - f) g(theta) with f0, f1, f2 at the
+    step's start, middle and end; returns (theta, theta') after it."""
     h = dt * 0.5
     k1t = p
-    k1p = (w0 - f0) * _restoring(th, model)
+    k1p = (w0 - f0) * _restoring(th, model) - gamma * k1t
     k2t = p + h * k1p
-    k2p = (w0 - f1) * _restoring(th + h * k1t, model)
+    k2p = (w0 - f1) * _restoring(th + h * k1t, model) - gamma * k2t
     k3t = p + h * k2p
-    k3p = (w0 - f1) * _restoring(th + h * k2t, model)
+    k3p = (w0 - f1) * _restoring(th + h * k2t, model) - gamma * k3t
     k4t = p + dt * k3p
-    k4p = (w0 - f2) * _restoring(th + dt * k3t, model)
+    k4p = (w0 - f2) * _restoring(th + dt * k3t, model) - gamma * k4t
     th_new = th + dt / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
     p_new = p + dt / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
     return th_new, p_new
 
 
-def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None):
+def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, damping=0.0):
     """Integrate every member with float64 NumPy.
 
     Parameters
@@ -116,6 +116,8 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     n_sines : ndarray of int, shape (M,), optional
         N of each member (default: every column), which with its frequencies decides whether
         the recurrence of a member is interpolated (``_interp.member_steps``).
+    damping : float or ndarray, shape (M,)
+        gamma (1/s) in theta'' + gamma theta' = (omega0^2 - f) g(theta).
 
     Returns
     -------
@@ -136,6 +138,7 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
         scale = np.broadcast_to(amp.reshape(-1) if amp.ndim else amp, (M,))
         terms = (np.arange(N)[None, :] < np.asarray(n_sines)[:, None]).astype(float)
     w0 = np.broadcast_to(np.asarray(omega0_sq, float), omega.shape[:1])
+    gamma = np.broadcast_to(np.asarray(damping, float), omega.shape[:1])
     dt = numerics.dt
     h = dt * 0.5
     th = np.full(M, numerics.theta0)
@@ -158,7 +161,7 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
                     f0 = excitation_direct(omega, phi, direct, k * h)
                     f1 = excitation_direct(omega, phi, direct, (k + 1) * h)
                     f2 = excitation_direct(omega, phi, direct, (k + 2) * h)
-                th_new, p_new = _rk4_step(th, p, w0, f0, f1, f2, dt, numerics.model)
+                th_new, p_new = _rk4_step(th, p, w0, f0, f1, f2, dt, numerics.model, gamma)
                 alive = fallen == 0
                 th = np.where(alive, th_new, th)
                 p = np.where(alive, p_new, p)

@@ -99,21 +99,41 @@ def propagator(real=None):
     return propagator
 
 
-def step_funcs(linear: bool, real=None, *, libm: bool = True):
+def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = False):
     """The RK4 step and the survival test as Taichi functions (scalars or lane vectors), their
     arithmetic in the real type ``real`` (None: the type of the arguments, ``dt`` of the step
-    and ``th`` of the test; see :func:`arith_type`); ``libm`` as in ``_sin.restoring_func``."""
+    and ``th`` of the test; see :func:`arith_type`); ``libm`` as in ``_sin.restoring_func``.
+    ``damped``: the step takes the friction term -gamma theta' (else ``gamma`` is not read, and
+    the step is the undamped one, operation for operation)."""
     ti = _runtime.taichi()
     prop = propagator(real)
 
     restoring = restoring_func(linear, real, libm=libm)
 
     @ti.func
-    def rk4(th, p, w0, f0, f1, f2, dt):
-        # classic RK4 for theta' = p, p' = (omega0^2 - f(t)) g(theta); f at t, t+dt/2, t+dt
+    def rk4(th, p, w0, f0, f1, f2, dt, gamma):
+        # classic RK4 for theta' = p, p' = (omega0^2 - f(t)) g(theta) - gamma p; f at t,
+        # t+dt/2, t+dt; gamma (1/s) only where damped
         th_new = th
         p_new = p
-        if ti.static(linear):
+        if ti.static(damped):
+            # the stages with friction: each stage's k_t is theta' at its point, so -gamma k_t
+            # (the same stages, in the same order, as _reference's damped step)
+            rt, _ = ti.static(arith_type(real, dt))
+            two = ti.cast(2.0, rt)
+            hh = dt * ti.cast(0.5, rt)
+            k1t = p
+            k1p = (w0 - f0) * restoring(th) - gamma * k1t
+            k2t = p + hh * k1p
+            k2p = (w0 - f1) * restoring(th + hh * k1t) - gamma * k2t
+            k3t = p + hh * k2p
+            k3p = (w0 - f1) * restoring(th + hh * k2t) - gamma * k3t
+            k4t = p + dt * k3p
+            k4p = (w0 - f2) * restoring(th + dt * k3t) - gamma * k4t
+            sixth = dt / ti.cast(6.0, rt)
+            th_new = th + sixth * (k1t + two * k2t + two * k3t + k4t)
+            p_new = p + sixth * (k1p + two * k2p + two * k3p + k4p)
+        elif ti.static(linear):
             # P (see propagator) does not depend on the state, so the loop-carried chain is
             # one mul + one FMA instead of the ~8 dependent operations of the stage form.
             p11, p12, p21, p22 = prop(w0, f0, f1, f2, dt)
@@ -194,32 +214,35 @@ def term_sums(ws, real):
     return two_sums
 
 
-def lane_funcs(lanes: int, real):
+def lane_funcs(lanes: int, real, damped: bool = False):
     """Taichi functions on the ``lanes`` lanes of one row of pendulums, shared by the lanes
-    kernels: ``load``, ``advance`` (keep the new state of the standing lanes, then test for
-    falls) and ``store``."""
+    kernels: ``load`` (the damping only where ``damped``), ``advance`` (keep the new state of
+    the standing lanes, then test for falls) and ``store``."""
     ti = _runtime.taichi()
     L = lanes
     vec = ti.types.vector(L, real)
     half_pi = fall_threshold(real)
 
     @ti.func
-    def load(r, omega0_sq: ti.template(), amplitude: ti.template(), theta: ti.template(),
-             dtheta: ti.template(), state: ti.template()):
-        # the lanes of pendulum row r: omega0^2, the amplitude A, theta, theta', and 1 where a
-        # pendulum stands
+    def load(r, omega0_sq: ti.template(), amplitude: ti.template(), damping: ti.template(),
+             theta: ti.template(), dtheta: ti.template(), state: ti.template()):
+        # the lanes of pendulum row r: omega0^2, the amplitude A, the damping gamma, theta,
+        # theta', and 1 where a pendulum stands
         w0 = vec(0.0)
         A = vec(0.0)
+        gamma = vec(0.0)
         th = vec(0.0)
         p = vec(0.0)
         alive = ti.Vector.zero(ti.i32, L)
         for lane in ti.static(range(L)):
             w0[lane] = ti.cast(omega0_sq[r, lane], real)
             A[lane] = ti.cast(amplitude[r, lane], real)
+            if ti.static(damped):
+                gamma[lane] = ti.cast(damping[r, lane], real)
             th[lane] = theta[r, lane]
             p[lane] = dtheta[r, lane]
             alive[lane] = 1 if state[r, lane] == 0 else 0
-        return w0, A, th, p, alive
+        return w0, A, gamma, th, p, alive
 
     @ti.func
     def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):

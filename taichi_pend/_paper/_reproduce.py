@@ -24,11 +24,11 @@ from .._scan import _survival
 from .._scan._io import load, save
 from .._scan._thresholds import thresholds
 from .._validation import shown
-from . import _fig5_thresholds, _figures, _maps, _reports
+from . import _beyond, _fig5_thresholds, _figures, _maps, _reports
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
-__all__ = ["EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS", "cache_key", "compute",
-           "experiment_config", "reproduce"]
+__all__ = ["BEYOND_EXPERIMENTS", "DEFAULT", "EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS",
+           "cache_key", "compute", "experiment_config", "reproduce"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,9 +92,26 @@ THRESHOLD_EXPERIMENTS = {
 }
 
 
+#: What the paper leaves out: friction, each member's own threshold, survival over time
+#: (``_beyond``).  Not in the default run.
+BEYOND_EXPERIMENTS = {
+    "damping": Experiment("damping", "Beyond the paper — friction: A0 and p(A_c) against the damping γ",
+                          _beyond.damping_config, _beyond.damping_figure, _beyond.damping_report,
+                          run=thresholds, fingerprint=_beyond.fingerprint),
+    "own_thresholds": Experiment("own_thresholds", "Beyond the paper — each member's threshold against its own A_c,r",
+                                 _beyond.own_config, _beyond.own_figure, _beyond.own_report, run=thresholds,
+                                 fingerprint=_beyond.fingerprint),
+    "survival": Experiment("survival", "Beyond the paper — survival over time, S(t), of the Fig. 5a cells",
+                           _beyond.survival_config, _beyond.survival_figure, _beyond.survival_report),
+}
+
+
 #: Names ``only`` also takes for several experiments: the paper's figures and Table I (the scans
-#: of ``EXPERIMENTS``), and the experiments built on every member's critical amplitude.
-GROUPS = {"paper": tuple(EXPERIMENTS), "members": tuple(THRESHOLD_EXPERIMENTS)}
+#: of ``EXPERIMENTS``), the experiments built on every member's critical amplitude, and those
+#: beyond the paper.
+GROUPS = {"paper": tuple(EXPERIMENTS), "members": tuple(THRESHOLD_EXPERIMENTS), "beyond": tuple(BEYOND_EXPERIMENTS)}
+#: What ``reproduce`` runs without ``only``: the paper and the member-by-member thresholds.
+DEFAULT = GROUPS["paper"] + GROUPS["members"]
 
 
 def _expand(only) -> list:
@@ -116,7 +133,9 @@ def _experiment(name: str) -> Experiment:
         return EXPERIMENTS[name]
     if name in THRESHOLD_EXPERIMENTS:
         return THRESHOLD_EXPERIMENTS[name]
-    known = ", ".join({**EXPERIMENTS, **THRESHOLD_EXPERIMENTS})
+    if name in BEYOND_EXPERIMENTS:
+        return BEYOND_EXPERIMENTS[name]
+    known = ", ".join({**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS})
     raise ValueError(f"name={shown(name)}: unknown experiment; choose from {known}")
 
 
@@ -224,9 +243,11 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     Parameters
     ----------
     only : iterable of str, optional
-        Experiment names (default all): see ``EXPERIMENTS`` and ``THRESHOLD_EXPERIMENTS``; the
-        group names of ``GROUPS`` stand for theirs (``"paper"``: the figures and Table I,
-        ``"members"``: ``thresholds`` and ``maps``).
+        Experiment names (default :data:`DEFAULT`: the paper and the members' thresholds): see
+        ``EXPERIMENTS``, ``THRESHOLD_EXPERIMENTS`` and ``BEYOND_EXPERIMENTS``; the group names
+        of ``GROUPS`` stand for theirs (``"paper"``: the figures and Table I, ``"members"``:
+        ``thresholds`` and ``maps``, ``"beyond"``: ``damping``, ``own_thresholds`` and
+        ``survival``).
     out_dir : str
         Folder of the figures and ``report.md``; the data go to ``out_dir/data``.
     quick : bool
@@ -239,8 +260,8 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     log : callable
         Called with one line per experiment and model (time and files written).
     """
-    known = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS}
-    names = list(known) if not only else _expand(only)
+    known = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
+    names = list(DEFAULT) if not only else _expand(only)
     unknown = [n for n in names if n not in known]
     if unknown:
         raise ValueError(f"unknown experiment(s) {unknown}; choose from {', '.join(known)} or the groups "

@@ -23,7 +23,8 @@ __all__ = ["ChunkTask", "members_of", "run_chunk", "split_cells"]
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ChunkTask:
     """Cells to integrate.  ``cells``: (k,) global cell indices; ``wmin, wmax, nsin, w0, amp,
-    a_c``: (k,) their omega_min, omega_max (rad/s), N, omega0^2, A and perturbative A_c (1/s^2)."""
+    a_c, gamma``: (k,) their omega_min, omega_max (rad/s), N, omega0^2, A and perturbative A_c
+    (1/s^2) and damping (1/s)."""
 
     cells: np.ndarray
     wmin: np.ndarray
@@ -32,6 +33,7 @@ class ChunkTask:
     w0: np.ndarray
     amp: np.ndarray
     a_c: np.ndarray
+    gamma: np.ndarray
     root: np.random.SeedSequence
     numerics: Numerics
     n_runs: int
@@ -45,7 +47,7 @@ class ChunkTask:
     @classmethod
     def from_plan(cls, plan, cells: np.ndarray, *, arch: str = "auto", threads: int | None = None):
         cells = np.asarray(cells, dtype=np.int64)
-        per_cell = {k: plan.cells[k][cells] for k in ("wmin", "wmax", "nsin", "w0", "amp")}
+        per_cell = {k: plan.cells[k][cells] for k in ("wmin", "wmax", "nsin", "w0", "amp", "gamma")}
         return cls(cells=cells, a_c=plan.a_c.reshape(-1)[cells], root=plan.root, numerics=plan.numerics,
                    n_runs=plan.n_runs, n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau,
                    shared=plan.shares_excitations,
@@ -75,7 +77,7 @@ def members_of(task: ChunkTask) -> Members:
     # run r of every cell with the same draws has the same terms (common random numbers)
     excitation = (first[:, None] * n_runs + np.arange(n_runs)[None, :]).reshape(-1)
     return Members(omega=omega, phi=phi, amp=rep(task.amp)[:, None], omega0_sq=rep(task.w0),
-                   n_sines=rep(task.nsin, np.int32), excitation=excitation)
+                   n_sines=rep(task.nsin, np.int32), excitation=excitation, damping=rep(task.gamma))
 
 
 def run_chunk(task: ChunkTask, progress=None) -> dict:

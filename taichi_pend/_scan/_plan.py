@@ -39,8 +39,8 @@ class ScanPlan:
     """Everything a scan computes, cell by cell, in C order over ``shape``.
 
     params : dict name -> (values (k,), is_dimension);  dims, shape : the result's grid;
-    cells : dict of flat (n_cells,) arrays ``wmin, wmax, nsin, w0, amp`` (rad/s, rad/s, 1,
-    1/s^2, 1/s^2);  a_c, amp : (shape) perturbative A_c and the amplitude used (1/s^2).
+    cells : dict of flat (n_cells,) arrays ``wmin, wmax, nsin, w0, amp, gamma`` (rad/s, rad/s,
+    1, 1/s^2, 1/s^2, 1/s);  a_c, amp : (shape) perturbative A_c and the amplitude used (1/s^2).
     """
 
     grid: Grid
@@ -89,6 +89,10 @@ class ScanPlan:
         grid = {name: [repr(float(v)) if name != "n_sines" else int(v) for v in values]
                 if is_dim else (repr(float(values[0])) if name != "n_sines" else int(values[0]))
                 for name, (values, is_dim) in self.params.items()}
+        if not self.params["damping"][1] and self.params["damping"][0][0] == 0.0:
+            # no friction: the configuration of the undamped pendulum as it has always been
+            # written, so that its fingerprints (and checkpoints) stay valid
+            del grid["damping"]
         numerics = {f.name: plain(getattr(self.numerics, f.name)) for f in dataclasses.fields(self.numerics)}
         return {
             "grid": grid,
@@ -143,9 +147,10 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
             f"the amplitude A={amp[i]:g} is negative in a grid cell (A_c={a_c[i]:g}); "
             "use amplitude >= 0, or epsilon <= amplitude_ratio * A_c"
         )
-    numerics.check_resolution(float(wmax.max()), float(np.max(np.abs(w0) + nsin * amp)))
+    gamma = axis("damping")
+    numerics.check_resolution(float(wmax.max()), float(np.max(np.abs(w0) + nsin * amp)), float(gamma.max()))
     cells = {k: np.ascontiguousarray(v).reshape(-1) for k, v in
-             dict(wmin=wmin, wmax=wmax, nsin=nsin, w0=w0, amp=amp).items()}
+             dict(wmin=wmin, wmax=wmax, nsin=nsin, w0=w0, amp=amp, gamma=gamma).items()}
     return ScanPlan(grid=grid, numerics=numerics, root=as_seed_sequence(grid.seed), keep_tau=keep_tau,
                     params=params, dims=dims, shape=shape, cells=cells, a_c=np.array(a_c, dtype=float),
                     amp=np.array(amp, dtype=float))

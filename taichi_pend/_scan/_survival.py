@@ -33,16 +33,18 @@ def scan(grid: Grid | None = None, *, numerics: Numerics | None = None, options:
     For every cell of the Cartesian grid of the sequence-valued parameters, ``n_runs`` members
     draw omega_i ~ U[omega_min, omega_max] and phi_i ~ U[-pi, pi] (i = 1..N) and integrate
     theta'' = (omega0^2 - f(t)) theta, f(t) = A sum_i sin(omega_i t + phi_i) (the paper's
-    Eq. (General) with a_i = A; problem II uses the scaling A_i = l A / omega_i^2), all cells
-    and runs in one kernel launch per time segment.
+    Eq. (General) with a_i = A; problem II uses the scaling A_i = l A / omega_i^2; with
+    ``damping`` gamma > 0 the left side is theta'' + gamma theta'), all cells and runs in one
+    kernel launch per time segment.
 
     Parameters
     ----------
     grid : Grid, optional
         What to compute (see :class:`Grid`), or give its fields as keywords: ``omega_min``,
-        ``omega_max`` (rad/s), ``n_sines``, ``length`` (m), ``amplitude`` (1/s^2 or
-        ``"critical"``), ``amplitude_ratio``, ``epsilon`` (1/s^2), ``problem``, ``g`` (m/s^2),
-        ``n_runs``, ``seed``.  Every sequence-valued one becomes a dimension.
+        ``omega_max`` (rad/s), ``n_sines``, ``length`` (m), ``damping`` (friction gamma, 1/s),
+        ``amplitude`` (1/s^2 or ``"critical"``), ``amplitude_ratio``, ``epsilon`` (1/s^2),
+        ``problem``, ``g`` (m/s^2), ``n_runs``, ``seed``.  Every sequence-valued one becomes a
+        dimension.
     numerics : Numerics, optional
         How each member is integrated (see :class:`Numerics`: ``dt`` = 1e-4 s, ``n_steps`` =
         tau_max = 1e5, ``theta0``, ``dtheta0``, ``model``, ``method``, ``precision``,

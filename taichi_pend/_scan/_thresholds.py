@@ -136,6 +136,7 @@ def _survives(members, a_c, ratios, rows, numerics, n_values) -> np.ndarray:
     _, first, inverse = np.unique(shared, return_index=True, return_inverse=True)
     subset = dataclasses.replace(members, omega=members.omega[rows], phi=members.phi[rows], amp=amp,
                                  omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows],
+                                 damping=members.damping[rows],
                                  excitation=first[inverse.ravel()].astype(np.int64))
     return ~integrate(subset, numerics, n_values=n_values, shared=True).fell
 

@@ -1,0 +1,214 @@
+r"""Beyond the paper: what friction does, how much of the members' spread of thresholds their
+own frequencies explain, and whether survival lasts past the paper's horizon.  Each experiment's
+configuration, cache key, figure and report section (``taichi-pend reproduce --only beyond``).
+
+* ``damping``: every member's threshold A*_r at N = 10 and 40, omega in [300, 600] rad/s,
+  l = g, for friction rates gamma from 0 to 30 1/s; A0 / A_c (the median threshold, with its
+  bootstrap interval) and p at A = A_c (Wilson interval) against gamma.
+* ``own_thresholds``: the members of the ``thresholds`` experiment at N = 10 and 40, each
+  threshold A*_r against the member's own averaged-potential threshold A_c,r =
+  sqrt(2 omega0^2 / sum_i omega_ri^-2) (:func:`taichi_pend.compare_member_thresholds`).
+* ``survival``: the Fig. 5a sweep with every member's fall step; S(t) = P(tau > t) of its cells
+  (:func:`taichi_pend.survival_curve`), and the share of the members standing at tau_max / 2
+  that fall before tau_max.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._analysis._amplitudes import p_of_amplitude
+from .._analysis._bootstrap import threshold_intervals
+from .._analysis._member_thresholds import compare_member_thresholds, plot_member_thresholds
+from .._analysis._plotting import VALUE_LABELS
+from .._analysis._stats import wilson_interval
+from .._analysis._survival_curves import plot_survival, survival_curve
+from .._scan._thresholds import thresholds_fingerprint
+from ._data import fig5_config
+from ._fig5_thresholds import BRACKET, COARSE, N_BOOT
+from ._figures import save_figure
+
+__all__ = ["DAMPING", "damping_config", "damping_figure", "damping_report", "fingerprint", "own_config",
+           "own_figure", "own_report", "survival_config", "survival_figure", "survival_report"]
+
+#: Friction rates of the ``damping`` experiment, 1/s: (quick, full).
+DAMPING = {True: (0.0, 1.0, 10.0), False: (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)}
+BEYOND_N = (10, 40)
+#: S(t) is drawn for these A / A_c of the Fig. 5a sweep.
+SURVIVAL_RATIOS = (0.8, 0.9, 1.0, 1.1, 1.2)
+
+
+def fingerprint(cfg: dict) -> str:
+    """Cache key of a ``tp.thresholds`` run of ``cfg``: the fingerprint it records."""
+    return thresholds_fingerprint(**cfg)
+
+
+def _search(quick: bool, model: str, runs: int) -> dict:
+    return dict(omega_min=300.0, omega_max=600.0, n_sines=list(BEYOND_N), length=9.8, n_runs=runs, seed=5,
+                model=model, bracket=list(BRACKET), coarse=COARSE)
+
+
+# --- friction -----------------------------------------------------------------------------------
+
+def damping_config(quick: bool, model: str) -> dict:
+    """``tp.thresholds`` keywords: N = 10 and 40, the friction rates of :data:`DAMPING`."""
+    return {**_search(quick, model, 20 if quick else 200), "damping": list(DAMPING[quick])}
+
+
+def _damping_table(ds):
+    """Per (N, gamma): A0 / A_c with its bootstrap interval, p(A_c) with its Wilson interval."""
+    n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
+    a0 = threshold_intervals(ds, n_boot=n_boot)
+    a_c = ds.A_c  # the same for every gamma of one N
+    rows = {}
+    for n in ds.n_sines.values:
+        sub_p = p_of_amplitude(ds.sel(n_sines=[n]), [float(a_c.sel(n_sines=n).values.reshape(-1)[0])])
+        for gamma in ds.damping.values:
+            ac = float(a_c.sel(n_sines=n, damping=gamma))
+            cell = a0.sel(n_sines=n, damping=gamma)
+            pc = sub_p.sel(n_sines=n, damping=gamma).isel(amplitude=0)
+            rows[(int(n), float(gamma))] = dict(
+                a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
+                p=float(pc.p), p_low=float(pc.p_low), p_high=float(pc.p_high))
+    return rows
+
+
+def damping_figure(ds, out_dir, model):
+    """A0 / A_c and p(A_c) against gamma (symmetric-log axis: gamma = 0 included)."""
+    import matplotlib.pyplot as plt
+
+    rows = _damping_table(ds)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
+    gammas = [float(g) for g in ds.damping.values]
+    for n in ds.n_sines.values:
+        r = [rows[(int(n), g)] for g in gammas]
+        label = VALUE_LABELS["n_sines"].format(int(n))
+        left.errorbar(gammas, [x["a0"] for x in r], yerr=[[x["a0"] - x["low"] for x in r],
+                                                          [x["high"] - x["a0"] for x in r]],
+                      marker="o", capsize=3, label=label)
+        right.errorbar(gammas, [x["p"] for x in r], yerr=[[x["p"] - x["p_low"] for x in r],
+                                                          [x["p_high"] - x["p"] for x in r]],
+                       marker="o", capsize=3, label=label)
+    for ax in (left, right):
+        ax.set_xscale("symlog", linthresh=0.3)
+        ax.set_xlabel(r"damping $\gamma$ (1/s)")
+        ax.legend(fontsize="small")
+    left.set_ylabel(r"$A_0 / A_c$ (median threshold)")
+    right.set_ylabel(r"$p$ at $A = A_c$")
+    right.set_ylim(-0.02, 1.02)
+    fig.suptitle(rf"Friction: $\ddot\theta + \gamma\dot\theta = (\omega_0^2 - f)\,g(\theta)$ ({model} model, "
+                 rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$)")
+    return save_figure(fig, out_dir, f"beyond-damping-{model}")
+
+
+def damping_report(ds, model) -> str:
+    rows = _damping_table(ds)
+    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | p at A_c | 95 % interval |", "|---|---|---|---|---|---|"]
+    for (n, g), r in rows.items():
+        lines.append(f"| {n} | {g:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['p']:.2f} | "
+                     f"{r['p_low']:.2f}–{r['p_high']:.2f} |")
+    gammas = sorted({g for _, g in rows})
+    text = []
+    for n in sorted({n for n, _ in rows}):
+        a, b = rows[(n, gammas[0])], rows[(n, gammas[-1])]
+        text.append(f"at N = {n} A0 / A_c goes from {a['a0']:.3f} ({a['low']:.3f}–{a['high']:.3f}) at γ = "
+                    f"{gammas[0]:g} to {b['a0']:.3f} ({b['low']:.3f}–{b['high']:.3f}) at γ = {gammas[-1]:g} 1/s")
+    return ("Every member's threshold with friction γ; the averaged potential (Kapitza) does not see γ, so "
+            "A_c is the same for all. Measured: " + "; ".join(text) + ".\n\n" + "\n".join(lines))
+
+
+# --- each member's own threshold ------------------------------------------------------------------
+
+def own_config(quick: bool, model: str) -> dict:
+    """``tp.thresholds`` keywords: the ``thresholds`` experiment's members at N = 10 and 40."""
+    return _search(quick, model, 40 if quick else 1000)
+
+
+def _own_statistics(ds):
+    return compare_member_thresholds(ds, n_boot=N_BOOT[int(ds.attrs["n_runs"]) < 1000])
+
+
+def own_figure(ds, out_dir, model):
+    """A*_r / A_c against A_c,r / A_c, one panel per N."""
+    import matplotlib.pyplot as plt
+
+    stats = _own_statistics(ds)
+    n_values = [int(n) for n in ds.n_sines.values]
+    fig, axes = plt.subplots(1, len(n_values), figsize=(5 * len(n_values), 4.5), constrained_layout=True,
+                             squeeze=False)
+    for ax, n in zip(axes[0], n_values, strict=True):
+        plot_member_thresholds(ds.sel(n_sines=[n]), ax)
+        s = stats.sel(n_sines=n)
+        ax.set_title(f"N = {n}: r = {float(s.correlation):.2f}, explained {float(s.explained):.2f}")
+    fig.suptitle(rf"Each member's threshold against its own $A_{{c,r}}$ ({model} model, "
+                 rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$)")
+    return save_figure(fig, out_dir, f"beyond-own-thresholds-{model}")
+
+
+def own_report(ds, model) -> str:
+    s = _own_statistics(ds)
+    lines = ["| N | members | r | r² | slope | explained | sd log A* | sd log(A*/A_c,r) |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def cell(row, k):
+        return f"{float(row[k]):.2f} ({float(row[k + '_low']):.2f}–{float(row[k + '_high']):.2f})"
+
+    for n in s.n_sines.values:
+        row = s.sel(n_sines=n)
+        lines.append(f"| {int(n)} | {int(row.n_inside)} | {cell(row, 'correlation')} | {cell(row, 'r_squared')} | "
+                     f"{cell(row, 'slope')} | {cell(row, 'explained')} | {float(row.sd_log_A_star):.3f} | "
+                     f"{float(row.sd_log_ratio):.3f} |")
+    first = s.isel(n_sines=0)
+    return (f"A_c,r = sqrt(2 ω0² / Σ ω_i⁻²) for each member's own frequencies; 95 % intervals from {s.attrs['n_boot']} "
+            f"bootstrap replicates of the members. At N = {int(first.n_sines)} the member's own A_c,r explains "
+            f"{cell(first, 'explained')} of the variance of log A* (r² = {cell(first, 'r_squared')}); the rest is "
+            "the phases' and what the averaging leaves out.\n\n" + "\n".join(lines))
+
+
+# --- survival over time --------------------------------------------------------------------------
+
+def survival_config(quick: bool, model: str) -> dict:
+    """The Fig. 5a sweep's keywords, with every member's fall step kept."""
+    return {**fig5_config(quick, model), "keep_tau": True}
+
+
+def _late_falls(ds):
+    """Per (N, A/A_c): members standing at tau_max / 2, and how many of them fall before tau_max."""
+    half = survival_curve(ds, times=[0.5 * ds.attrs["n_steps"] * ds.attrs["dt"], ds.attrs["n_steps"] * ds.attrs["dt"]])
+    at_half = half.n_standing.isel(time=0)
+    return at_half, at_half - half.n_standing.isel(time=1)
+
+
+def survival_figure(ds, out_dir, model):
+    """S(t) of the cells at A / A_c in SURVIVAL_RATIOS, a panel per N (three of them)."""
+    import matplotlib.pyplot as plt
+
+    n_values = [int(n) for n in ds.n_sines.values]
+    shown_n = sorted({n_values[0], n_values[len(n_values) // 2], n_values[-1]})
+    ratios = [r for r in SURVIVAL_RATIOS if np.any(np.isclose(ds.amplitude_ratio.values, r))]
+    curves = survival_curve(ds.sel(amplitude_ratio=ratios, method="nearest"))
+    fig, axes = plt.subplots(1, len(shown_n), figsize=(4.6 * len(shown_n), 4.2), constrained_layout=True,
+                             squeeze=False, sharey=True)
+    for ax, n in zip(axes[0], shown_n, strict=True):
+        plot_survival(curves.sel(n_sines=n), ax, dim="amplitude_ratio")
+        ax.set_title(f"N = {n}")
+    fig.suptitle(rf"Survival over time, $S(t) = P(\tau > t)$, of the Fig. 5a cells ({model} model, "
+                 rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$; bands: 95 % Wilson)")
+    return save_figure(fig, out_dir, f"beyond-survival-{model}")
+
+
+def survival_report(ds, model) -> str:
+    standing, late = _late_falls(ds)
+    t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
+    lines = [f"| N | members standing at {t_max / 2:g} s (all A) | of them fall by {t_max:g} s | share | "
+             "95 % interval |", "|---|---|---|---|---|"]
+    for n in ds.n_sines.values:
+        s, f = int(standing.sel(n_sines=n).sum()), int(late.sel(n_sines=n).sum())
+        low, high = wilson_interval(f, max(s, 1))
+        lines.append(f"| {int(n)} | {s} | {f} | {f / max(s, 1):.3f} | {float(low):.3f}–{float(high):.3f} |")
+    s_all, f_all = int(standing.sum()), int(late.sum())
+    low, high = wilson_interval(f_all, max(s_all, 1))
+    return (f"S(t) from every member's fall step: S at any horizon t ≤ {t_max:g} s is the p of a scan run to t. "
+            f"Of the {s_all} members of the sweep standing at {t_max / 2:g} s, {f_all} fall before {t_max:g} s "
+            f"({f_all / max(s_all, 1):.3f}, 95 % interval {float(low):.3f}–{float(high):.3f}): p at the paper's "
+            "horizon is close to its long-time limit where this share is small.\n\n" + "\n".join(lines))

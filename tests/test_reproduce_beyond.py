@@ -1,0 +1,43 @@
+"""``taichi-pend reproduce --only beyond`` at the quick size: friction, each member's own
+threshold, survival over time; their figures and report sections, and that the default run
+leaves them out."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import re  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import taichi_pend as tp  # noqa: E402
+from taichi_pend._cli._main import main  # noqa: E402
+from taichi_pend._paper import _beyond, _reproduce  # noqa: E402
+
+
+def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path):
+    out = tmp_path / "res"
+    assert main(["reproduce", "--quick", "--only", "beyond", "--out", str(out), "--arch", "cpu"]) == 0
+    for stem in ("beyond-damping-linear", "beyond-own-thresholds-linear", "beyond-survival-linear"):
+        assert (out / f"{stem}.png").stat().st_size > 1000, stem
+    report = (out / "report.md").read_text()
+    for title in ("friction", "own A_c,r", "survival over time"):
+        assert title in report, f"no section on {title}"
+    # every finding with an interval: "x (low–high)" or a table column of intervals
+    assert re.search(r"A0 / A_c goes from \d\.\d+ \(\d\.\d+–\d\.\d+\)", report)
+    assert re.search(r"explains -?\d\.\d+ \(-?\d\.\d+–-?\d\.\d+\) of the variance", report)
+    assert re.search(r"95 % interval \d\.\d+–\d\.\d+\)", report)
+    damping = tp.load(out / "data" / "damping-linear-quick.nc")
+    assert list(damping.damping.values) == list(_beyond.DAMPING[True]) and "A_c_member" in damping
+    survival = tp.load(out / "data" / "survival-linear-quick.nc")
+    assert "tau" in survival
+
+
+def test_the_default_run_leaves_beyond_out():
+    assert not set(_reproduce.GROUPS["beyond"]) & set(_reproduce.DEFAULT)
+    assert _reproduce._expand(["beyond"]) == ["damping", "own_thresholds", "survival"]
+    # the survival experiment is the Fig. 5a sweep with its fall steps
+    cfg = tp.experiment_config("survival", quick=True)
+    fig5 = tp.experiment_config("fig5a", quick=True)
+    assert cfg == {**fig5, "keep_tau": True}
+    assert np.all(np.isin(_beyond.SURVIVAL_RATIOS, tp.experiment_config("survival")["amplitude_ratio"]))
