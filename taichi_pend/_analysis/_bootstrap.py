@@ -25,7 +25,7 @@ from ._amplitudes import bracket_text, require_thresholds, search_bracket, stand
 from ._fits import fit_boltzmann
 from ._stats import check_confidence
 
-__all__ = ["boltzmann_intervals", "threshold_intervals"]
+__all__ = ["boltzmann_intervals", "resampled_runs", "threshold_intervals"]
 
 #: Elements of one resampled block (cells x n_boot x n_runs) for the quantiles: 32 MB of float64.
 _BLOCK = 1 << 22
@@ -35,7 +35,7 @@ MAX_BOOT = 1_000_000
 _PARAMETERS = ("p_min", "p_max", "A0", "delta")
 
 
-def _indices(n_boot, n_runs: int, seed) -> np.ndarray:
+def resampled_runs(n_boot, n_runs: int, seed) -> np.ndarray:
     """Resampled runs, shape (n_boot, n_runs), after validating ``n_boot`` and ``seed``."""
     if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or not 2 <= n_boot <= MAX_BOOT:
         raise ValueError(f"n_boot={shown(n_boot)} must be an integer in [2, {MAX_BOOT:,}] (replicates; 1000 is usual)")
@@ -130,7 +130,7 @@ def threshold_intervals(ds, *, n_boot: int = 1000, confidence: float = 0.95, see
     confidence = check_confidence(confidence)
     a_star, status, template = _members(ds)
     n_runs = a_star.shape[-1]
-    idx = _indices(n_boot, n_runs, seed)
+    idx = resampled_runs(n_boot, n_runs, seed)
     x = _censored(a_star.values, status).reshape(-1, n_runs)  # (cells, run)
     n_cells = x.shape[0]
     stats = {name: np.empty((n_cells, 4)) for name in ("A0", "A_numerical")}
@@ -245,7 +245,7 @@ def boltzmann_intervals(ds, A=None, *, amplitude_ratio=None, weighted: bool = Fa
     a_star, status, template = _members(ds)
     n_runs = a_star.shape[-1]
     amps, (grid_name, grid) = _amplitudes(ds, A, amplitude_ratio, template)
-    idx = _indices(n_boot, n_runs, seed)
+    idx = resampled_runs(n_boot, n_runs, seed)
     # multiplicity of each run in each replicate: p* = counts @ stands / n_runs
     counts = np.zeros((idx.shape[0], n_runs))
     np.add.at(counts, (np.arange(idx.shape[0])[:, None], idx), 1.0)

@@ -24,8 +24,8 @@ import numpy as np
 from .._config import INSIDE
 from .._validation import check_name
 from ._amplitudes import require_thresholds
-from ._bootstrap import _indices
-from ._plotting import _axes, _per_value, _value_label
+from ._bootstrap import resampled_runs
+from ._plotting import axes_or_new, per_value, value_label
 from ._stats import check_confidence
 
 __all__ = ["MEMBER_STATISTICS", "compare_member_thresholds", "plot_member_thresholds"]
@@ -99,7 +99,7 @@ def compare_member_thresholds(ds, *, n_boot: int = 1000, confidence: float = 0.9
     a_star = ds.A_star.transpose(..., "run")
     cells = a_star.dims[:-1]
     n_runs = a_star.shape[-1]
-    idx = _indices(n_boot, n_runs, seed)
+    idx = resampled_runs(n_boot, n_runs, seed)
     status = ds.bracket_status.transpose(*cells, "run").values.reshape(-1, n_runs)
     y = np.log(a_star.values.reshape(-1, n_runs))
     x = np.log(ds.A_c_member.transpose(*cells, "run").values.reshape(-1, n_runs))
@@ -154,13 +154,13 @@ def plot_member_thresholds(ds, ax=None, *, dim: str | None = None):
     if [d for d in others if d != dim]:
         raise ValueError(f"plot_member_thresholds draws one set of points per value of one dimension; the cells "
                          f"lie along {others}: select the others first (e.g. ds.sel({others[-1]}=...)) or pass dim=")
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     points, lo, hi = {}, np.inf, -np.inf
-    for value, one in _per_value(ds, dim):
+    for value, one in per_value(ds, dim):
         inside = one.bracket_status.values == INSIDE
         x = (one.A_c_member / one.A_c).values[inside]
         y = (one.A_star / one.A_c).values[inside]
-        points[value] = ax.scatter(x, y, s=6, alpha=0.5, label=_value_label(dim, value))
+        points[value] = ax.scatter(x, y, s=6, alpha=0.5, label=value_label(dim, value))
         if x.size:
             lo, hi = min(lo, x.min(), y.min()), max(hi, x.max(), y.max())
     if np.isfinite(lo):

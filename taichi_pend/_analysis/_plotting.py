@@ -12,9 +12,9 @@ from .._validation import check_name, shown
 from ._fits import amplitude_dim, critical_amplitude_sweep
 from ._stats import require_variables
 
-__all__ = ["LABELS", "MAP_LABELS", "VALUE_LABELS", "a_c_formula", "plot_collapse", "plot_critical_amplitude",
-           "plot_diagram", "plot_diagrams", "plot_p_vs_amplitude", "plot_threshold_map", "plot_vs_ratio",
-           "ratio_norm"]
+__all__ = ["LABELS", "MAP_LABELS", "VALUE_LABELS", "a_c_formula", "axes_or_new", "per_value", "value_label",
+           "plot_collapse", "plot_critical_amplitude", "plot_diagram", "plot_diagrams", "plot_p_vs_amplitude",
+           "plot_threshold_map", "plot_vs_ratio", "ratio_norm"]
 
 LABELS = {
     "omega_min": r"$\omega_{\min}$ (rad/s)",
@@ -38,7 +38,8 @@ VALUE_LABELS = {
 P_LIMITS = (-0.02, 1.05)  # room for fitted p_max slightly above 1
 
 
-def _axes(ax):
+def axes_or_new(ax):
+    """``ax``, or the axes of a new 6 x 4.5 in figure where it is None."""
     if ax is None:
         import matplotlib.pyplot as plt
 
@@ -46,11 +47,11 @@ def _axes(ax):
     return ax
 
 
-def _value_label(dim, value):
+def value_label(dim, value):
     return None if value is None else VALUE_LABELS.get(dim, dim + " = {:g}").format(value)
 
 
-def _per_value(ds, dim):
+def per_value(ds, dim):
     """(value, sub-dataset) for each value of ``dim``; one pair if ``dim`` is not a dimension."""
     if dim is not None and dim in ds.dims:
         return [(v.item(), ds.sel({dim: v})) for v in ds[dim].values]
@@ -120,7 +121,7 @@ def plot_diagram(data, ax=None, *, var: str = "p", cmap: str = "viridis", colorb
     if not isinstance(data, xr.DataArray):
         require_variables(data, (var,), "plot_diagram")
     da = _plane(data[var] if isinstance(data, xr.Dataset) else data, "plot_diagram")
-    return _plane_mesh(_axes(ax), da, da.values, LABELS.get(var, var), colorbar, cmap=cmap, vmin=0.0, vmax=1.0)
+    return _plane_mesh(axes_or_new(ax), da, da.values, LABELS.get(var, var), colorbar, cmap=cmap, vmin=0.0, vmax=1.0)
 
 
 #: Colour-bar labels of :func:`plot_threshold_map`.
@@ -181,7 +182,7 @@ def plot_threshold_map(ds, ax=None, *, var: str = "A0", norm=None, cmap: str = "
     da = _plane(ds[var] / ds["A_c"], "plot_threshold_map")
     values = np.asarray(da.values, float)
     norm = ratio_norm(values) if norm is None else norm
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     mesh, cbar = _plane_mesh(ax, da, values, MAP_LABELS[var], colorbar, cmap=cmap, norm=norm)
     if cbar is not None and norm.vmin > 0:
         from matplotlib.ticker import NullLocator, ScalarFormatter
@@ -237,7 +238,7 @@ def plot_diagrams(ds, axes, *, dim: str, title=None, var: str = "p", cmap: str =
     drawn = []
     for ax, value in zip(axes, values.tolist(), strict=False):
         drawn.append(plot_diagram(ds.sel({dim: value}), ax=ax, var=var, cmap=cmap))
-        ax.set_title(title(value) if title else _value_label(dim, value))
+        ax.set_title(title(value) if title else value_label(dim, value))
     for ax in axes[values.size:]:
         ax.set_visible(False)
     return drawn
@@ -265,13 +266,13 @@ def plot_vs_ratio(ds, ax=None, *, var: str = "p", dim: str | None = None):
     """
     check_name("var", var)
     require_variables(ds, (var,), "plot_vs_ratio")
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     band = ("omega_min", "omega_max")
     if dim is None:
         others = [d for d in ds[var].dims if d not in band]
         dim = others[0] if len(others) == 1 else None
     lines = {}
-    for value, sub in _per_value(ds, dim):
+    for value, sub in per_value(ds, dim):
         da = sub[var]
         if set(da.dims) - set(band):
             raise ValueError(f"plot_vs_ratio draws {var} over (omega_min, omega_max) and one more dimension, "
@@ -279,7 +280,7 @@ def plot_vs_ratio(ds, ax=None, *, var: str = "p", dim: str | None = None):
         ratio = (sub.omega_min / sub.omega_max).broadcast_like(da).transpose(*da.dims).values.ravel()
         order = np.argsort(ratio, kind="stable")
         (lines[value],) = ax.plot(ratio[order], da.values.ravel()[order], "o", ms=3,
-                                  label=_value_label(dim, value))
+                                  label=value_label(dim, value))
     ax.set_xlabel(LABELS["ratio"])
     ax.set_ylabel(LABELS.get(var, var))
     ax.set_ylim(-0.02, 1.02)
@@ -310,15 +311,15 @@ def plot_p_vs_amplitude(ds, ax=None, *, fits=None, critical: bool = True):
         ``"A_c"``: N -> Line2D of the vertical line at A_c (empty with ``critical=False``).
     """
     require_variables(ds, ("p", "p_low", "p_high", "A"), "plot_p_vs_amplitude", what="an amplitude sweep (a scan)")
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     sweep = amplitude_dim(ds)
     fits = fits or {}
     drawn = {"points": {}, "fits": {}, "A_c": {}}
-    for n, sub in _per_value(ds, "n_sines"):
+    for n, sub in per_value(ds, "n_sines"):
         sub = _along(sub, sweep, "plot_p_vs_amplitude")
         A, p = sub.A.values, sub.p.values
         yerr = np.clip([p - sub.p_low.values, sub.p_high.values - p], 0.0, None)
-        bars = ax.errorbar(A, p, yerr=yerr, fmt="o", ms=4, capsize=2, lw=0.8, label=_value_label("n_sines", n))
+        bars = ax.errorbar(A, p, yerr=yerr, fmt="o", ms=4, capsize=2, lw=0.8, label=value_label("n_sines", n))
         color = bars.lines[0].get_color()
         drawn["points"][n] = bars
         fit = fits.get(n)
@@ -358,14 +359,14 @@ def plot_collapse(ds, ax=None, *, critical: bool = True):
         If N^{1/2} A_c differs between the N of ``ds`` (several bands or lengths mixed).
     """
     require_variables(ds, ("p", "A"), "plot_collapse", what="an amplitude sweep (a scan)")
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     sweep = amplitude_dim(ds)
     drawn = {"points": {}, "A_c": None}
     scaled_a_c = []
-    for n, sub in _per_value(ds, "n_sines"):
+    for n, sub in per_value(ds, "n_sines"):
         sub = _along(sub, sweep, "plot_collapse")
         (drawn["points"][n],) = ax.plot(np.sqrt(n) * sub.A.values, sub.p.values, "o-", ms=3, lw=0.8,
-                                        label=_value_label("n_sines", n))
+                                        label=value_label("n_sines", n))
         scaled_a_c.append(np.sqrt(n) * float(sub.A_c.values[0]))
     if critical and scaled_a_c:
         if not np.allclose(scaled_a_c, scaled_a_c[0], rtol=1e-9):
@@ -399,7 +400,7 @@ def plot_critical_amplitude(ds, ax=None):
         ``"analytic"``: Line2D of the perturbative A_c at the same N.
     """
     require_variables(ds, ("p", "A", "A_c"), "plot_critical_amplitude", what="an amplitude sweep (a scan)")
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     n, numerical, analytic = critical_amplitude_sweep(ds)
     (num_line,) = ax.loglog(n, numerical, "o", label="numerical (smallest A with p = 1)")
     (ana_line,) = ax.loglog(n, analytic, "-", label="analytic " + a_c_formula(ds, times_sqrt_n=False))

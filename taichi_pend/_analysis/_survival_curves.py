@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_finite_array, check_name, shown
-from ._plotting import _axes, _per_value, _value_label
+from ._plotting import axes_or_new, per_value, value_label
 from ._stats import check_confidence, require_variables, wilson_interval
 
 __all__ = ["plot_survival", "survival_curve"]
@@ -142,11 +142,11 @@ def plot_survival(curves, ax=None, *, dim: str | None = None, band: bool = True)
     if [d for d in others if d != dim]:
         raise ValueError(f"plot_survival draws one curve per value of one dimension; the curves lie along "
                          f"{others}: select the others first (e.g. curves.sel({others[-1]}=...)) or pass dim=")
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     lines = {}
-    for value, one in _per_value(curves, dim):
+    for value, one in per_value(curves, dim):
         t = one.time.values
-        (lines[value],) = ax.step(t, one.S.values, where="post", label=_value_label(dim, value))
+        (lines[value],) = ax.step(t, one.S.values, where="post", label=value_label(dim, value))
         if band:
             ax.fill_between(t, one.S_low.values, one.S_high.values, step="post", alpha=0.2,
                             color=lines[value].get_color(), linewidth=0)

@@ -363,8 +363,8 @@ class _MemberRun:
         real = real_type(numerics.precision)
         np_real = numpy_real(numerics.precision)
         M = members.size
-        # thread order: by body, then K, then member index (stable), see segment
-        self.key = self.body * (_interp.K_MAX + 1) + k_of
+        # thread order: by body, N, K, then member index (stable), see segment
+        self.key = (self.body * (int(members.n_sines.max()) + 1) + members.n_sines) * (_interp.K_MAX + 1) + k_of
         self.excitation, self.width = excitation, spec.group
         self.rows = np.zeros((M, spec.group) if self.recurrence else M, dtype=np.int32)
         self.d_rows = ti.ndarray(ti.i32, self.rows.shape)
