@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ._physics import PROBLEMS
+from ._spectra import FREQUENCY_LAWS
 from ._validation import check_choice, check_positive, check_positive_int, check_seed, shown
 
 __all__ = ["Grid", "Numerics", "RunOptions", "Search", "BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "MODELS",
@@ -303,6 +304,14 @@ class Grid:
         perturbative A_c (:func:`taichi_pend.critical_amplitude`).
     amplitude_ratio, epsilon : float or 1-D sequence
         Only with ``amplitude="critical"``.  The paper's Fig. 3 uses epsilon in {0, 2, 10}.
+    frequency_law : {"uniform", "log-uniform", "normal", "comb"}
+        How each member's omega_i are drawn in [omega_min, omega_max] (see
+        :mod:`taichi_pend._spectra`): the paper's uniform law (default), log-uniform, a normal
+        band (truncated at two standard deviations of a quarter of the band) or an evenly
+        spaced comb.  A_c (``"critical"``) is the general one for the law.
+    amplitude_exponent : float
+        alpha in a_i = A (omega_i / sqrt(omega_min omega_max))^alpha (default 0: every a_i = A,
+        the paper's scaling).
     problem : {"pendulum", "cosmological"}
         Problem II (omega0^2 = g/l) or problem I (omega0^2 = 1).
     g : float
@@ -324,6 +333,8 @@ class Grid:
     amplitude: Any = dataclasses.field(default="critical", metadata=_toml("amplitude"))
     amplitude_ratio: Any = dataclasses.field(default=1.0, metadata=_toml("grid"))
     epsilon: Any = dataclasses.field(default=0.0, metadata=_toml("grid"))
+    frequency_law: str = dataclasses.field(default="uniform", metadata=_toml("str"))
+    amplitude_exponent: float = dataclasses.field(default=0.0, metadata=_toml("number"))
     problem: str = dataclasses.field(default="pendulum", metadata=_toml("str"))
     g: float = dataclasses.field(default=9.8, metadata=_toml("number"))
     n_runs: int = dataclasses.field(default=100, metadata=_toml("int"))
@@ -332,6 +343,13 @@ class Grid:
     def __post_init__(self):
         put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         check_choice("problem", self.problem, PROBLEMS)
+        check_choice("frequency_law", self.frequency_law, FREQUENCY_LAWS)
+        exponent = self.amplitude_exponent
+        if isinstance(exponent, bool) or not isinstance(exponent, numbers.Real) or not math.isfinite(exponent) \
+                or abs(exponent) > 10:
+            raise ValueError(f"amplitude_exponent={shown(exponent)} must be a real number in [-10, 10] (alpha in "
+                             "a_i = A (omega_i / omega_ref)^alpha; 0: every a_i = A)")
+        put("amplitude_exponent", float(exponent))
         put("g", check_positive("g", self.g))
         put("n_runs", check_positive_int("n_runs", self.n_runs))
         check_seed(self.seed)

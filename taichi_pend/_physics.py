@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._spectra import FREQUENCY_LAWS, mean_inverse_square
 from ._validation import as_finite_array, check_choice
 
 __all__ = ["PROBLEMS", "averaged_threshold", "critical_amplitude", "member_critical_amplitude", "omega0_squared"]
@@ -19,14 +20,22 @@ def omega0_squared(problem: str, *, length=9.8, g=9.8):
     return np.asarray(g, dtype=float) / np.asarray(length, dtype=float)
 
 
-def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, problem="pendulum"):
-    r"""Perturbative critical amplitude A_c: the paper's equation (Critical_A_c).
+def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, problem="pendulum",
+                       frequency_law="uniform", amplitude_exponent=0.0):
+    r"""Perturbative critical amplitude A_c: the paper's equation (Critical_A_c), and its general
+    form for other frequency and amplitude laws.
 
-    .. math:: A_c = \sqrt{\frac{2\,\omega_0^2\,\omega_{\max}\,\omega_{\min}}{N}},
-              \qquad \omega_0^2 = g/l \text{ (pendulum) or } 1 \text{ (cosmological)},
+    Averaging theta'' = (omega0^2 - sum_i a_i sin(omega_i t + phi_i)) theta over the fast
+    drive (Kapitza) leaves the restoring term omega0^2 - sum_i a_i^2 / (2 omega_i^2); with
+    a_i = A c_i and the law's mean M = <c_i^2 omega_i^-2>, the upright state is stable for
+    A > A_c with
 
-    i.e. sqrt(2 g omega_max omega_min / (N l)) for the pendulum.  A >= A_c is the
-    mean-field stability condition omega0^2 < N A^2 / (2 omega_max omega_min).
+    .. math:: A_c = \sqrt{\frac{2\,\omega_0^2}{N\,M}}, \qquad
+              M = \frac{1}{\omega_{\min}\omega_{\max}} \text{ for the uniform law, } c_i = 1,
+
+    \omega_0^2 = g/l (pendulum) or 1 (cosmological): the paper's sqrt(2 g omega_max omega_min /
+    (N l)).  M of the other laws: :func:`taichi_pend._spectra.mean_inverse_square` (closed forms,
+    the comb's exact mean, quadrature for the normal band).
 
     Parameters
     ----------
@@ -36,6 +45,10 @@ def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, prob
         Number of sines N.
     length, g : array_like
         Pendulum length l (m) and gravity g (m/s^2); unused for the cosmological problem.
+    frequency_law : {"uniform", "log-uniform", "normal", "comb"}
+        How the omega_i are drawn in [omega_min, omega_max] (see :class:`taichi_pend.Grid`).
+    amplitude_exponent : float
+        alpha in a_i = A (omega_i / sqrt(omega_min omega_max))^alpha (0: every a_i = A).
 
     Returns
     -------
@@ -54,11 +67,18 @@ def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, prob
         raise ValueError("critical_amplitude needs n_sines >= 1")
     if np.any(w0 <= 0):
         raise ValueError("critical_amplitude needs length > 0 and g > 0")
-    out = np.sqrt(2.0 * w0 * wmax * wmin / n)
+    check_choice("frequency_law", frequency_law, FREQUENCY_LAWS)
+    alpha = float(as_finite_array("amplitude_exponent", amplitude_exponent, ndim=(0,)))
+    if abs(alpha) > 10:
+        raise ValueError(f"amplitude_exponent={alpha:g} must lie in [-10, 10]")
+    if frequency_law == "uniform" and alpha == 0.0:
+        out = np.sqrt(2.0 * w0 * wmax * wmin / n)  # the paper's formula, operation for operation
+    else:
+        out = np.sqrt(2.0 * w0 / (n * mean_inverse_square(frequency_law, wmin, wmax, n, alpha)))
     return float(out) if out.ndim == 0 else out
 
 
-def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem="pendulum"):
+def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem="pendulum", weights=None):
     r"""Each member's own perturbative threshold A_c,r: the averaged potential for its own
     frequencies.
 
@@ -66,10 +86,10 @@ def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem
     oscillations (Kapitza) gives the effective restoring term omega0^2 - A^2 sum_i 1/(2 omega_i^2),
     whatever the phases; the member stands above
 
-    .. math:: A_{c,r} = \sqrt{\frac{2\,\omega_0^2}{\sum_{i=1}^{N} \omega_{ri}^{-2}}},
+    .. math:: A_{c,r} = \sqrt{\frac{2\,\omega_0^2}{\sum_{i=1}^{N} c_{ri}^2\,\omega_{ri}^{-2}}},
 
-    which is :func:`critical_amplitude` with the member's own sum in place of its mean
-    N / (omega_min omega_max) over the uniform law.
+    with a_ri = A c_ri (c = 1: every a_i = A), which is :func:`critical_amplitude` with the
+    member's own sum in place of its mean N M over the law.
 
     Parameters
     ----------
@@ -79,6 +99,8 @@ def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem
         Ragged members: member r uses only its first ``n_sines[r]`` columns (default all N).
     length, g, problem
         As for :func:`critical_amplitude` (broadcast over the members).
+    weights : array_like, shape of ``omega``, optional
+        c_i = a_i / A of each term (default 1).
 
     Returns
     -------
@@ -99,7 +121,13 @@ def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem
         raise ValueError("member_critical_amplitude needs omega > 0")
     if np.any(as_finite_array("length", length) <= 0) or np.any(as_finite_array("g", g) <= 0):
         raise ValueError("member_critical_amplitude needs length > 0 and g > 0")
-    inverse_sq = np.where(used, 1.0 / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
+    c_sq = 1.0
+    if weights is not None:
+        c = as_finite_array("weights", weights)
+        if c.shape != omega.shape:
+            raise ValueError(f"weights has shape {c.shape}; give one per term, omega's shape {omega.shape}")
+        c_sq = c**2
+    inverse_sq = np.where(used, c_sq / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
     out = averaged_threshold(omega0_squared(problem, length=length, g=g), inverse_sq)
     if not np.all(np.isfinite(out)):
         raise ValueError("member_critical_amplitude: omega (or length, g) so large or small that A_c,r overflows; "

@@ -262,8 +262,8 @@ def probes(results):
     def field_probes(function, base, fields):
         return [(f, (lambda v, f=f: function(**{**base, f: v})), None) for f in fields]
 
-    grid_fields = ["omega_min", "omega_max", "n_sines", "length", "amplitude", "amplitude_ratio", "epsilon",
-                   "problem", "g", "n_runs", "seed"]
+    grid_fields = ["omega_min", "omega_max", "n_sines", "length", "damping", "amplitude", "amplitude_ratio",
+                   "epsilon", "frequency_law", "amplitude_exponent", "problem", "g", "n_runs", "seed"]
     numerics_fields = ["dt", "n_steps", "theta0", "dtheta0", "model", "method", "precision", "resync_every",
                        "excitation_tol"]
     options = ["keep_tau", "max_memory", "allow_chunking", "chunk_members", "progress", "shard"]
@@ -280,7 +280,8 @@ def probes(results):
     out["Grid"] = field_probes(tp.Grid, dict(omega_min=100.0, omega_max=500.0, n_sines=3), grid_fields)
     out["RunOptions"] = field_probes(tp.RunOptions, {}, options + ["checkpoint", "executor"])
     out["Search"] = field_probes(tp.Search, {}, ["bracket", "rtol", "coarse"])
-    a_c = dict(omega_min=300.0, omega_max=600.0, n_sines=10, length=9.8, g=9.8, problem="pendulum")
+    a_c = dict(omega_min=300.0, omega_max=600.0, n_sines=10, length=9.8, g=9.8, problem="pendulum",
+               frequency_law="log-uniform", amplitude_exponent=0.5)
     out["critical_amplitude"] = field_probes(tp.critical_amplitude, a_c, list(a_c))
     wil = dict(n_success=3, n_trials=10, confidence=0.95)
     out["wilson_interval"] = field_probes(tp.wilson_interval, wil, list(wil))
@@ -312,7 +313,8 @@ def probes(results):
         out[name] = field_probes(getattr(tp, name), dict(ds=sweep), ["ds"])
     out["member_critical_amplitude"] = field_probes(
         tp.member_critical_amplitude, dict(omega=np.full((2, 3), 300.0), n_sines=[3, 2], length=9.8, g=9.8,
-                                           problem="pendulum"), ["omega", "n_sines", "length", "g", "problem"])
+                                           problem="pendulum", weights=np.ones((2, 3))),
+        ["omega", "n_sines", "length", "g", "problem", "weights"])
     out["survival_curve"] = field_probes(tp.survival_curve, dict(ds=scan, times=[0.0, 0.01], confidence=0.9),
                                          ["ds", "times", "confidence"])
     out["plot_survival"] = field_probes(tp.plot_survival, dict(curves=scan.isel(omega_min=0)),

@@ -53,7 +53,8 @@ def test_every_field_is_documented_and_recorded():
         assert f"{name} :" in tp.thresholds.__doc__, f"thresholds' docstring does not name {name}"
         assert f"`{name}`" in readme, f"README.md does not name {name}"
     ds = tp.scan(**GRID, n_steps=50)
-    for name in _fields(tp.Numerics) + ["problem", "g", "n_runs", "seed_entropy"]:
+    for name in _fields(tp.Numerics) + ["problem", "g", "n_runs", "seed_entropy", "frequency_law",
+                                        "amplitude_exponent"]:
         assert name in ds.attrs, f"the result does not record {name}"
         assert ds.attrs[name] is not None, f"{name} is recorded as None, which NetCDF cannot store"
 
@@ -70,7 +71,7 @@ def test_updating_the_precision_of_a_given_numerics_updates_its_resync_default()
                                     dict(model="nonlinear"), dict(method="direct"), dict(precision="float32"),
                                     dict(resync_every=7), dict(excitation_tol=1e-11), dict(n_runs=13),
                                     dict(g=9.81), dict(seed=5), dict(keep_tau=True), dict(length=0.06),
-                                    dict(damping=0.5)])
+                                    dict(damping=0.5), dict(frequency_law="comb"), dict(amplitude_exponent=1.0)])
 def test_every_input_that_changes_results_changes_the_fingerprint(change):
     from taichi_pend._scan._survival import scan_fingerprint
 

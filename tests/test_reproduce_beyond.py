@@ -18,10 +18,11 @@ from taichi_pend._paper import _beyond, _reproduce  # noqa: E402
 def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path):
     out = tmp_path / "res"
     assert main(["reproduce", "--quick", "--only", "beyond", "--out", str(out), "--arch", "cpu"]) == 0
-    for stem in ("beyond-damping-linear", "beyond-own-thresholds-linear", "beyond-survival-linear"):
+    for stem in ("beyond-damping-linear", "beyond-own-thresholds-linear", "beyond-survival-linear",
+                 "beyond-spectra-linear"):
         assert (out / f"{stem}.png").stat().st_size > 1000, stem
     report = (out / "report.md").read_text()
-    for title in ("friction", "own A_c,r", "survival over time"):
+    for title in ("friction", "own A_c,r", "survival over time", "other frequency spectra"):
         assert title in report, f"no section on {title}"
     # every finding with an interval: "x (low–high)" or a table column of intervals
     assert re.search(r"A0 / A_c goes from \d\.\d+ \(\d\.\d+–\d\.\d+\)", report)
@@ -31,11 +32,14 @@ def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path):
     assert list(damping.damping.values) == list(_beyond.DAMPING[True]) and "A_c_member" in damping
     survival = tp.load(out / "data" / "survival-linear-quick.nc")
     assert "tau" in survival
+    spectra = tp.load(out / "data" / "spectra-linear-quick.nc")
+    assert list(spectra.frequency_law.values) == [law for law, _ in _beyond.SPECTRA]
+    assert re.search(r"A0 / A_c lies in \d\.\d+–\d\.\d+ over the spectra", report)
 
 
 def test_the_default_run_leaves_beyond_out():
     assert not set(_reproduce.GROUPS["beyond"]) & set(_reproduce.DEFAULT)
-    assert _reproduce._expand(["beyond"]) == ["damping", "own_thresholds", "survival"]
+    assert _reproduce._expand(["beyond"]) == ["damping", "own_thresholds", "survival", "spectra"]
     # the survival experiment is the Fig. 5a sweep with its fall steps
     cfg = tp.experiment_config("survival", quick=True)
     fig5 = tp.experiment_config("fig5a", quick=True)

@@ -103,6 +103,9 @@ BEYOND_EXPERIMENTS = {
                                  fingerprint=_beyond.fingerprint),
     "survival": Experiment("survival", "Beyond the paper — survival over time, S(t), of the Fig. 5a cells",
                            _beyond.survival_config, _beyond.survival_figure, _beyond.survival_report),
+    "spectra": Experiment("spectra", "Beyond the paper — other frequency spectra against the general A_c",
+                          _beyond.spectra_config, _beyond.spectra_figure, _beyond.spectra_report,
+                          run=_beyond.spectra_run, fingerprint=_beyond.spectra_fingerprint),
 }
 
 
@@ -246,8 +249,8 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
         Experiment names (default :data:`DEFAULT`: the paper and the members' thresholds): see
         ``EXPERIMENTS``, ``THRESHOLD_EXPERIMENTS`` and ``BEYOND_EXPERIMENTS``; the group names
         of ``GROUPS`` stand for theirs (``"paper"``: the figures and Table I, ``"members"``:
-        ``thresholds`` and ``maps``, ``"beyond"``: ``damping``, ``own_thresholds`` and
-        ``survival``).
+        ``thresholds`` and ``maps``, ``"beyond"``: ``damping``, ``own_thresholds``, ``survival``
+        and ``spectra``).
     out_dir : str
         Folder of the figures and ``report.md``; the data go to ``out_dir/data``.
     quick : bool

@@ -219,6 +219,8 @@ def provenance(plan: ScanPlan, *, title: str, fingerprint: str, arch: str, shard
         "title": title,
         "problem": grid.problem,
         "g": grid.g,
+        "frequency_law": grid.frequency_law,
+        "amplitude_exponent": grid.amplitude_exponent,
         "n_runs": plan.n_runs,
         "seed_entropy": str(plan.root.entropy),
         "seed_spawn_key": str(tuple(plan.root.spawn_key)),

@@ -13,6 +13,7 @@ import dataclasses
 
 import numpy as np
 
+from .. import _spectra
 from .._config import Numerics
 from .._engine import Members, _runtime, integrate
 from ._sampling import draw_cell
@@ -41,6 +42,8 @@ class ChunkTask:
     n_values: tuple
     keep_tau: bool
     shared: bool = True
+    frequency_law: str = "uniform"
+    amplitude_exponent: float = 0.0
     arch: str = "auto"
     threads: int | None = None
 
@@ -50,7 +53,8 @@ class ChunkTask:
         per_cell = {k: plan.cells[k][cells] for k in ("wmin", "wmax", "nsin", "w0", "amp", "gamma")}
         return cls(cells=cells, a_c=plan.a_c.reshape(-1)[cells], root=plan.root, numerics=plan.numerics,
                    n_runs=plan.n_runs, n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau,
-                   shared=plan.shares_excitations,
+                   shared=plan.shares_excitations, frequency_law=plan.grid.frequency_law,
+                   amplitude_exponent=plan.grid.amplitude_exponent,
                    arch=arch, threads=threads, **per_cell)
 
     @property
@@ -68,7 +72,7 @@ def members_of(task: ChunkTask) -> Members:
     for j in range(k):
         key = (float(task.wmin[j]), float(task.wmax[j]), int(task.nsin[j]))
         if key not in drawn:
-            drawn[key] = (*draw_cell(task.root, key[0], key[1], key[2], n_runs), j)
+            drawn[key] = (*draw_cell(task.root, key[0], key[1], key[2], n_runs, task.frequency_law), j)
         om, ph, first[j] = drawn[key]
         rows = slice(j * n_runs, (j + 1) * n_runs)
         omega[rows, : key[2]] = om
@@ -76,8 +80,20 @@ def members_of(task: ChunkTask) -> Members:
     rep = lambda a, dtype=np.float64: np.repeat(a, n_runs).astype(dtype)  # noqa: E731
     # run r of every cell with the same draws has the same terms (common random numbers)
     excitation = (first[:, None] * n_runs + np.arange(n_runs)[None, :]).reshape(-1)
-    return Members(omega=omega, phi=phi, amp=rep(task.amp)[:, None], omega0_sq=rep(task.w0),
+    weights = term_weights(task, omega)
+    amp = rep(task.amp)[:, None] if weights is None else rep(task.amp)[:, None] * weights
+    return Members(omega=omega, phi=phi, amp=amp, omega0_sq=rep(task.w0),
                    n_sines=rep(task.nsin, np.int32), excitation=excitation, damping=rep(task.gamma))
+
+
+def term_weights(task: ChunkTask, omega: np.ndarray):
+    """a_i / A = (omega_i / omega_ref)^alpha of the task's members (``omega``: members_of's,
+    cell-major, padding columns included), or None where alpha = 0 (every a_i = A)."""
+    if task.amplitude_exponent == 0.0:
+        return None
+    wmin = np.repeat(task.wmin, task.n_runs)[:, None]
+    wmax = np.repeat(task.wmax, task.n_runs)[:, None]
+    return _spectra.term_weights(omega, wmin, wmax, task.amplitude_exponent)
 
 
 def run_chunk(task: ChunkTask, progress=None) -> dict:

@@ -93,6 +93,10 @@ class ScanPlan:
             # no friction: the configuration of the undamped pendulum as it has always been
             # written, so that its fingerprints (and checkpoints) stay valid
             del grid["damping"]
+        spectrum = {}
+        if self.grid.frequency_law != "uniform" or self.grid.amplitude_exponent != 0.0:  # likewise
+            spectrum = {"spectrum": {"frequency_law": self.grid.frequency_law,
+                                     "amplitude_exponent": repr(self.grid.amplitude_exponent)}}
         numerics = {f.name: plain(getattr(self.numerics, f.name)) for f in dataclasses.fields(self.numerics)}
         return {
             "grid": grid,
@@ -106,6 +110,7 @@ class ScanPlan:
             "keep_tau": self.keep_tau,
             "arch": self.arch,
             "taichi_pend_version": __version__,
+            **spectrum,
         }
 
     def fingerprint(self) -> str:
@@ -138,8 +143,9 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
         )
     problem, g = grid.problem, grid.g
     w0 = np.broadcast_to(omega0_squared(problem, length=ell, g=g), shape)
-    a_c = np.broadcast_to(critical_amplitude(omega_min=wmin, omega_max=wmax, n_sines=nsin,
-                                             length=ell, g=g, problem=problem), shape)
+    a_c = np.broadcast_to(critical_amplitude(omega_min=wmin, omega_max=wmax, n_sines=nsin, length=ell, g=g,
+                                             problem=problem, frequency_law=grid.frequency_law,
+                                             amplitude_exponent=grid.amplitude_exponent), shape)
     amp = axis("amplitude_ratio") * a_c - axis("epsilon") if grid.critical else axis("amplitude")
     if np.any(amp < 0):
         i = tuple(int(x) for x in np.argwhere(amp < 0)[0])
@@ -148,7 +154,9 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
             "use amplitude >= 0, or epsilon <= amplitude_ratio * A_c"
         )
     gamma = axis("damping")
-    numerics.check_resolution(float(wmax.max()), float(np.max(np.abs(w0) + nsin * amp)), float(gamma.max()))
+    # sum_i |a_i| <= N A max_i c_i, c_i = (omega_i / omega_ref)^alpha largest at a band's edge
+    c_max = np.maximum(wmax / np.sqrt(wmin * wmax), wmin / np.sqrt(wmin * wmax)) ** abs(grid.amplitude_exponent)
+    numerics.check_resolution(float(wmax.max()), float(np.max(np.abs(w0) + nsin * amp * c_max)), float(gamma.max()))
     cells = {k: np.ascontiguousarray(v).reshape(-1) for k, v in
              dict(wmin=wmin, wmax=wmax, nsin=nsin, w0=w0, amp=amp, gamma=gamma).items()}
     return ScanPlan(grid=grid, numerics=numerics, root=as_seed_sequence(grid.seed), keep_tau=keep_tau,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._spectra import frequencies
 from .._validation import as_seed_sequence
 
 __all__ = ["DRAWS", "as_seed_sequence", "cell_seed", "draw_cell"]
@@ -32,8 +33,9 @@ def cell_seed(root: np.random.SeedSequence, omega_min, omega_max, n_sines) -> np
     return np.random.SeedSequence(root.entropy, spawn_key=key)
 
 
-def draw_cell(root, omega_min, omega_max, n_sines, n_runs):
-    """Frequencies omega ~ U[omega_min, omega_max] and phases phi ~ U[-pi, pi].
+def draw_cell(root, omega_min, omega_max, n_sines, n_runs, frequency_law="uniform"):
+    """Frequencies omega ~ U[omega_min, omega_max] (or the ``frequency_law`` of
+    :mod:`taichi_pend._spectra`, from the same uniform numbers) and phases phi ~ U[-pi, pi].
 
     Returns
     -------
@@ -41,6 +43,6 @@ def draw_cell(root, omega_min, omega_max, n_sines, n_runs):
     """
     rng = np.random.default_rng(cell_seed(root, omega_min, omega_max, n_sines))
     u = rng.random((int(n_runs), 2, int(n_sines)))
-    omega = omega_min + (omega_max - omega_min) * u[:, 0, :]
+    omega = frequencies(frequency_law, omega_min, omega_max, u[:, 0, :])
     phi = np.pi * (2.0 * u[:, 1, :] - 1.0)
     return omega, phi

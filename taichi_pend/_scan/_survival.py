@@ -43,8 +43,8 @@ def scan(grid: Grid | None = None, *, numerics: Numerics | None = None, options:
         What to compute (see :class:`Grid`), or give its fields as keywords: ``omega_min``,
         ``omega_max`` (rad/s), ``n_sines``, ``length`` (m), ``damping`` (friction gamma, 1/s),
         ``amplitude`` (1/s^2 or ``"critical"``), ``amplitude_ratio``, ``epsilon`` (1/s^2),
-        ``problem``, ``g`` (m/s^2), ``n_runs``, ``seed``.  Every sequence-valued one becomes a
-        dimension.
+        ``frequency_law`` and ``amplitude_exponent`` (the drive's spectrum), ``problem``, ``g``
+        (m/s^2), ``n_runs``, ``seed``.  Every sequence-valued one becomes a dimension.
     numerics : Numerics, optional
         How each member is integrated (see :class:`Numerics`: ``dt`` = 1e-4 s, ``n_steps`` =
         tau_max = 1e5, ``theta0``, ``dtheta0``, ``model``, ``method``, ``precision``,

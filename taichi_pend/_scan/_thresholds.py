@@ -39,6 +39,7 @@ import functools
 
 import numpy as np
 
+from .. import _spectra
 from .._config import (
     ABOVE,
     BELOW,
@@ -55,7 +56,7 @@ from .._engine import _runtime, integrate
 from .._physics import averaged_threshold
 from . import _chunked_run
 from ._chunked_run import ChunkedRun, Field
-from ._chunks import ChunkTask, members_of
+from ._chunks import ChunkTask, members_of, term_weights
 from ._plan import plain, plan_scan
 from ._sampling import draw_cell
 
@@ -128,9 +129,12 @@ class _Bisection:
     status: np.ndarray  # BELOW, INSIDE, ABOVE
 
 
-def _survives(members, a_c, ratios, rows, numerics, n_values) -> np.ndarray:
-    """Whether members ``rows`` survive tau_max at amplitude ``ratios * a_c`` (one launch)."""
+def _survives(members, a_c, ratios, rows, numerics, n_values, weights=None) -> np.ndarray:
+    """Whether members ``rows`` survive tau_max at amplitude ``ratios * a_c`` (one launch;
+    ``weights``: a_i / A per term, where the amplitudes depend on the frequencies)."""
     amp = (ratios * a_c[rows])[:, None]
+    if weights is not None:
+        amp = amp * weights[rows]
     # rows of one member share its excitation: the subset's first row of it
     shared = members.excitation[rows]
     _, first, inverse = np.unique(shared, return_index=True, return_inverse=True)
@@ -145,6 +149,7 @@ def _search_members(task, search: Search, bar) -> dict:
     """The thresholds (ratios) of one chunk's members, their status and the verification."""
     _runtime.ensure_init(task.arch, threads=task.threads)
     members = members_of(task)
+    weights = term_weights(task, members.omega)
     (low, high), coarse, rtol = search.bracket, search.coarse, search.rtol
     a_c = np.repeat(task.a_c, task.n_runs)
     M = a_c.size
@@ -156,7 +161,7 @@ def _search_members(task, search: Search, bar) -> dict:
         js = np.arange(top, max(top - (COARSE_AMPLITUDES or coarse + 1), -1), -1)
         rows = np.tile(undecided, js.size)
         stands = _survives(members, a_c, np.repeat(grid[js], undecided.size), rows, task.numerics,
-                           task.n_values).reshape(js.size, undecided.size)
+                           task.n_values, weights).reshape(js.size, undecided.size)
         falls = ~stands
         fell = falls.any(axis=0)
         j = js[np.argmax(falls, axis=0)[fell]]  # the highest grid amplitude where the member falls
@@ -170,14 +175,14 @@ def _search_members(task, search: Search, bar) -> dict:
     active = np.flatnonzero(state.status == INSIDE)
     while active.size:  # bisection, every member of the chunk in one launch per BISECTION_LEVELS steps
         active = _bisect(state, active, rtol, lambda ratios, rows: _survives(members, a_c, ratios, rows,
-                                                                             task.numerics, task.n_values))
+                                                                             task.numerics, task.n_values, weights))
         bar.add(BISECTION_LEVELS)
     inside = np.flatnonzero(state.status == INSIDE)
     verified = np.zeros(M, bool)
     if inside.size:  # both amplitudes in one launch: they share the member's excitation
         top = state.high[inside]
         stands = _survives(members, a_c, np.concatenate([top * (1 + 2 * rtol), top * (1 - 2 * rtol)]),
-                           np.tile(inside, 2), task.numerics, task.n_values).reshape(2, inside.size)
+                           np.tile(inside, 2), task.numerics, task.n_values, weights).reshape(2, inside.size)
         verified[inside] = stands[0] & ~stands[1]
     bar.add(2)  # the two verification amplitudes
     ratio = np.where(state.status == INSIDE, state.high, np.nan)
@@ -326,15 +331,17 @@ thresholds.__signature__ = keyword_signature(thresholds, Grid, Numerics, RunOpti
 
 def _member_thresholds(plan) -> np.ndarray:
     """A_c,r of every member of every cell, shape (n_cells, n_runs), 1/s^2: the averaged
-    potential's threshold sqrt(2 omega0^2 / sum_i omega_i^-2) for the member's own frequencies,
+    potential's threshold sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2) for the member's own frequencies,
     drawn again on the host as the chunks drew them (the draws depend on the cell's
     (omega_min, omega_max, N) alone; every cell, computed or not)."""
     cells, out, drawn = plan.cells, np.empty((plan.n_cells, plan.n_runs)), {}
+    law, alpha = plan.grid.frequency_law, plan.grid.amplitude_exponent
     for c in range(plan.n_cells):
         key = (float(cells["wmin"][c]), float(cells["wmax"][c]), int(cells["nsin"][c]))
         if key not in drawn:
-            omega, _ = draw_cell(plan.root, *key, plan.n_runs)
-            drawn[key] = (1.0 / omega**2).sum(axis=1)
+            omega, _ = draw_cell(plan.root, *key, plan.n_runs, law)
+            c_sq = 1.0 if alpha == 0.0 else _spectra.term_weights(omega, key[0], key[1], alpha) ** 2
+            drawn[key] = (c_sq / omega**2).sum(axis=1)
         out[c] = averaged_threshold(cells["w0"][c], drawn[key])
     return out
 
