@@ -80,3 +80,30 @@ def test_every_input_that_changes_results_changes_the_fingerprint(change):
     assert scan_fingerprint(**{**base, **change}) != scan_fingerprint(**base), f"{change} left it unchanged"
     # the run options that change nothing leave it alone
     assert scan_fingerprint(**base, max_memory=10**9, chunk_members=7, progress=False) == scan_fingerprint(**base)
+
+
+def test_the_fields_beyond_the_paper_reach_every_surface(tmp_path):
+    # damping, frequency_law and amplitude_exponent: keyword signatures, scan-file keys, the
+    # result's coordinates and attributes, and a fingerprint that moves only off the defaults
+    import inspect
+
+    from taichi_pend._scan._scanfile import load_scan_file
+    from taichi_pend._scan._survival import scan_fingerprint
+
+    new = {"damping": [0.0, 2.0], "frequency_law": "log-uniform", "amplitude_exponent": 1.5}
+    for function in (tp.scan, tp.thresholds, tp.Grid):
+        assert set(new) <= set(inspect.signature(function).parameters), function
+    assert "damping" in inspect.signature(tp.simulate).parameters
+    path = tmp_path / "scan.toml"
+    path.write_text('omega_min = 300.0\nomega_max = 600.0\nn_sines = 5\nseed = 1\nn_runs = 4\nn_steps = 50\n'
+                    'damping = [0.0, 2.0]\nfrequency_law = "log-uniform"\namplitude_exponent = 1.5\n')
+    kw = load_scan_file(path)
+    assert {k: kw[k] for k in new} == new
+    ds = tp.scan(**kw)
+    assert list(ds.damping.values) == [0.0, 2.0] and ds.damping.attrs["units"] == "1/s"
+    assert ds.attrs["frequency_law"] == "log-uniform" and ds.attrs["amplitude_exponent"] == 1.5
+    base = {k: v for k, v in kw.items() if k not in new}
+    defaults = dict(damping=0.0, frequency_law="uniform", amplitude_exponent=0.0)
+    assert scan_fingerprint(**base, **defaults) == scan_fingerprint(**base)
+    for key, value in new.items():
+        assert scan_fingerprint(**base, **{key: value}) != scan_fingerprint(**base), key
