@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import re  # noqa: E402
 
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 import taichi_pend as tp  # noqa: E402
 from taichi_pend._cli._main import main  # noqa: E402
@@ -45,3 +46,14 @@ def test_the_default_run_leaves_beyond_out():
     fig5 = tp.experiment_config("fig5a", quick=True)
     assert cfg == {**fig5, "keep_tau": True}
     assert np.all(np.isin(_beyond.SURVIVAL_RATIOS, tp.experiment_config("survival")["amplitude_ratio"]))
+
+
+def test_the_undriven_fall_time_is_the_exact_solutions():
+    # gamma = 0: theta0 cosh(omega0 t) = pi/2
+    w0, theta0 = 19.6, np.radians(1.0)
+    assert _beyond.undriven_fall(w0, 0.0, theta0) == pytest.approx(np.arccosh(np.pi / 2 / theta0) / np.sqrt(w0),
+                                                                   rel=1e-9)
+    res = tp.simulate(np.full((3, 1), 300.0), np.zeros((3, 1)), 0.0, w0, damping=np.array([0.0, 3.0, 30.0]),
+                      n_steps=100_000, return_state=True)
+    expected = [_beyond.undriven_fall(w0, g, theta0) for g in (0.0, 3.0, 30.0)]
+    np.testing.assert_allclose(res.tau * 1e-4, expected, atol=2e-4)

@@ -3,8 +3,10 @@ own frequencies explain, and whether survival lasts past the paper's horizon.  E
 configuration, cache key, figure and report section (``taichi-pend reproduce --only beyond``).
 
 * ``damping``: every member's threshold A*_r at N = 10 and 40, omega in [300, 600] rad/s,
-  l = g, for friction rates gamma from 0 to 30 1/s; A0 / A_c (the median threshold, with its
-  bootstrap interval) and p at A = A_c (Wilson interval) against gamma.
+  l = g, for friction rates gamma from 0 to 1.5 1/s; A0 / A_c (the median threshold, with its
+  bootstrap interval) and p at A = A_c (Wilson interval) against gamma, beside the time the
+  undriven pendulum takes to fall (friction slows it: from gamma ~ 1.7 1/s on it stands the
+  10 s of tau_max even undriven, and A0 is no longer defined within the horizon).
 * ``own_thresholds``: the members of the ``thresholds`` experiment at N = 10 and 40, each
   threshold A*_r against the member's own averaged-potential threshold A_c,r =
   sqrt(2 omega0^2 / sum_i omega_ri^-2) (:func:`taichi_pend.compare_member_thresholds`).
@@ -26,18 +28,20 @@ from .._analysis._member_thresholds import compare_member_thresholds, plot_membe
 from .._analysis._plotting import VALUE_LABELS
 from .._analysis._stats import wilson_interval
 from .._analysis._survival_curves import plot_survival, survival_curve
-from .._physics import critical_amplitude
+from .._physics import critical_amplitude, omega0_squared
 from .._scan._thresholds import thresholds, thresholds_fingerprint
 from ._data import fig5_config
 from ._fig5_thresholds import BRACKET, COARSE, N_BOOT
 from ._figures import save_figure
 
-__all__ = ["DAMPING", "SPECTRA", "damping_config", "damping_figure", "damping_report", "fingerprint", "own_config",
-           "own_figure", "own_report", "spectra_config", "spectra_figure", "spectra_fingerprint", "spectra_report",
-           "spectra_run", "survival_config", "survival_figure", "survival_report"]
+__all__ = ["DAMPING", "SPECTRA", "damping_config", "damping_figure", "damping_report", "fingerprint",
+           "own_config", "own_figure", "own_report", "spectra_config", "spectra_figure",
+           "spectra_fingerprint", "spectra_report", "spectra_run", "survival_config", "survival_figure",
+           "survival_report", "undriven_fall"]
 
-#: Friction rates of the ``damping`` experiment, 1/s: (quick, full).
-DAMPING = {True: (0.0, 1.0, 10.0), False: (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)}
+#: Friction rates of the ``damping`` experiment, 1/s: (quick, full); the undriven pendulum falls
+#: within tau_max = 10 s up to about 1.7 1/s (l = g, theta0 = 1 degree).
+DAMPING = {True: (0.0, 0.5, 1.5), False: (0.0, 0.1, 0.2, 0.5, 1.0, 1.5)}
 BEYOND_N = (10, 40)
 #: (frequency_law, amplitude_exponent) of the ``spectra`` experiment: the paper's, the other
 #: laws with a_i = A, and the uniform law with a_i growing and falling with omega_i.
@@ -60,8 +64,25 @@ def _search(quick: bool, model: str, runs: int) -> dict:
 # --- friction -----------------------------------------------------------------------------------
 
 def damping_config(quick: bool, model: str) -> dict:
-    """``tp.thresholds`` keywords: N = 10 and 40, the friction rates of :data:`DAMPING`."""
+    """``tp.thresholds`` keywords: N = 10 and 40, l = g, the friction rates of :data:`DAMPING`."""
     return {**_search(quick, model, 20 if quick else 200), "damping": list(DAMPING[quick])}
+
+
+def undriven_fall(omega0_sq: float, gamma: float, theta0: float, bound: float = np.pi / 2) -> float:
+    """Time (s) at which theta'' + gamma theta' = omega0^2 theta from (theta0, 0) reaches
+    ``bound``: the exact linear solution theta0 (l+ e^{l- t} - l- e^{l+ t}) / (l+ - l-)."""
+    from scipy.optimize import brentq
+
+    disc = np.sqrt(gamma**2 + 4 * omega0_sq)
+    lp, lm = (-gamma + disc) / 2, (-gamma - disc) / 2
+
+    def theta(t):
+        return theta0 * (lp * np.exp(lm * t) - lm * np.exp(lp * t)) / (lp - lm) - bound
+
+    hi = 1.0
+    while theta(hi) < 0:
+        hi *= 2
+    return float(brentq(theta, 0.0, hi, xtol=1e-9))
 
 
 def _damping_table(ds):
@@ -76,9 +97,11 @@ def _damping_table(ds):
             ac = float(a_c.sel(n_sines=n, damping=gamma))
             cell = a0.sel(n_sines=n, damping=gamma)
             pc = sub_p.sel(n_sines=n, damping=gamma).isel(amplitude=0)
+            w0 = float(omega0_squared(ds.attrs["problem"], length=float(ds.length), g=float(ds.attrs["g"])))
             rows[(int(n), float(gamma))] = dict(
                 a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
-                p=float(pc.p), p_low=float(pc.p_low), p_high=float(pc.p_high))
+                p=float(pc.p), p_low=float(pc.p_low), p_high=float(pc.p_high),
+                fall=undriven_fall(w0, float(gamma), float(ds.attrs["theta0"])))
     return rows
 
 
@@ -112,18 +135,24 @@ def damping_figure(ds, out_dir, model):
 
 def damping_report(ds, model) -> str:
     rows = _damping_table(ds)
-    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | p at A_c | 95 % interval |", "|---|---|---|---|---|---|"]
+    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | p at A_c | 95 % interval | undriven fall (s) |",
+             "|---|---|---|---|---|---|---|"]
     for (n, g), r in rows.items():
         lines.append(f"| {n} | {g:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['p']:.2f} | "
-                     f"{r['p_low']:.2f}–{r['p_high']:.2f} |")
+                     f"{r['p_low']:.2f}–{r['p_high']:.2f} | {r['fall']:.2f} |")
     gammas = sorted({g for _, g in rows})
     text = []
     for n in sorted({n for n, _ in rows}):
         a, b = rows[(n, gammas[0])], rows[(n, gammas[-1])]
         text.append(f"at N = {n} A0 / A_c goes from {a['a0']:.3f} ({a['low']:.3f}–{a['high']:.3f}) at γ = "
                     f"{gammas[0]:g} to {b['a0']:.3f} ({b['low']:.3f}–{b['high']:.3f}) at γ = {gammas[-1]:g} 1/s")
-    return ("Every member's threshold with friction γ; the averaged potential (Kapitza) does not see γ, so "
-            "A_c is the same for all. Measured: " + "; ".join(text) + ".\n\n" + "\n".join(lines))
+    first, last = rows[(min(n for n, _ in rows), gammas[0])], rows[(min(n for n, _ in rows), gammas[-1])]
+    t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
+    return (f"Every member's threshold with friction γ at l = {float(ds.length):g} m; the averaged potential "
+            "(Kapitza) does not see γ, so A_c is the same for all. Measured: " + "; ".join(text) + ". Undriven, "
+            f"the pendulum falls after {first['fall']:.2f} s at γ = {gammas[0]:g} and {last['fall']:.2f} s at γ = "
+            f"{gammas[-1]:g} 1/s (exact linear solution; τ_max = {t_max:g} s): friction slows every fall, so within "
+            "the horizon members stand at lower amplitudes.\n\n" + "\n".join(lines))
 
 
 # --- each member's own threshold ------------------------------------------------------------------
@@ -182,8 +211,9 @@ def survival_config(quick: bool, model: str) -> dict:
 
 
 def _late_falls(ds):
-    """Per (N, A/A_c): members standing at tau_max / 2, and how many of them fall before tau_max."""
-    half = survival_curve(ds, times=[0.5 * ds.attrs["n_steps"] * ds.attrs["dt"], ds.attrs["n_steps"] * ds.attrs["dt"]])
+    """Per cell: members standing at tau_max / 2, and how many of them fall before tau_max."""
+    t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
+    half = survival_curve(ds, times=[0.5 * t_max, t_max])
     at_half = half.n_standing.isel(time=0)
     return at_half, at_half - half.n_standing.isel(time=1)
 
@@ -209,18 +239,29 @@ def survival_figure(ds, out_dir, model):
 def survival_report(ds, model) -> str:
     standing, late = _late_falls(ds)
     t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
-    lines = [f"| N | members standing at {t_max / 2:g} s (all A) | of them fall by {t_max:g} s | share | "
-             "95 % interval |", "|---|---|---|---|---|"]
+    lines = [f"| N | A / A_c | p({t_max / 2:g} s) | p({t_max:g} s) | of those standing at {t_max / 2:g} s, fall by "
+             f"{t_max:g} s | 95 % interval |", "|---|---|---|---|---|---|"]
+    runs = int(ds.attrs["n_runs"])
+    pooled = {}
     for n in ds.n_sines.values:
-        s, f = int(standing.sel(n_sines=n).sum()), int(late.sel(n_sines=n).sum())
-        low, high = wilson_interval(f, max(s, 1))
-        lines.append(f"| {int(n)} | {s} | {f} | {f / max(s, 1):.3f} | {float(low):.3f}–{float(high):.3f} |")
-    s_all, f_all = int(standing.sum()), int(late.sum())
-    low, high = wilson_interval(f_all, max(s_all, 1))
+        for r in SURVIVAL_RATIOS:
+            cell = dict(n_sines=n, amplitude_ratio=r)
+            s_half, f_late = int(standing.sel(cell, method="nearest")), int(late.sel(cell, method="nearest"))
+            low, high = wilson_interval(f_late, max(s_half, 1))
+            lines.append(f"| {int(n)} | {r:g} | {s_half / runs:.2f} | {(s_half - f_late) / runs:.2f} | "
+                         f"{f_late / max(s_half, 1):.3f} | {float(low):.3f}–{float(high):.3f} |")
+            pooled.setdefault(r, [0, 0])
+            pooled[r][0] += s_half
+            pooled[r][1] += f_late
+    text = []
+    for r in (SURVIVAL_RATIOS[0], 1.0, SURVIVAL_RATIOS[-1]):
+        s_all, f_all = pooled[r]
+        low, high = wilson_interval(f_all, max(s_all, 1))
+        text.append(f"at A = {r:g} A_c {f_all} of {s_all} ({f_all / max(s_all, 1):.3f}, 95 % interval "
+                    f"{float(low):.3f}–{float(high):.3f})")
     return (f"S(t) from every member's fall step: S at any horizon t ≤ {t_max:g} s is the p of a scan run to t. "
-            f"Of the {s_all} members of the sweep standing at {t_max / 2:g} s, {f_all} fall before {t_max:g} s "
-            f"({f_all / max(s_all, 1):.3f}, 95 % interval {float(low):.3f}–{float(high):.3f}): p at the paper's "
-            "horizon is close to its long-time limit where this share is small.\n\n" + "\n".join(lines))
+            f"Of the members standing at {t_max / 2:g} s (all N), those falling before {t_max:g} s: "
+            + "; ".join(text) + ".\n\n" + "\n".join(lines))
 
 
 # --- other spectra -----------------------------------------------------------------------------
