@@ -22,10 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from .._config import INSIDE
-from .._validation import check_name
 from ._amplitudes import require_thresholds
 from ._bootstrap import resampled_runs
-from ._plotting import axes_or_new, per_value, value_label
+from ._plotting import axes_or_new, labelling_dim, per_value, value_label
 from ._stats import check_confidence
 
 __all__ = ["MEMBER_STATISTICS", "compare_member_thresholds", "plot_member_thresholds"]
@@ -146,14 +145,7 @@ def plot_member_thresholds(ds, ax=None, *, dim: str | None = None):
         value of ``dim`` (None for a single set) -> PathCollection of the points.
     """
     require_thresholds(ds, ("A_star", "bracket_status", "A_c_member", "A_c"), "plot_member_thresholds")
-    others = [d for d in ds.A_star.dims if d != "run"]
-    if dim is not None:
-        check_name("dim", dim)
-    if dim is None and len(others) == 1:
-        dim = others[0]
-    if [d for d in others if d != dim]:
-        raise ValueError(f"plot_member_thresholds draws one set of points per value of one dimension; the cells "
-                         f"lie along {others}: select the others first (e.g. ds.sel({others[-1]}=...)) or pass dim=")
+    dim = labelling_dim("plot_member_thresholds", [d for d in ds.A_star.dims if d != "run"], dim)
     ax = axes_or_new(ax)
     points, lo, hi = {}, np.inf, -np.inf
     for value, one in per_value(ds, dim):

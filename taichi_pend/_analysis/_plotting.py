@@ -12,7 +12,8 @@ from .._validation import check_name, shown
 from ._fits import amplitude_dim, critical_amplitude_sweep
 from ._stats import require_variables
 
-__all__ = ["LABELS", "MAP_LABELS", "VALUE_LABELS", "a_c_formula", "axes_or_new", "per_value", "value_label",
+__all__ = ["LABELS", "MAP_LABELS", "VALUE_LABELS", "a_c_formula", "axes_or_new", "labelling_dim", "per_value",
+           "value_label",
            "plot_collapse", "plot_critical_amplitude", "plot_diagram", "plot_diagrams", "plot_p_vs_amplitude",
            "plot_threshold_map", "plot_vs_ratio", "ratio_norm"]
 
@@ -45,6 +46,19 @@ def axes_or_new(ax):
 
         _, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
     return ax
+
+
+def labelling_dim(function: str, dims, dim, what: str = "set of points"):
+    """The dimension with one ``what`` per value: ``dim`` (a name) or, where it is None, the only
+    one of ``dims``; ValueError naming ``function`` where other dimensions remain."""
+    if dim is not None:
+        check_name("dim", dim)
+    if dim is None and len(dims) == 1:
+        dim = dims[0]
+    if [d for d in dims if d != dim]:
+        raise ValueError(f"{function} draws one {what} per value of one dimension; the data lie along "
+                         f"{list(dims)}: select the others first (e.g. .sel({dims[-1]}=...)) or pass dim=")
+    return dim
 
 
 def value_label(dim, value):

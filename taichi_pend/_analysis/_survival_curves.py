@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_finite_array, check_name, shown
-from ._plotting import axes_or_new, per_value, value_label
+from .._validation import as_finite_array, shown
+from ._plotting import axes_or_new, labelling_dim, per_value, value_label
 from ._stats import check_confidence, require_variables, wilson_interval
 
 __all__ = ["plot_survival", "survival_curve"]
@@ -134,14 +134,7 @@ def plot_survival(curves, ax=None, *, dim: str | None = None, band: bool = True)
         curves = survival_curve(curves)  # a scan's (its messages name it ds)
     require_variables(curves, ("S", "S_low", "S_high"), "plot_survival",
                       what="a survival curve (taichi_pend.survival_curve)", dims=("time",))
-    others = [d for d in curves.S.dims if d != "time"]
-    if dim is not None:
-        check_name("dim", dim)
-    if dim is None and len(others) == 1:
-        dim = others[0]
-    if [d for d in others if d != dim]:
-        raise ValueError(f"plot_survival draws one curve per value of one dimension; the curves lie along "
-                         f"{others}: select the others first (e.g. curves.sel({others[-1]}=...)) or pass dim=")
+    dim = labelling_dim("plot_survival", [d for d in curves.S.dims if d != "time"], dim, "curve")
     ax = axes_or_new(ax)
     lines = {}
     for value, one in per_value(curves, dim):
