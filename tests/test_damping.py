@@ -176,3 +176,22 @@ def test_a_scan_over_damping():
         tp.scan(**cfg, damping=-1.0)
     with pytest.raises(ValueError, match="damping=.*too coarse|too coarse for damping"):
         tp.scan(**cfg, damping=1e5)
+
+
+def test_rows_of_one_excitation_with_and_without_friction():
+    # pendulums sharing an excitation, damped and not: the member layout's rows never mix the
+    # two kernels, and both layouts fall at the reference's steps
+    rng = np.random.default_rng(5)
+    omega = np.repeat(rng.uniform(300, 600, (6, 10)), 6, axis=0)
+    phi = np.repeat(rng.uniform(-np.pi, np.pi, (6, 10)), 6, axis=0)
+    a_c = tp.critical_amplitude(omega_min=300, omega_max=600, n_sines=10, length=0.05)
+    a = np.tile(np.linspace(0.6, 1.4, 6), 6) * a_c
+    gamma = np.tile([0.0, 2.0, 0.0, 5.0, 0.0, 0.5], 6)
+    numerics = tp.Numerics(n_steps=4000, theta0=0.3)
+    fallen, theta, _ = simulate_reference(omega, phi, a, 196.0, numerics, damping=gamma)
+    expected = np.where(fallen > 0, fallen, 4000)
+    assert 0.2 < np.mean(fallen > 0) < 0.9, "uninformative"
+    for layout in ("lanes", "member"):
+        res = _run(omega, phi, a, 196.0, gamma, numerics, layout)
+        np.testing.assert_array_equal(res.tau, expected, err_msg=layout)
+        np.testing.assert_allclose(res.theta, theta, rtol=1e-9, atol=1e-12, err_msg=layout)

@@ -178,8 +178,9 @@ def _member_layout(monkeypatch):
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 @pytest.mark.parametrize("interpolate", [True, "N20"])
 def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypatch, model, interpolate):
-    # rows of up to MEMBER_GROUP pendulums of one excitation against one pendulum a row, and
-    # against the lanes layout; 2 x 2 x 3 cells share each run's terms: 12 pendulums, rows of 4
+    # rows of up to MEMBER_GROUP pendulums of one excitation against rows of one pendulum (the
+    # sharing off, the same kernel), and against the lanes layout; 2 x 2 x 3 cells share each
+    # run's terms: 12 pendulums, rows of 4
     force_interpolation(monkeypatch, (lambda n: n == 20) if interpolate == "N20" else interpolate)
     lanes = _scan(monkeypatch, True, model=model)
     _member_layout(monkeypatch)
@@ -229,8 +230,7 @@ def test_the_member_layouts_rows_hold_one_excitation_each():
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 def test_the_member_layouts_rows_do_not_depend_on_their_width(monkeypatch, model):
-    # rows of 1, 3 and 4 pendulums (another kernel each: the same tau, final angles to rounding),
-    # and a search through the member layout equal to the lanes layout's
+    # rows of 1, 3 and 4 pendulums (another kernel each): the same tau
     force_interpolation(monkeypatch, lambda n: n == 20)
     _member_layout(monkeypatch)
     runs = {}

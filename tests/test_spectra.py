@@ -17,11 +17,13 @@ A, B = 300.0, 600.0
 
 
 def _cdf(law):
+    # written out here, not taken from the package: the normal band of the docs, centre
+    # (A + B)/2, standard deviation (B - A)/4, truncated at two of them (the band's edges)
     if law == "uniform":
         return stats.uniform(A, B - A).cdf
     if law == "log-uniform":
         return lambda w: np.log(w / A) / np.log(B / A)
-    return _spectra._normal(A, B).cdf
+    return stats.truncnorm(-2.0, 2.0, loc=0.5 * (A + B), scale=0.25 * (B - A)).cdf
 
 
 @pytest.mark.parametrize("law", ["uniform", "log-uniform", "normal"])
@@ -58,8 +60,10 @@ def test_the_mean_of_the_general_a_c_is_the_monte_carlo_mean(law, alpha):
     omega, _ = draw_cell(ROOT, A, B, 40, 500, law)
     sample = (_spectra.term_weights(omega, A, B, alpha) ** 2 / omega**2).ravel()
     exact = float(_spectra.mean_inverse_square(law, A, B, 40, alpha))
-    if law == "comb":
-        np.testing.assert_allclose(sample.mean(), exact, rtol=1e-12)
+    if law == "comb":  # the teeth at the midpoints of N equal parts of the band
+        teeth = A + (np.arange(40) + 0.5) * (B - A) / 40
+        np.testing.assert_allclose(omega[0], teeth, rtol=1e-14)
+        np.testing.assert_allclose(exact, np.mean((teeth / np.sqrt(A * B)) ** (2 * alpha) / teeth**2), rtol=1e-12)
         return
     se = sample.std(ddof=1) / np.sqrt(sample.size)
     assert abs(sample.mean() - exact) < 4 * se + 1e-12 * exact, \

@@ -40,7 +40,16 @@ def test_a_known_set_of_fall_steps():
     assert np.all(np.diff(out.S.values, axis=1) <= 0), "S(t) must not increase"
 
 
-def test_the_curve_at_a_shorter_horizon_is_the_scan_run_to_it():
+@pytest.mark.parametrize("layout", ["lanes", "member"])
+def test_the_curve_at_a_shorter_horizon_is_the_scan_run_to_it(monkeypatch, layout):
+    # in both layouts: the member layout's launches depend on the horizon, its results must not
+    if layout == "member":
+        import functools
+
+        from taichi_pend._engine import integrate
+        from taichi_pend._scan import _chunks
+
+        monkeypatch.setattr(_chunks, "integrate", functools.partial(integrate, layout="member"))
     long = tp.scan(**SCAN, n_steps=6000)
     fell = long.tau.values < 6000
     assert 0.2 < fell.mean() < 0.9, f"fell fraction {fell.mean()}: uninformative"
@@ -51,6 +60,9 @@ def test_the_curve_at_a_shorter_horizon_is_the_scan_run_to_it():
                                       err_msg=f"S at {horizon} steps is not the p of a scan run to {horizon} steps")
     end = tp.survival_curve(long, times=[6000 * long.attrs["dt"]])
     np.testing.assert_array_equal(end.S.isel(time=0).values, long.p.values)
+    shard = tp.scan(**SCAN, n_steps=300, shard=(0, 2))
+    with pytest.raises(ValueError, match="merge_shards"):
+        tp.survival_curve(shard)
     default = tp.survival_curve(long)
     assert default.sizes["time"] == 201 and default.time.values[-1] == pytest.approx(0.6)
     assert default.S.dims == ("n_sines", "length", "amplitude_ratio", "time")

@@ -1,7 +1,8 @@
 r"""Each member's threshold against its own perturbative prediction.
 
 :func:`taichi_pend.thresholds` gives every member r its critical amplitude A*_r and its own
-averaged-potential threshold A_c,r = sqrt(2 omega0^2 / sum_i omega_ri^-2) (``A_c_member``).  The
+averaged-potential threshold A_c,r = sqrt(2 omega0^2 / sum_i c_ri^2 omega_ri^-2) (``A_c_member``;
+a_ri = A c_ri, c = 1 unless ``amplitude_exponent`` is set).  The
 spread of A*_r across members (the width of p(A)) comes from two sources: the frequencies, whose
 sum of omega^-2 varies from member to member (A_c,r carries that part), and the phases and
 whatever the averaging leaves out.  :func:`compare_member_thresholds` splits it, on the log

@@ -69,6 +69,9 @@ def survival_curve(ds, times=None, *, confidence: float = 0.95):
     require_variables(ds, ("tau", "n_survived"), "survival_curve",
                       what="a scan result with keep_tau=True (taichi_pend.scan(..., keep_tau=True))", dims=("run",))
     confidence = check_confidence(confidence)
+    if "computed" in ds.variables and not bool(ds.computed.all()):
+        raise ValueError(f"survival_curve: ds is shard {ds.attrs.get('shard', '?')} of a scan, with cells it did not "
+                         "compute; join the shards first (taichi_pend.merge_shards)")
     dt, n_steps = _horizon(ds)
     tau_max = n_steps * dt
     if times is None:

@@ -41,7 +41,9 @@ MEMBER_LAUNCHES = 16
 #: shared excitation s(t) (a row; see :func:`_member_rows`), where members share one: the cells
 #: of a scan that differ in amplitude, epsilon or length, a threshold search's amplitudes.  Each
 #: row costs one s and G pendulum steps, so the excitation's work falls G-fold while the
-#: threads stay many (51 amplitudes make 13 rows, not one thread).  Results do not depend on it.
+#: threads stay many (51 amplitudes make 13 rows, not one thread).  Fall steps do not depend on
+#: the width; final angles move in their last bits with it (fast math sums the terms in another
+#: order), which is why a scan and a search fix it per grid (see :func:`_integrate`'s ``shared``).
 MEMBER_GROUP = 4
 LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers of float64)
 LAYOUTS = ("lanes", "member")
@@ -110,9 +112,11 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     shared : bool, optional
         Whether pendulums share excitations, which decides the member layout's rows (up to
         :data:`MEMBER_GROUP` pendulums a thread, or one: a kernel that pays only where they
-        share); default: whether any of ``members`` do.  A scan passes whether its grid's cells
-        share any, and a threshold search True, the same for every chunk, so that a member's
-        arithmetic does not depend on the chunk.
+        share); default: whether any of ``members`` do (so ``simulate``'s final angles may move
+        in their last bits with the other members of its call).  A scan passes whether its
+        grid's cells share any, and a threshold search whether its amplitudes are one per
+        member, the same for every chunk, so that a member's arithmetic does not depend on the
+        chunk.
     """
     if layout is not None and layout not in LAYOUTS:
         raise ValueError(f"layout={layout!r} is not one of {LAYOUTS}; leave it out for the arch's default")
@@ -421,8 +425,9 @@ class _MemberRun:
 
 #: Whether the kernels integrate every pendulum that shares an excitation from one computation
 #: of it (see :func:`excitations`; the lanes layout in rows under a lane, the member layout in
-#: rows of :data:`MEMBER_GROUP` a thread); results do not depend on it (f = A s either way), only
-#: the work does.  Off, every pendulum has an excitation of its own (for benchmarks).
+#: rows of :data:`MEMBER_GROUP` a thread); fall steps do not depend on it (f = A s either way),
+#: only the work does (and in the member layout of ``simulate`` the row width, see
+#: :data:`MEMBER_GROUP`).  Off, every pendulum has an excitation of its own (for benchmarks).
 SHARE_EXCITATIONS = True
 
 

@@ -9,7 +9,8 @@ configuration, cache key, figure and report section (``taichi-pend reproduce --o
   10 s of tau_max even undriven, and A0 is no longer defined within the horizon).
 * ``own_thresholds``: the members of the ``thresholds`` experiment at N = 10 and 40, each
   threshold A*_r against the member's own averaged-potential threshold A_c,r =
-  sqrt(2 omega0^2 / sum_i omega_ri^-2) (:func:`taichi_pend.compare_member_thresholds`).
+  sqrt(2 omega0^2 / sum_i c_ri^2 omega_ri^-2), here with every c = 1
+  (:func:`taichi_pend.compare_member_thresholds`).
 * ``survival``: the Fig. 5a sweep with every member's fall step; S(t) = P(tau > t) of its cells
   (:func:`taichi_pend.survival_curve`), and the share of the members standing at tau_max / 2
   that fall before tau_max.

@@ -92,8 +92,8 @@ THRESHOLD_EXPERIMENTS = {
 }
 
 
-#: What the paper leaves out: friction, each member's own threshold, survival over time
-#: (``_beyond``).  Not in the default run.
+#: What the paper leaves out: friction, each member's own threshold, survival over time, other
+#: spectra (``_beyond``).  Not in the default run.
 BEYOND_EXPERIMENTS = {
     "damping": Experiment("damping", "Beyond the paper — friction: A0 and p(A_c) against the damping γ",
                           _beyond.damping_config, _beyond.damping_figure, _beyond.damping_report,

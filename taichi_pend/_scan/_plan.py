@@ -75,8 +75,11 @@ class ScanPlan:
 
     @property
     def shares_excitations(self) -> bool:
-        """Whether cells share their members' terms (cells that differ only in amplitude,
-        epsilon or length: the same draws of (omega_min, omega_max, N))."""
+        """Whether cells share their members' excitations (cells that differ only in amplitude,
+        epsilon, length or damping: the same draws of (omega_min, omega_max, N)); never with
+        amplitudes per term (``amplitude_exponent`` != 0: each pendulum its own excitation)."""
+        if self.grid.amplitude_exponent != 0.0:
+            return False
         keys = np.stack([self.cells["wmin"], self.cells["wmax"], self.cells["nsin"].astype(float)], axis=1)
         return bool(np.unique(keys, axis=0).shape[0] < self.n_cells)
 

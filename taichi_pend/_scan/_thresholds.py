@@ -142,7 +142,8 @@ def _survives(members, a_c, ratios, rows, numerics, n_values, weights=None) -> n
                                  omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows],
                                  damping=members.damping[rows],
                                  excitation=first[inverse.ravel()].astype(np.int64))
-    return ~integrate(subset, numerics, n_values=n_values, shared=True).fell
+    # a member's amplitudes share its excitation, unless the amplitudes are per term
+    return ~integrate(subset, numerics, n_values=n_values, shared=weights is None).fell
 
 
 def _search_members(task, search: Search, bar) -> dict:
@@ -309,10 +310,12 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
     xarray.Dataset
         Dimensions: the sequence-valued grid parameters and ``run``.  Per member ``A_star``
         (1/s^2; NaN where outside the bracket), ``bracket_status`` (-1: stands at the bottom,
-        0: inside, 1: falls at the top) and ``verified`` (stands at A*(1 + 2 rtol) and falls at
-        A*(1 - 2 rtol)).  Per cell ``A0`` (median of A*, where p = 1/2), ``A_numerical`` (the
-        largest A*, the smallest A with p = 1), ``A_quantile`` (dim ``quantile``), ``A_c``; NaN
-        where a statistic falls among members outside the bracket.  The attributes of a scan
+        0: inside, 1: falls at the top), ``verified`` (stands at A*(1 + 2 rtol) and falls at
+        A*(1 - 2 rtol)) and ``A_c_member`` (the member's own averaged-potential threshold
+        sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2), 1/s^2; every cell).  Per cell ``A0``
+        (median of A*, where p = 1/2), ``A_numerical`` (the largest A*, the smallest A with
+        p = 1), ``A_quantile`` (dim ``quantile``), ``A_c``; NaN where a statistic falls among
+        members outside the bracket.  The attributes of a scan
         (the same provenance, ``config_fingerprint`` included) and the fields of :class:`Search`:
         ``bracket``, ``rtol``, ``coarse``.  :func:`taichi_pend.verified_fraction` gives the
         share of the members inside the bracket that passed the verification.  For a shard, a
