@@ -62,8 +62,10 @@ def test_every_field_is_documented_and_recorded():
 def test_updating_the_precision_of_a_given_numerics_updates_its_resync_default():
     # Numerics(precision="float32") resynchronises every 50 steps; so must a float64 Numerics
     # updated to float32 by a keyword (dataclasses.replace would keep the float64 default 10000)
-    ds = tp.scan(**GRID, numerics=tp.Numerics(model="nonlinear"), precision="float32", n_steps=50)
+    # (the linear model: a float32 nonlinear lanes kernel would take minutes to compile cold)
+    ds = tp.scan(**GRID, numerics=tp.Numerics(theta0=0.2), precision="float32", n_steps=50)
     assert ds.attrs["resync_every"] == tp.Numerics(precision="float32").resync_every == 50
+    assert ds.attrs["theta0"] == 0.2 and ds.attrs["precision"] == "float32", "the given numerics, updated"
     assert tp.Numerics(resync_every=700).replace(precision="float32").resync_every == 700  # set: kept
 
 
