@@ -620,7 +620,8 @@ class _LanesRun:
         state = np.full((R, LANES), -1, dtype=np.int32)
         w0[row, lane] = members.omega0_sq[order]
         amp[row, lane] = self.scale[order]
-        gamma[row, lane] = members.damping[order]
+        if spec.damped:  # else the kernel does not read it
+            gamma[row, lane] = members.damping[order]
         th[row, lane] = self.theta[order]
         pv[row, lane] = self.dtheta[order]
         state[row, lane] = 0
