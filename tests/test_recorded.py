@@ -47,7 +47,18 @@ def test_reproduce_quick_data_agree_with_the_record(rr, record):
 def test_the_record_holds_every_case_and_where_it_was_made(rr, record):
     cases = {k.split("/")[0] for k in record if k != rr.MACHINE_KEY}
     expected = ({f"scan_{name}" for name in rr.SCANS} | {"scan_checkpointed", "scan_sharded"}
-                | {f"members_{m}_{label}" for m in ("linear", "nonlinear") for label, _, _ in rr.MEMBER_CALLS})
+                | {f"members_{m}_{label}" for m in ("linear", "nonlinear") for label, _, _ in rr.MEMBER_CALLS}
+                | {f"search_{m}_{name}" for m in ("linear", "nonlinear") for name in rr.SEARCHES})
+    # every kind of result: friction, the frequency laws, an amplitude exponent, searches, and
+    # the data of every experiment of reproduce --quick for both models
+    from taichi_pend._paper._reproduce import BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS
+
+    experiments = {name for name, e in {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}.items()
+                   if not e.data_from}
+    expected |= {f"reproduce_{name}{suffix}" for name in experiments for suffix in ("", "_nonlinear")}
+    assert {"scan_damped", "scan_log_uniform", "scan_normal", "scan_comb", "scan_amplitude_exponent",
+            "members_linear_damped_member", "search_nonlinear_damped", "reproduce_maps_nonlinear"} <= expected
+    assert {"A_star", "bracket_status"} <= {k.split("/")[1] for k in record if k.startswith("search_linear_default/")}
     assert expected <= cases, f"cases missing from the record: {sorted(expected - cases)}"
     machine = str(record[rr.MACHINE_KEY])
     assert "NumPy " in machine and "Taichi " in machine, f"the record does not say where it was made: {machine!r}"
@@ -173,6 +184,20 @@ def test_compare_refuses_what_another_cpu_cannot_change(rr):
     assert rr.compare(rec, smaller) == ["scan_float32/p: recorded but not computed now"]
     now = dict(rec, **{"members_linear_lanes/tau": np.array([100, 2500])})
     assert any("shapes" in line for line in rr.compare(rec, now))
+
+
+def test_compare_holds_a_search_to_its_counts_and_its_statistics_to_1e_9(rr):
+    # a search's and an experiment's other variables: integers exact, floats to STATISTIC_RTOL
+    rec = {"search_linear_default/status": np.array([0, 1, 2]),
+           "search_linear_default/A_star": np.array([100.0, np.nan, 250.0])}
+    assert rr.compare(rec, {k: v.copy() for k, v in rec.items()}) == []
+    near = {**rec, "search_linear_default/A_star": np.array([100.0 * (1 + 1e-12), np.nan, 250.0])}
+    assert rr.compare(rec, near) == []
+    assert rr.compare(rec, near, exact=True) == ["search_linear_default/A_star: differs (1 elements)"]
+    far = {**rec, "search_linear_default/A_star": np.array([100.0 * (1 + 1e-6), np.nan, 250.0])}
+    assert rr.compare(rec, far) == ["search_linear_default/A_star: differs (1 elements)"]
+    status = {**rec, "search_linear_default/status": np.array([0, 1, 1])}
+    assert rr.compare(rec, status) == ["search_linear_default/status: differs (1 elements)"]
 
 
 def test_explained_fall_needs_the_first_fall_near_the_threshold(rr):

@@ -1,12 +1,16 @@
 """Record, or compare against a record, the results of a fixed set of calls: a refactor must
 keep them bit for bit, and another CPU must keep them within what its rounding can move.
 
-The calls cover every code path a scan or a member-level integration can take: both models,
-ragged N (interpolated and summed members in one ensemble), float32, the direct method and the
+The calls cover every kind of result the package computes: scans of both models, ragged N
+(interpolated and summed members in one ensemble), float32, the direct method and the
 per-member layout, per-term amplitudes, checkpointed (and resumed) and sharded (and merged)
-scans, amplitude-ratio/epsilon grids, the cosmological problem, and (``--reproduce``) the data of
-``taichi-pend reproduce --quick``.  For each: ``p``, ``n_survived``, ``mean_tau`` and ``tau``,
-and for the member-level calls and the float32 scan the final angles ``theta``.
+scans, amplitude-ratio/epsilon grids, the cosmological problem, friction (damped and undamped
+pendulums of one excitation, both layouts), every frequency law and an amplitude exponent,
+threshold searches (both models, damped, both layouts), and (``--reproduce``) the data of every
+experiment of ``taichi-pend reproduce --quick`` (the paper's, the maps and the threshold
+experiments, those beyond the paper) for both models.  For each scan: ``p``, ``n_survived``,
+``mean_tau`` and ``tau``, and for the member-level calls and the float32 scan the final angles
+``theta``; for a search and an experiment's data every numeric variable.
 
     python tools/recorded_results.py record tests/data/recorded_results.npz [--reproduce]
     python tools/recorded_results.py compare tests/data/recorded_results.npz [--reproduce] [--exact]
@@ -56,8 +60,26 @@ SCANS = {
 MEMBER_CALLS = (("lanes", {}, None), ("lanes_r7", dict(resync_every=7), None),
                 ("lanes_r703", dict(resync_every=703), None), ("member", {}, "member"),
                 ("direct", dict(method="direct"), None), ("float32", dict(precision="float32"), None),
-                ("float32_member", dict(precision="float32"), "member"))
+                ("float32_member", dict(precision="float32"), "member"), ("damped", {}, None),
+                ("damped_member", {}, "member"))
 MEMBER_STEPS = 2500
+#: Threshold searches: small grids with members of every status (a few N, two lengths), each
+#: for both models; ``layout`` as in ``tp.thresholds``' run options.
+SEARCH_BASE = dict(omega_min=300.0, omega_max=600.0, n_sines=[4, 12], length=[0.5, 9.8], n_runs=16,
+                   n_steps=4000, theta0=0.3, seed=11)
+SEARCHES = {
+    "default": {},
+    "damped": dict(damping=[0.0, 2.0], length=9.8),
+}
+#: Scans beyond the paper's: friction, the other frequency laws, an amplitude exponent.
+SCANS.update({
+    "damped": dict(damping=[0.0, 1.5, 6.0], n_sines=[3, 20], length=0.05),
+    "damped_nonlinear": dict(damping=[0.0, 1.5, 6.0], model="nonlinear"),
+    "log_uniform": dict(frequency_law="log-uniform"),
+    "normal": dict(frequency_law="normal"),
+    "comb": dict(frequency_law="comb", model="nonlinear"),
+    "amplitude_exponent": dict(amplitude_exponent=1.0, amplitude=[40.0, 90.0]),
+})
 THETA0 = 0.3  # of every scan and member-level call
 #: The record's own description of where it was made (not compared).
 MACHINE_KEY = "record/machine"
@@ -70,6 +92,11 @@ def _scan_arrays(ds) -> dict:
     return out
 
 
+def _numeric_arrays(ds) -> dict:
+    """Every numeric data variable of ``ds`` (a search, an experiment's data), by name."""
+    return {name: np.asarray(v.values) for name, v in ds.data_vars.items() if v.dtype.kind in "biuf"}
+
+
 def _members(seed=3, M=40, N=24):
     rng = np.random.default_rng(seed)
     omega = rng.uniform(100.0, 600.0, (M, N))
@@ -78,6 +105,14 @@ def _members(seed=3, M=40, N=24):
     w0 = rng.uniform(100.0, 400.0, M)
     amp = rng.uniform(0.0, 1.5, (M, N)) * np.sqrt(2 * w0 * 100.0 * 600.0 / n_sines)[:, None]
     return omega, phi, amp, w0, n_sines
+
+
+def _member_damping(M: int) -> np.ndarray:
+    """gamma (1/s) of the damped member-level calls: every third member undamped, the others
+    up to 30 1/s (damped and undamped pendulums in one call)."""
+    gamma = np.random.default_rng(5).uniform(0.0, 30.0, M)
+    gamma[::3] = 0.0
+    return gamma
 
 
 def _scan_angles(ds, kw) -> np.ndarray:
@@ -141,24 +176,41 @@ def results(reproduce: bool = False) -> dict:
     # member level: per-term amplitudes, ragged N, through every layout and method
     omega, phi, amp, w0, n_sines = _members()
     members = prepare_members(omega, phi, amp, w0, n_sines)
+    damped = prepare_members(omega, phi, amp, w0, n_sines, damping=_member_damping(len(w0)))
     for model in ("linear", "nonlinear"):
         for label, kw, layout in MEMBER_CALLS:
             numerics = tp.Numerics(n_steps=MEMBER_STEPS, theta0=THETA0, model=model, **kw)
-            res = integrate(members, numerics, layout=layout)
+            res = integrate(damped if label.startswith("damped") else members, numerics, layout=layout)
             out[f"members_{model}_{label}/tau"] = res.tau
             out[f"members_{model}_{label}/theta"] = res.theta
+    for model in ("linear", "nonlinear"):
+        for name, extra in SEARCHES.items():
+            ds = tp.thresholds(**{**SEARCH_BASE, **extra}, model=model)
+            for key, value in _numeric_arrays(ds).items():
+                out[f"search_{model}_{name}/{key}"] = value
     if reproduce:
-        from taichi_pend._paper._reproduce import EXPERIMENTS, compute
+        from taichi_pend._paper._reproduce import (BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS,
+                                                   compute)
+
+        every = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
 
         with tempfile.TemporaryDirectory() as tmp:
-            for name in EXPERIMENTS:
-                if EXPERIMENTS[name].data_from:
-                    continue
-                ds = compute(name, quick=True, model="linear", out_dir=tmp)
-                for key, value in _scan_arrays(ds).items():
-                    out[f"reproduce_{name}/{key}"] = value
+            for model in ("linear", "nonlinear"):
+                for name, exp in every.items():
+                    if exp.data_from:
+                        continue
+                    ds = compute(name, quick=True, model=model, out_dir=tmp, progress=False)
+                    arrays = _scan_arrays(ds) if "n_survived" in ds else _numeric_arrays(ds)
+                    # the paper's linear scans keep their names of before the record covered both models
+                    label = name if model == "linear" else f"{name}_{model}"
+                    for key, value in arrays.items():
+                        out[f"reproduce_{label}/{key}"] = value
     return out
 
+
+#: Relative tolerance across CPUs of a search's or an experiment's float variables other than
+#: the scans' (see ``_compare_across_cpus``).
+STATISTIC_RTOL = 1e-9
 
 #: C in :func:`angle_tolerance`.
 ANGLE_C = 10.0
@@ -193,6 +245,8 @@ def case_numerics(case: str) -> tuple[str, int]:
         label = name.split("_", 1)[1]
         kw = {lab: fields for lab, fields, _ in MEMBER_CALLS}[label]
         return kw.get("precision", "float64"), MEMBER_STEPS
+    if kind == "search":
+        return "float64", SEARCH_BASE["n_steps"]
     return "float64", 100_000  # the reproduce data: default numerics, no angles recorded
 
 
@@ -240,11 +294,19 @@ def compare(recorded: dict, now: dict, *, exact: bool = False) -> list[str]:
             problems += shapes
             continue
         if exact:
-            problems += [f"{case}/{v}: differs ({int(np.sum(rec[v] != cur[v]))} elements)" for v in common
+            problems += [f"{case}/{v}: differs ({_count_unequal(rec[v], cur[v])} elements)" for v in common
                          if not np.array_equal(rec[v], cur[v], equal_nan=rec[v].dtype.kind == "f")]
             continue
         problems += _compare_across_cpus(case, {v: rec[v] for v in common}, {v: cur[v] for v in common})
     return problems
+
+
+def _count_unequal(a, b) -> int:
+    """Elements that differ, NaN equal to NaN."""
+    same = a == b
+    if a.dtype.kind == "f":
+        same |= np.isnan(a) & np.isnan(b)
+    return int(np.sum(~same))
 
 
 def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
@@ -270,6 +332,18 @@ def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
             worst = float(np.max(np.abs(rec["theta"] - cur["theta"]) / np.maximum(np.abs(rec["theta"]), THETA0)))
             problems.append(f"{case}/theta: {int(np.sum(~near))} final angles differ by up to {worst:.2e} "
                             f"relative (tolerance {rtol:.1e}: {precision}, {n_steps} steps)")
+    for name in sorted(set(rec) - {"tau", "theta", "n_survived", "p", "mean_tau"}):
+        # a search's and an experiment's other variables (float64 only): counts, statuses and
+        # what the float64 fates decide (thresholds) bit for bit; statistics computed by NumPy,
+        # whose SIMD paths differ between CPUs, to 1e-9
+        a, b = rec[name], cur[name]
+        if a.dtype.kind in "biu":
+            agree = np.array_equal(a, b)
+        else:
+            agree = bool(np.allclose(a, b, rtol=STATISTIC_RTOL, atol=0.0, equal_nan=True))
+        if not agree:
+            problems.append(f"{case}/{name}: differs ({int(np.sum(~np.isclose(a, b, rtol=STATISTIC_RTOL, atol=0.0, equal_nan=True)))} "
+                            "elements)")
     for name in ("n_survived", "p", "mean_tau"):
         if name not in rec:
             continue
