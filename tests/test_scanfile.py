@@ -85,3 +85,47 @@ def test_progress_log_lines_count_members_rate_and_eta():
     assert lines[0] == "[scan] resuming with 200 of 1,000 members already done"
     assert lines[1].startswith("[scan] 500/1,000 members (50.0%)") and "members/s" in lines[1]
     assert "ETA" in lines[1] and len(lines) == 3
+
+
+def test_progress_says_it_compiles_and_leaves_the_compile_out_of_the_rate():
+    stream = io.StringIO()
+    prog = Progress(1000, 100, mode="log", interval=0.0, stream=stream)
+    prog.compiling("nonlinear lanes kernel (float64)")
+    prog.compiling("resync kernel")  # one notice for the kernels of one launch
+    prog.kernels_ready(3600.0)  # an hour of compiling (as if): not counted as integration
+    prog.update(100 * 500)
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("[scan] compiling kernels") and "offline cache" in lines[0], lines
+    assert lines[0].endswith("nonlinear lanes kernel (float64)") and lines[1] == "[scan] kernels ready in 3600.0 s"
+    rate = float(lines[2].split(" members/s")[0].split(", ")[-1].replace(",", ""))
+    assert rate > 500 / 60, f"the rate {rate} members/s counts the compile time: {lines[2]}"
+
+
+def test_the_engine_announces_the_launches_that_build_kernels():
+    # the segment loop tells its progress which segments build kernels, and how long they took
+    from taichi_pend import Numerics
+    from taichi_pend._engine import _driver, _kernels
+
+    calls = []
+
+    class Recorder:
+        def compiling(self, description):
+            calls.append(("compiling", description))
+
+        def kernels_ready(self, seconds):
+            calls.append(("ready", seconds >= 0))
+
+        def update(self, member_steps):
+            calls.append(("update", member_steps))
+
+    class Run:
+        stride = 10
+
+        def segment(self, k_start, n_seg):
+            if k_start == 10:
+                _kernels._built("a kernel")
+            return 1
+
+    _driver._run_segments(Run(), 2, Numerics(n_steps=30), Recorder())
+    assert calls == [("update", 20), ("compiling", "a kernel"), ("ready", True), ("update", 20), ("update", 20)]
+    _driver._run_segments(Run(), 2, Numerics(n_steps=30), None)  # no progress: nothing to tell

@@ -12,12 +12,14 @@ standing members between launches.
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
 from .._config import Numerics, keyword_signature, route_keywords
 from . import _interp, _lanes_kernels, _member_kernels, _runtime, _workspace
-from ._kernels import KernelSpec, block_dim, get_advance_kernel, get_lanes_kernel, get_resync_kernel, lanes_grain
+from ._kernels import (KernelSpec, block_dim, get_advance_kernel, get_lanes_kernel, get_resync_kernel, lanes_grain,
+                       on_build)
 from ._members import MemberResult, Members, prepare_members
 from ._sin import PHASE_RANGE
 from ._tifuncs import GRID_THREADS, numpy_real, real_type
@@ -146,17 +148,32 @@ def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
     """Call ``run.segment(k_start, n_seg)`` (which returns the members still standing) for
     launches of ``run.stride`` steps (for the recurrence a multiple of resync_every) until none
     stands or n_steps are done; ``progress`` counts n_members steps per step, the steps the fallen members skip
-    included."""
+    included.  A segment whose launches build kernels (a first run compiles them) is announced
+    to ``progress`` (its ``compiling(description)``, where it has one) and its time handed to
+    ``kernels_ready(seconds)``, so that an ETA counts the integration alone."""
+    compiling = getattr(progress, "compiling", None)
+    ready = getattr(progress, "kernels_ready", None)
+    built = []
+
+    def note(description):
+        if compiling is not None:
+            compiling(description)
+        built.append(description)
+
     done = 0
     standing = n_members
-    for k_start in range(0, numerics.n_steps, run.stride):
-        if standing == 0:
-            break
-        n_seg = min(run.stride, numerics.n_steps - k_start)
-        standing = run.segment(k_start, n_seg)
-        done = k_start + n_seg
-        if progress is not None:
-            progress.update(n_members * n_seg)
+    with on_build(note):
+        for k_start in range(0, numerics.n_steps, run.stride):
+            if standing == 0:
+                break
+            n_seg = min(run.stride, numerics.n_steps - k_start)
+            before, t0 = len(built), time.perf_counter()
+            standing = run.segment(k_start, n_seg)
+            if ready is not None and len(built) > before:
+                ready(time.perf_counter() - t0)
+            done = k_start + n_seg
+            if progress is not None:
+                progress.update(n_members * n_seg)
     if progress is not None and done < numerics.n_steps:
         progress.update(n_members * (numerics.n_steps - done))
 

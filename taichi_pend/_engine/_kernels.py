@@ -33,13 +33,33 @@ For the linear model the RK4 step is applied as its exact 2x2 propagator.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 
 from . import _lanes_kernels, _member_kernels, _runtime
 
 __all__ = ["KernelSpec", "CPU_GRAIN", "block_dim", "lanes_grain", "get_advance_kernel", "get_lanes_kernel",
-           "get_resync_kernel"]
+           "get_resync_kernel", "on_build"]
+
+#: Who is told when a kernel is built (see :func:`on_build`)
+_BUILD_HOOKS: list = []
+
+
+@contextlib.contextmanager
+def on_build(callback):
+    """Call ``callback(description)`` whenever a kernel is built in this process while the block
+    runs: its first launch then compiles it (or loads it from Taichi's offline cache)."""
+    _BUILD_HOOKS.append(callback)
+    try:
+        yield
+    finally:
+        _BUILD_HOOKS.remove(callback)
+
+
+def _built(description: str) -> None:
+    for hook in list(_BUILD_HOOKS):
+        hook(description)
 
 #: Taichi 1.7's CPU backend hands each thread runs of >= 512 consecutive iterations of a
 #: parallel loop (block_dim does not change it), so a loop over a few hundred batches would run
@@ -151,6 +171,7 @@ def get_advance_kernel(spec: KernelSpec):
 
 @functools.cache
 def _build_member(spec: KernelSpec, epoch: int):  # epoch: a re-init invalidates compiled kernels
+    _built(f"{spec.model} {spec.method} kernel ({spec.precision}, one thread per member)")
     if spec.method == "direct":
         return _member_kernels.build_direct(spec)
     return _member_kernels.build_recurrence(spec)
@@ -160,6 +181,7 @@ def get_lanes_kernel(spec: KernelSpec, workspace):
     """The compiled lanes-layout recurrence kernel for ``spec``, bound to ``workspace``."""
     kernel = workspace.kernels.get(spec)
     if kernel is None:
+        _built(f"{spec.model} lanes kernel ({spec.precision})")
         kernel = workspace.kernels[spec] = _lanes_kernels.build_advance(spec, workspace)
     return kernel
 
@@ -170,5 +192,6 @@ def get_resync_kernel(workspace, amp_per_term: bool, libm: bool = True):
     key = ("resync", amp_per_term, libm)
     kernel = workspace.kernels.get(key)
     if kernel is None:
+        _built("resync kernel")
         kernel = workspace.kernels[key] = _lanes_kernels.build_resync(workspace, amp_per_term, libm)
     return kernel

@@ -92,14 +92,18 @@ def _rows_func(spec, ws, real):
     """``advance_rows``: every pendulum row of batch b through the J steps whose excitation s
     the block's ``halves`` field holds; returns the lanes still standing.
 
-    A row first runs the block without testing for falls, keeping only the largest |theta| of
-    each lane; where a standing lane passed pi/2 in it, the row runs the block again from its
+    A row runs the block without testing for falls, keeping its state after every step (in the
+    workspace's ``theta_steps`` and ``dtheta_steps``) and the largest |theta| of each lane;
+    where a standing lane passed pi/2 in it, the row replays those states from the block's
     start, testing every step (``lane_funcs``' advance), so that a fall is dated to its step and
-    the lane keeps the state of its fall.  The first pass does the arithmetic of the second, so
-    the results are the same; a pendulum falls once, so the second pass is rare."""
+    the lane keeps the state of its fall.  A lane's arithmetic does not depend on the others',
+    so the replayed states are those of a run that tests every step; a pendulum falls once, so
+    the replay is rare.  (One call site of the RK4 step, and no test in its loop: the nonlinear
+    step is most of the kernel's code, and its compile time.)"""
     ti = _runtime.taichi()
     L = ws.lanes
     Fb = ws.halves
+    Th, Dth = ws.theta_steps, ws.dtheta_steps
     vec = ti.types.vector(L, real)
     bound = fall_threshold(real)
     rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm, damped=spec.damped)
@@ -128,21 +132,18 @@ def _rows_func(spec, ws, real):
                     f2 = A * Fb[b, 2 * m + 2]
                     th, p = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
                     f0 = f2
+                    Th[b, m] = th
+                    Dth[b, m] = p
                     largest = ti.max(largest, ti.abs(th))
                     m += 1
                 if ((largest > ti.cast(bound, real)) & (alive != 0)).any():
-                    # a fall in the block: again from its start, testing every step
+                    # a fall in the block: its states again from the start, testing every step
                     th = th0
                     p = p0
-                    f0 = A * Fb[b, 0]
                     m = 0
                     while m < J and n_alive > 0:
-                        f1 = A * Fb[b, 2 * m + 1]
-                        f2 = A * Fb[b, 2 * m + 2]
-                        th_new, p_new = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
-                        f0 = f2
+                        advance(th, p, Th[b, m], Dth[b, m], alive, fell_at, n_alive, k0 + m + 1)
                         m += 1
-                        advance(th, p, th_new, p_new, alive, fell_at, n_alive, k0 + m)
                 else:
                     th = ti.select(alive != 0, th, th0)  # the fallen lanes keep their state
                     p = ti.select(alive != 0, p, p0)

@@ -28,7 +28,7 @@ __all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "MIN_BATCHES", "MIN_TERM
 #: after a small call (a warm-up, a ``simulate``) reuses the compiled kernels (measured: the
 #: first 11 x 11 x 40 cell scan of 100 runs after a small one, with an empty offline cache,
 #: 7.7 s with a workspace sized to the small call, 0.14 s with this one).  Costs at most
-#: :func:`floor_bytes` (about 66 MB in float64, 33 MB in float32, at N <= 128) once per process.
+#: :func:`floor_bytes` (about 70 MB in float64, 35 MB in float32, at N <= 128) once per process.
 #: How many members fit, given the padding of the driver's batches: ``_driver.members_that_fit``.
 MIN_BATCHES = 1024
 #: Smallest term count of a workspace: N <= 128 (the paper's scans go up to N = 100) after a
@@ -49,6 +49,13 @@ def recurrence_shapes(batches: int, n_terms: int) -> dict:
 #: as fit) is stored in the ``halves`` field, then every row of pendulums is stepped through it.
 #: Longer blocks load and store a row's state less often.
 BLOCK_STEPS = 32
+
+
+def states_shape(batches: int) -> tuple:
+    """Shape of the two lane-vector fields of a row's state after each step of a block (theta
+    and theta'), which the fall test replays where a lane fell in it (see
+    ``_lanes_kernels._rows_func``)."""
+    return (batches, BLOCK_STEPS)
 
 
 def halves_shape(batches: int) -> tuple:
@@ -75,14 +82,14 @@ def member_share(precision: str, n_max: int, points: int = POINTS) -> int:
     """Bytes of workspace fields per member (one lane) for members of up to ``n_max`` terms: the
     recurrence's fields at the term count a workspace is allocated with and the window fields."""
     shapes = {**recurrence_shapes(1, workspace_terms(n_max)), "halves": halves_shape(1),
-              **window_shapes(1, points)}
+              "theta_steps": states_shape(1), "dtheta_steps": states_shape(1), **window_shapes(1, points)}
     return sum(int(np.prod(s)) for s in shapes.values()) * _itemsize(precision)
 
 
 def floor_bytes(precision: str, lanes: int, n_max: int, points: int = POINTS) -> int:
     """Bytes a workspace holds beyond its members' :func:`member_share`, at most: MIN_BATCHES
     batches (all of it while fewer are needed; above, the rounding to BATCH_STEP <= MIN_BATCHES
-    adds less) and the weight table.  About 66 MB in float64, 33 MB in float32, at N <= 128."""
+    adds less) and the weight table.  About 70 MB in float64, 35 MB in float32, at N <= 128."""
     return (MIN_BATCHES * lanes * member_share(precision, n_max, points)
             + int(np.prod(weights_shape(points))) * _itemsize(precision))
 
@@ -100,8 +107,10 @@ def workspace_batches(batches: int) -> int:
 
 
 class Workspace:
-    """u, v, c2 of the recurrence as (batches, n_terms) fields of ``lanes``-vectors, and the
-    excitation at the half steps of a block, ``halves``, (batches, 2 BLOCK_STEPS + 1).
+    """u, v, c2 of the recurrence as (batches, n_terms) fields of ``lanes``-vectors, the
+    excitation at the half steps of a block, ``halves``, (batches, 2 BLOCK_STEPS + 1), and a
+    row's theta and theta' after each step of a block, ``theta_steps`` and ``dtheta_steps``,
+    (batches, BLOCK_STEPS).
 
     u, v : sin(omega_i t_k + phi_i) (times a_i where the amplitudes are per term) at the current
     and previous half steps (or coarse points);  c2 : 2 cos(omega_i dt / 2) (or of K dt);
@@ -117,15 +126,18 @@ class Workspace:
         self.dtype = numpy_real(precision)
         self._real = real_type(precision)
         fields, self._tree = self._allocate(recurrence_shapes(batches, n_terms), True,
-                                            halves=halves_shape(batches))
+                                            halves=halves_shape(batches), states=states_shape(batches))
         self.u, self.v, self.c2, self.halves = fields["u"], fields["v"], fields["c2"], fields["halves"]
+        self.theta_steps, self.dtheta_steps = fields["theta_steps"], fields["dtheta_steps"]
         self.kernels = {}
         self._windows = {}  # points -> (window, halves, steps, weights, tree), see window()
 
-    def _allocate(self, shapes: dict, together: bool, weights: tuple | None = None, halves: tuple | None = None):
+    def _allocate(self, shapes: dict, together: bool, weights: tuple | None = None, halves: tuple | None = None,
+                  states: tuple | None = None):
         """Lane-vector fields of ``shapes`` (placed together, array-of-structures, if
-        ``together``: they share one shape), a lane-vector field of shape ``halves`` and a
-        scalar field of shape ``weights``, in one new SNode tree; returns ({name: field}, tree)."""
+        ``together``: they share one shape), a lane-vector field of shape ``halves``, two of
+        shape ``states`` placed together (``theta_steps``, ``dtheta_steps``) and a scalar field
+        of shape ``weights``, in one new SNode tree; returns ({name: field}, tree)."""
         ti = _runtime.taichi()
         builder = ti.FieldsBuilder()
         fields = {}
@@ -139,6 +151,10 @@ class Workspace:
         if halves is not None:
             fields["halves"] = ti.Vector.field(self.lanes, self._real)
             builder.dense(ti.ij, halves).place(fields["halves"])
+        if states is not None:
+            fields["theta_steps"] = ti.Vector.field(self.lanes, self._real)
+            fields["dtheta_steps"] = ti.Vector.field(self.lanes, self._real)
+            builder.dense(ti.ij, states).place(fields["theta_steps"], fields["dtheta_steps"])
         if weights is not None:
             fields["weights"] = ti.field(self._real)
             builder.dense(ti.ijk, weights).place(fields["weights"])

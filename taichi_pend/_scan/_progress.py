@@ -31,6 +31,7 @@ class Progress:
         self.start_done = float(done)
         self.interval, self.stream = interval, stream or sys.stderr
         self.t0 = self.t_last = time.monotonic()
+        self.building = False  # between compiling() and kernels_ready()
         self.bar = None
         if mode == "bar":
             from tqdm.auto import tqdm
@@ -39,6 +40,30 @@ class Progress:
                             desc=desc, leave=False, smoothing=0.1)
         elif mode == "log" and done:
             self._line(f"resuming with {done:,} of {total_members:,} {self.units} already done")
+
+    def compiling(self, description: str) -> None:
+        """The engine builds a kernel (``description``): its first launch compiles it, or loads it
+        from Taichi's offline cache, where an earlier run left it."""
+        if self.building:
+            return
+        self.building = True
+        note = "compiling kernels (a first run compiles them; Taichi's offline cache serves later runs)"
+        if self.bar is not None:
+            self.bar.set_postfix_str("compiling kernels", refresh=True)
+        elif self.mode == "log":
+            self._line(f"{note}: {description}")
+
+    def kernels_ready(self, seconds: float) -> None:
+        """The launches that built kernels took ``seconds``: left out of the rate and the ETA
+        (with the integration of that one segment)."""
+        self.building = False
+        self.t0 += seconds
+        if self.bar is not None:
+            self.bar.set_postfix_str("", refresh=False)
+            self.bar.start_t += seconds
+            self.bar.last_print_t += seconds
+        elif self.mode == "log":
+            self._line(f"kernels ready in {seconds:.1f} s")
 
     def _line(self, text: str) -> None:
         print(f"[{self.desc}] {text}", file=self.stream, flush=True)
