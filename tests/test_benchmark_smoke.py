@@ -64,3 +64,17 @@ def test_benchmark_quick(bench, tmp_path):
         assert a["taichi-interpolated vs taichi-recurrence"] >= 0.999
     for r in report["ratios"]:
         assert r["shipped_over_numba_same_algorithm"] > 0 and r["shipped_over_numba_naive"] > 0
+
+
+def test_compile_time_benchmark_runs_a_call_from_an_empty_cache(tmp_path):
+    # benchmarks/compile_time.py: one configuration in a fresh process with an empty Taichi
+    # cache; the child reports each kernel's first call and the cache's bitcode
+    compile_time = load_benchmark("compile_time")
+    out = tmp_path / "compile.json"
+    report = compile_time.main(["--only", "kernels", "--calls", "1", "--json", str(out)])
+    (row,) = report["kernels"]
+    assert row["call"] == compile_time.CALLS[1] and row["new"]["bitcode"] > 0
+    kernels = [k["kernel"] for k in row["new"]["kernels"]]
+    assert "resync" in kernels and any(k.startswith("lanes linear float64 points=0") for k in kernels), kernels
+    assert all(k["seconds"] > 0 for k in row["new"]["kernels"])
+    assert json.loads(out.read_text())["kernels"][0]["new"]["seconds"] == row["new"]["seconds"]

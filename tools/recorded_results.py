@@ -189,8 +189,7 @@ def results(reproduce: bool = False) -> dict:
             for key, value in _numeric_arrays(ds).items():
                 out[f"search_{model}_{name}/{key}"] = value
     if reproduce:
-        from taichi_pend._paper._reproduce import (BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS,
-                                                   compute)
+        from taichi_pend._paper._reproduce import BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS, compute
 
         every = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
 
@@ -333,17 +332,13 @@ def _compare_across_cpus(case: str, rec: dict, cur: dict) -> list[str]:
             problems.append(f"{case}/theta: {int(np.sum(~near))} final angles differ by up to {worst:.2e} "
                             f"relative (tolerance {rtol:.1e}: {precision}, {n_steps} steps)")
     for name in sorted(set(rec) - {"tau", "theta", "n_survived", "p", "mean_tau"}):
-        # a search's and an experiment's other variables (float64 only): counts, statuses and
-        # what the float64 fates decide (thresholds) bit for bit; statistics computed by NumPy,
-        # whose SIMD paths differ between CPUs, to 1e-9
+        # a search's and an experiment's other variables (float64 only): counts and statuses
+        # exactly; floats (thresholds, and statistics that NumPy computes with SIMD paths that
+        # differ between CPUs) to STATISTIC_RTOL
         a, b = rec[name], cur[name]
-        if a.dtype.kind in "biu":
-            agree = np.array_equal(a, b)
-        else:
-            agree = bool(np.allclose(a, b, rtol=STATISTIC_RTOL, atol=0.0, equal_nan=True))
-        if not agree:
-            problems.append(f"{case}/{name}: differs ({int(np.sum(~np.isclose(a, b, rtol=STATISTIC_RTOL, atol=0.0, equal_nan=True)))} "
-                            "elements)")
+        near = a == b if a.dtype.kind in "biu" else np.isclose(a, b, rtol=STATISTIC_RTOL, atol=0.0, equal_nan=True)
+        if not np.all(near):
+            problems.append(f"{case}/{name}: differs ({int(np.sum(~near))} elements)")
     for name in ("n_survived", "p", "mean_tau"):
         if name not in rec:
             continue
