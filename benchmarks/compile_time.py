@@ -34,7 +34,7 @@ import textwrap
 import time
 from pathlib import Path
 
-from .shared_excitation import export
+from .shared_excitation import export, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,16 +115,9 @@ def kernel_call(tree: Path, call: tuple) -> dict:
     """One row of :data:`CALLS` in a fresh process on ``tree`` with an empty cache."""
     _, model, precision, layout, scheme, damped, own = call
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "PYTHONPATH": str(tree), "TI_OFFLINE_CACHE_FILE_PATH": cache}
-        proc = subprocess.run([sys.executable, "-c", CHILD, model, precision, layout, scheme,
-                               "1" if damped else "0", "1" if own else "0"],
-                              env=env, capture_output=True, text=True, cwd=tree)
-        if proc.returncode:
-            raise RuntimeError(f"{call} in {tree} failed:\n{proc.stderr[-3000:]}")
-        result = json.loads(proc.stdout.strip().splitlines()[-1])
+        args = [model, precision, layout, scheme, "1" if damped else "0", "1" if own else "0"]
+        result = run_script(tree, CHILD, args, str(call), env={"TI_OFFLINE_CACHE_FILE_PATH": cache})
         result["bitcode"] = _cache_bytes(Path(cache))
-    if not result["file"].startswith(str(tree)):
-        raise RuntimeError(f"the child imported {result['file']}, not the tree {tree}")
     return result
 
 
@@ -178,7 +171,8 @@ def main(argv=None) -> dict:
     labels = list(trees)
     print(f"\nbaseline {args.baseline or '(none)'}; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if out["kernels"]:
-        print("\nFirst call of each configuration from an empty cache (compilation; the launch is a few ms)")
+        print("\nFirst call of each configuration in a fresh process, Taichi's cache empty (the compilation, the "
+              "runtime's start and the workspace; the launch takes milliseconds)")
         head = " | ".join(f"{k} s | {k} bitcode" for k in labels)
         print(f"| call | model | precision | {'new/old time | ' if len(labels) == 2 else ''}{head} |")
         print("|---|---|---|" + ("---|" if len(labels) == 2 else "") + "---|---|" * len(labels))

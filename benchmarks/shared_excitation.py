@@ -94,16 +94,22 @@ def export(rev: str, into: Path) -> Path:
     return into
 
 
-def run_child(tree: Path, name: str, model: str, quick: bool, out: Path, layout: str = "lanes") -> dict:
-    env = {**os.environ, "PYTHONPATH": str(tree)}
-    proc = subprocess.run([sys.executable, "-c", CHILD, name, model, "1" if quick else "0", str(out), layout],
-                          env=env, capture_output=True, text=True, cwd=tree)
+def run_script(tree: Path, script: str, args: list, what: str, env: dict | None = None) -> dict:
+    """Run ``script`` (Python source) with ``args`` in a fresh process that imports the package
+    from ``tree`` (and ``env`` added to the environment); its last line of output, JSON with the
+    ``file`` of the package it imported (checked to lie in ``tree``)."""
+    env = {**os.environ, "PYTHONPATH": str(tree), **(env or {})}
+    proc = subprocess.run([sys.executable, "-c", script, *args], env=env, capture_output=True, text=True, cwd=tree)
     if proc.returncode:
-        raise RuntimeError(f"{name} ({model}) in {tree} failed:\n{proc.stderr[-3000:]}")
+        raise RuntimeError(f"{what} in {tree} failed:\n{proc.stderr[-3000:]}")
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     if not result["file"].startswith(str(tree)):
         raise RuntimeError(f"the child imported {result['file']}, not the tree {tree}")
     return result
+
+
+def run_child(tree: Path, name: str, model: str, quick: bool, out: Path, layout: str = "lanes") -> dict:
+    return run_script(tree, CHILD, [name, model, "1" if quick else "0", str(out), layout], f"{name} ({model})")
 
 
 def differences(old: Path, new: Path, name: str) -> str:

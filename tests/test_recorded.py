@@ -27,27 +27,29 @@ def record():
         return {k: z[k] for k in z.files}
 
 
-def _check(rr, recorded, reproduce: bool):
-    recorded = {k: v for k, v in recorded.items() if reproduce or not k.startswith("reproduce_")}
-    now = rr.results(reproduce=reproduce)
+def _check(rr, recorded, full: bool):
+    recorded = {k: v for k, v in recorded.items() if full or not rr.in_full_record(k)}
+    now = rr.results(full=full)
     problems = rr.compare(recorded, now)
     assert not problems, (f"results changed since they were recorded ({rr.machine()}; record: "
                           f"{recorded.get(rr.MACHINE_KEY)}):\n" + "\n".join(problems))
 
 
 def test_scans_and_members_agree_with_the_record(rr, record):
-    _check(rr, record, reproduce=False)
+    _check(rr, record, full=False)
 
 
 @pytest.mark.slow
-def test_reproduce_quick_data_agree_with_the_record(rr, record):
-    _check(rr, record, reproduce=True)
+def test_the_full_record_agrees(rr, record):
+    # the cases beyond the paper's and the reproduce --quick data of every experiment
+    _check(rr, record, full=True)
 
 
 def test_the_record_holds_every_case_and_where_it_was_made(rr, record):
     cases = {k.split("/")[0] for k in record if k != rr.MACHINE_KEY}
-    expected = ({f"scan_{name}" for name in rr.SCANS} | {"scan_checkpointed", "scan_sharded"}
-                | {f"members_{m}_{label}" for m in ("linear", "nonlinear") for label, _, _ in rr.MEMBER_CALLS}
+    expected = ({f"scan_{name}" for name in {**rr.SCANS, **rr.FULL_SCANS}} | {"scan_checkpointed", "scan_sharded"}
+                | {f"members_{m}_{label}" for m in ("linear", "nonlinear")
+                   for label, _, _ in rr.MEMBER_CALLS + rr.FULL_MEMBER_CALLS}
                 | {f"search_{m}_{name}" for m in ("linear", "nonlinear") for name in rr.SEARCHES})
     # every kind of result: friction, the frequency laws, an amplitude exponent, searches, and
     # the data of every experiment of reproduce --quick for both models

@@ -92,13 +92,29 @@ def test_progress_says_it_compiles_and_leaves_the_compile_out_of_the_rate():
     prog = Progress(1000, 100, mode="log", interval=0.0, stream=stream)
     prog.compiling("nonlinear lanes kernel (float64)")
     prog.compiling("resync kernel")  # one notice for the kernels of one launch
-    prog.kernels_ready(3600.0)  # an hour of compiling (as if): not counted as integration
-    prog.update(100 * 500)
+    prog.t0 -= 3600.0  # as if the compile took an hour
+    prog.rate_t0 -= 3600.0
+    prog.kernels_ready(3600.0)
+    prog.update(100 * 500)  # the segment that compiled: counted, not in the rate
+    prog.update(100 * 300)
     lines = stream.getvalue().splitlines()
     assert lines[0].startswith("[scan] compiling kernels") and "offline cache" in lines[0], lines
     assert lines[0].endswith("nonlinear lanes kernel (float64)") and lines[1] == "[scan] kernels ready in 3600.0 s"
+    assert len(lines) == 3 and lines[2].startswith("[scan] 800/1,000 members (80.0%)"), lines
     rate = float(lines[2].split(" members/s")[0].split(", ")[-1].replace(",", ""))
-    assert rate > 500 / 60, f"the rate {rate} members/s counts the compile time: {lines[2]}"
+    assert rate > 300 / 60, f"the rate {rate} members/s counts the compile time: {lines[2]}"
+    assert "elapsed 1:00:00" in lines[2], "elapsed is wall time, the compile included"
+
+
+def test_a_progress_bar_leaves_the_compile_out_of_its_rate():
+    prog = Progress(1000, 100, mode="bar")
+    prog.compiling("a kernel")
+    prog.kernels_ready(2.0)
+    prog.update(100 * 500)
+    assert prog.bar.n == 500 and prog.bar.last_print_n == 500 and prog.done == 500
+    prog.update(100 * 100)
+    assert prog.bar.n == 600
+    prog.close()
 
 
 def test_the_engine_announces_the_launches_that_build_kernels():
@@ -121,11 +137,20 @@ def test_the_engine_announces_the_launches_that_build_kernels():
     class Run:
         stride = 10
 
+        def __init__(self, build=False):
+            if build:  # the member layout builds its kernels with the run
+                _kernels._built("a kernel of the run")
+
         def segment(self, k_start, n_seg):
             if k_start == 10:
                 _kernels._built("a kernel")
             return 1
 
-    _driver._run_segments(Run(), 2, Numerics(n_steps=30), Recorder())
+    run = _driver._run_segments(Run, 2, Numerics(n_steps=30), Recorder())
+    assert isinstance(run, Run)
     assert calls == [("update", 20), ("compiling", "a kernel"), ("ready", True), ("update", 20), ("update", 20)]
-    _driver._run_segments(Run(), 2, Numerics(n_steps=30), None)  # no progress: nothing to tell
+    calls.clear()
+    _driver._run_segments(lambda: Run(build=True), 2, Numerics(n_steps=20), Recorder())
+    assert calls == [("compiling", "a kernel of the run"), ("ready", True), ("update", 20),
+                     ("compiling", "a kernel"), ("ready", True), ("update", 20)]
+    _driver._run_segments(Run, 2, Numerics(n_steps=30), None)  # no progress: nothing to tell

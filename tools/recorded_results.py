@@ -4,16 +4,16 @@ keep them bit for bit, and another CPU must keep them within what its rounding c
 The calls cover every kind of result the package computes: scans of both models, ragged N
 (interpolated and summed members in one ensemble), float32, the direct method and the
 per-member layout, per-term amplitudes, checkpointed (and resumed) and sharded (and merged)
-scans, amplitude-ratio/epsilon grids, the cosmological problem, friction (damped and undamped
-pendulums of one excitation, both layouts), every frequency law and an amplitude exponent,
-threshold searches (both models, damped, both layouts), and (``--reproduce``) the data of every
-experiment of ``taichi-pend reproduce --quick`` (the paper's, the maps and the threshold
-experiments, those beyond the paper) for both models.  For each scan: ``p``, ``n_survived``,
+scans, amplitude-ratio/epsilon grids, the cosmological problem; and with ``--full`` (a few
+minutes) friction (damped and undamped pendulums of one excitation, both layouts), every
+frequency law and an amplitude exponent, threshold searches (both models, damped; the lanes
+layout), and the data of every experiment of ``taichi-pend reproduce --quick`` (the paper's, the
+maps and the threshold experiments, those beyond the paper) for both models.  For each scan: ``p``, ``n_survived``,
 ``mean_tau`` and ``tau``, and for the member-level calls and the float32 scan the final angles
 ``theta``; for a search and an experiment's data every numeric variable.
 
-    python tools/recorded_results.py record tests/data/recorded_results.npz [--reproduce]
-    python tools/recorded_results.py compare tests/data/recorded_results.npz [--reproduce] [--exact]
+    python tools/recorded_results.py record tests/data/recorded_results.npz --full
+    python tools/recorded_results.py compare tests/data/recorded_results.npz [--full] [--exact]
     python tools/recorded_results.py spread [--members 40000]    # what the tolerance rests on
 
 Two comparisons (``docs/physics.rst``, "What is and is not bit-reproducible", says why):
@@ -60,26 +60,37 @@ SCANS = {
 MEMBER_CALLS = (("lanes", {}, None), ("lanes_r7", dict(resync_every=7), None),
                 ("lanes_r703", dict(resync_every=703), None), ("member", {}, "member"),
                 ("direct", dict(method="direct"), None), ("float32", dict(precision="float32"), None),
-                ("float32_member", dict(precision="float32"), "member"), ("damped", {}, None),
-                ("damped_member", {}, "member"))
+                ("float32_member", dict(precision="float32"), "member"))
+#: Member-level calls of the full record: damped and undamped pendulums in one call
+FULL_MEMBER_CALLS = (("damped", {}, None), ("damped_member", {}, "member"))
 MEMBER_STEPS = 2500
 #: Threshold searches: small grids with members of every status (a few N, two lengths), each
-#: for both models; ``layout`` as in ``tp.thresholds``' run options.
+#: for both models.
 SEARCH_BASE = dict(omega_min=300.0, omega_max=600.0, n_sines=[4, 12], length=[0.5, 9.8], n_runs=16,
                    n_steps=4000, theta0=0.3, seed=11)
 SEARCHES = {
     "default": {},
     "damped": dict(damping=[0.0, 2.0], length=9.8),
 }
-#: Scans beyond the paper's: friction, the other frequency laws, an amplitude exponent.
-SCANS.update({
+#: Scans of the full record, beyond the paper's: friction, the other frequency laws, an amplitude
+#: exponent.
+FULL_SCANS = {
     "damped": dict(damping=[0.0, 1.5, 6.0], n_sines=[3, 20], length=0.05),
     "damped_nonlinear": dict(damping=[0.0, 1.5, 6.0], model="nonlinear"),
     "log_uniform": dict(frequency_law="log-uniform"),
     "normal": dict(frequency_law="normal"),
     "comb": dict(frequency_law="comb", model="nonlinear"),
     "amplitude_exponent": dict(amplitude_exponent=1.0, amplitude=[40.0, 90.0]),
-})
+}
+#: Case prefixes of the full record (``--full``), beside the default's scans and member calls.
+FULL_PREFIXES = (*(f"scan_{name}/" for name in FULL_SCANS),
+                 *(f"members_{m}_{label}/" for m in ("linear", "nonlinear") for label, _, _ in FULL_MEMBER_CALLS),
+                 "search_", "reproduce_")
+
+
+def in_full_record(key: str) -> bool:
+    """Whether the array ``key`` (``case/variable``) is one of the full record's alone."""
+    return key.startswith(FULL_PREFIXES)
 THETA0 = 0.3  # of every scan and member-level call
 #: The record's own description of where it was made (not compared).
 MACHINE_KEY = "record/machine"
@@ -149,14 +160,14 @@ def machine() -> str:
             f"{platform.system()}, {os.cpu_count()} CPUs; NumPy {np.__version__}, Taichi {info['taichi_version']}")
 
 
-def results(reproduce: bool = False) -> dict:
-    """Every recorded array, keyed ``case/variable``."""
+def results(full: bool = False) -> dict:
+    """Every recorded array, keyed ``case/variable``; ``full``: those of the full record too."""
     import taichi_pend as tp
     from taichi_pend._engine import integrate, prepare_members
 
     tp.init("cpu")
     out = {}
-    for name, extra in SCANS.items():
+    for name, extra in {**SCANS, **(FULL_SCANS if full else {})}.items():
         kw = {**BASE, **extra}
         ds = tp.scan(**kw)
         for key, value in _scan_arrays(ds).items():
@@ -178,32 +189,32 @@ def results(reproduce: bool = False) -> dict:
     members = prepare_members(omega, phi, amp, w0, n_sines)
     damped = prepare_members(omega, phi, amp, w0, n_sines, damping=_member_damping(len(w0)))
     for model in ("linear", "nonlinear"):
-        for label, kw, layout in MEMBER_CALLS:
+        for label, kw, layout in MEMBER_CALLS + (FULL_MEMBER_CALLS if full else ()):
             numerics = tp.Numerics(n_steps=MEMBER_STEPS, theta0=THETA0, model=model, **kw)
             res = integrate(damped if label.startswith("damped") else members, numerics, layout=layout)
             out[f"members_{model}_{label}/tau"] = res.tau
             out[f"members_{model}_{label}/theta"] = res.theta
+    if not full:
+        return out
     for model in ("linear", "nonlinear"):
         for name, extra in SEARCHES.items():
             ds = tp.thresholds(**{**SEARCH_BASE, **extra}, model=model)
             for key, value in _numeric_arrays(ds).items():
                 out[f"search_{model}_{name}/{key}"] = value
-    if reproduce:
-        from taichi_pend._paper._reproduce import BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS, compute
+    from taichi_pend._paper._reproduce import BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS, compute
+    every = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
 
-        every = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
-
-        with tempfile.TemporaryDirectory() as tmp:
-            for model in ("linear", "nonlinear"):
-                for name, exp in every.items():
-                    if exp.data_from:
-                        continue
-                    ds = compute(name, quick=True, model=model, out_dir=tmp, progress=False)
-                    arrays = _scan_arrays(ds) if "n_survived" in ds else _numeric_arrays(ds)
-                    # the paper's linear scans keep their names of before the record covered both models
-                    label = name if model == "linear" else f"{name}_{model}"
-                    for key, value in arrays.items():
-                        out[f"reproduce_{label}/{key}"] = value
+    with tempfile.TemporaryDirectory() as tmp:
+        for model in ("linear", "nonlinear"):
+            for name, exp in every.items():
+                if exp.data_from:
+                    continue
+                ds = compute(name, quick=True, model=model, out_dir=tmp, progress=False)
+                arrays = _scan_arrays(ds) if "n_survived" in ds else _numeric_arrays(ds)
+                # the paper's linear scans keep their names of before the record covered both models
+                label = name if model == "linear" else f"{name}_{model}"
+                for key, value in arrays.items():
+                    out[f"reproduce_{label}/{key}"] = value
     return out
 
 
@@ -238,11 +249,11 @@ def case_numerics(case: str) -> tuple[str, int]:
     """(precision, n_steps) of a recorded case (``scan_float32``, ``members_linear_lanes``, ...)."""
     kind, _, name = case.partition("_")
     if kind == "scan":
-        kw = {**BASE, **SCANS.get(name, {})}
+        kw = {**BASE, **SCANS.get(name, FULL_SCANS.get(name, {}))}
         return kw.get("precision", "float64"), kw["n_steps"]
     if kind == "members":
         label = name.split("_", 1)[1]
-        kw = {lab: fields for lab, fields, _ in MEMBER_CALLS}[label]
+        kw = {lab: fields for lab, fields, _ in MEMBER_CALLS + FULL_MEMBER_CALLS}[label]
         return kw.get("precision", "float64"), MEMBER_STEPS
     if kind == "search":
         return "float64", SEARCH_BASE["n_steps"]
@@ -405,7 +416,9 @@ def main(argv=None) -> int:
     ap.add_argument("file", nargs="?", default=str(ROOT / "tests" / "data" / "recorded_results.npz"),
                     help="the .npz record (default tests/data/recorded_results.npz)")
     ap.add_argument("--members", type=int, default=40_000, help="spread: members (default 40000)")
-    ap.add_argument("--reproduce", action="store_true", help="also the reproduce --quick data (about a minute)")
+    ap.add_argument("--full", action="store_true",
+                    help="also the cases beyond the paper's and the data of every reproduce --quick experiment, "
+                         "both models (a few minutes; record always makes the full record)")
     ap.add_argument("--exact", action="store_true",
                     help="every array bit for bit (a refactor, on the machine and installation of the record)")
     args = ap.parse_args(argv)
@@ -418,7 +431,7 @@ def main(argv=None) -> int:
             print(f"{r['model']:10s} {r['precision']:9s} {r['median']:8.2g} {r['q99']:8.2g} {r['q999']:8.2g} "
                   f"{r['max']:8.2g} {r['falls']:7d} {r['moved']:6d} {r['expected']:8.2g}")
         return 0
-    now = results(reproduce=args.reproduce)
+    now = results(full=args.full or args.action == "record")
     if args.action == "record":
         Path(args.file).parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(args.file, **now, **{MACHINE_KEY: np.array(machine())})
@@ -426,8 +439,8 @@ def main(argv=None) -> int:
         return 0
     with np.load(args.file) as z:
         recorded = {k: z[k] for k in z.files}
-    if not args.reproduce:
-        recorded = {k: v for k, v in recorded.items() if not k.startswith("reproduce_")}
+    if not args.full:
+        recorded = {k: v for k, v in recorded.items() if not in_full_record(k)}
     print(f"recorded on: {recorded.get(MACHINE_KEY, np.array('(not said)'))}\nthis machine: {machine()}")
     problems = compare(recorded, now, exact=args.exact)
     for line in problems:

@@ -18,8 +18,15 @@ import numpy as np
 
 from .._config import Numerics, keyword_signature, route_keywords
 from . import _interp, _lanes_kernels, _member_kernels, _runtime, _workspace
-from ._kernels import (KernelSpec, block_dim, get_advance_kernel, get_lanes_kernel, get_resync_kernel, lanes_grain,
-                       on_build)
+from ._kernels import (
+    KernelSpec,
+    block_dim,
+    get_advance_kernel,
+    get_lanes_kernel,
+    get_resync_kernel,
+    lanes_grain,
+    on_build,
+)
 from ._members import MemberResult, Members, prepare_members
 from ._sin import PHASE_RANGE
 from ._tifuncs import GRID_THREADS, numpy_real, real_type
@@ -129,28 +136,33 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     if layout is None:
         layout = "lanes" if arch == "cpu" else "member"
     if numerics.method == "recurrence" and layout == "lanes":
-        run = _LanesRun(members, numerics, arch)
+        def make_run():
+            return _LanesRun(members, numerics, arch)
     else:
         k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
         excitation = excitations(members) if numerics.method == "recurrence" else np.arange(members.size)
         if shared is None:
             shared = bool(np.unique(excitation).size < members.size)
         spec = _member_spec(members, numerics, n_values, arch, k_of, excitation, shared)
-        run = _MemberRun(members, numerics, spec, k_of, excitation)
-    _run_segments(run, members.size, numerics, progress)
+
+        def make_run():
+            return _MemberRun(members, numerics, spec, k_of, excitation)
+    run = _run_segments(make_run, members.size, numerics, progress)
     fallen, theta, dtheta = run.state()
     fell = fallen > 0
     tau = np.where(fell, fallen, numerics.n_steps).astype(np.int64)
     return MemberResult(tau=tau, fell=fell, theta=theta.astype(np.float64), dtheta=dtheta.astype(np.float64))
 
 
-def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
-    """Call ``run.segment(k_start, n_seg)`` (which returns the members still standing) for
-    launches of ``run.stride`` steps (for the recurrence a multiple of resync_every) until none
-    stands or n_steps are done; ``progress`` counts n_members steps per step, the steps the fallen members skip
-    included.  A segment whose launches build kernels (a first run compiles them) is announced
-    to ``progress`` (its ``compiling(description)``, where it has one) and its time handed to
-    ``kernels_ready(seconds)``, so that an ETA counts the integration alone."""
+def _run_segments(make_run, n_members: int, numerics: Numerics, progress):
+    """Build the run (``make_run()``) and call its ``segment(k_start, n_seg)`` (which returns
+    the members still standing) for launches of ``run.stride`` steps (for the recurrence a
+    multiple of resync_every) until none stands or n_steps are done; return the run.
+    ``progress`` counts n_members steps per step, the steps the fallen members skip included.
+    Kernels built (a first run compiles them) are announced to ``progress`` (its
+    ``compiling(description)``, where it has one), and the time of the segment that built them
+    (from the run's construction on, for the first) goes to its ``kernels_ready(seconds)``, so
+    that an ETA counts the integration alone."""
     compiling = getattr(progress, "compiling", None)
     ready = getattr(progress, "kernels_ready", None)
     built = []
@@ -161,21 +173,24 @@ def _run_segments(run, n_members: int, numerics: Numerics, progress) -> None:
         built.append(description)
 
     done = 0
-    standing = n_members
     with on_build(note):
+        before, t0 = 0, time.perf_counter()
+        run = make_run()
+        standing = n_members
         for k_start in range(0, numerics.n_steps, run.stride):
             if standing == 0:
                 break
             n_seg = min(run.stride, numerics.n_steps - k_start)
-            before, t0 = len(built), time.perf_counter()
             standing = run.segment(k_start, n_seg)
             if ready is not None and len(built) > before:
                 ready(time.perf_counter() - t0)
             done = k_start + n_seg
             if progress is not None:
                 progress.update(n_members * n_seg)
+            before, t0 = len(built), time.perf_counter()
     if progress is not None and done < numerics.n_steps:
         progress.update(n_members * (numerics.n_steps - done))
+    return run
 
 
 def launch_steps(n_steps: int, resync_every: int, launches: int | None = None) -> int:

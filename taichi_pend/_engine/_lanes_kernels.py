@@ -96,9 +96,11 @@ def _rows_func(spec, ws, real):
     workspace's ``theta_steps`` and ``dtheta_steps``) and the largest |theta| of each lane;
     where a standing lane passed pi/2 in it, the row replays those states from the block's
     start, testing every step (``lane_funcs``' advance), so that a fall is dated to its step and
-    the lane keeps the state of its fall.  A lane's arithmetic does not depend on the others',
-    so the replayed states are those of a run that tests every step; a pendulum falls once, so
-    the replay is rare.  (One call site of the RK4 step, and no test in its loop: the nonlinear
+    the lane keeps the state of its fall.  A lane's arithmetic does not depend on the others'
+    (the nonlinear sine's whole-vector branches give the same bits to every lane below 2^20 rad,
+    float32 4096 rad, which a lane that fell early in a block does not pass in its remaining
+    steps), so the replayed states are those of a run that tests every step; a pendulum falls
+    once, so the replay is rare.  (One call site of the RK4 step, and no test in its loop: the nonlinear
     step is most of the kernel's code, and its compile time.)"""
     ti = _runtime.taichi()
     L = ws.lanes

@@ -32,6 +32,8 @@ class Progress:
         self.interval, self.stream = interval, stream or sys.stderr
         self.t0 = self.t_last = time.monotonic()
         self.building = False  # between compiling() and kernels_ready()
+        self.restart = False  # the rate starts again at the next add() (see kernels_ready)
+        self.rate_t0, self.rate_done = self.t0, self.done
         self.bar = None
         if mode == "bar":
             from tqdm.auto import tqdm
@@ -54,14 +56,12 @@ class Progress:
             self._line(f"{note}: {description}")
 
     def kernels_ready(self, seconds: float) -> None:
-        """The launches that built kernels took ``seconds``: left out of the rate and the ETA
-        (with the integration of that one segment)."""
+        """The launches that built kernels took ``seconds``: that segment (its compilation and
+        its integration) is left out of the rate and the ETA, which count from its end on."""
         self.building = False
-        self.t0 += seconds
+        self.restart = True  # at the next add(), with that segment's members
         if self.bar is not None:
             self.bar.set_postfix_str("", refresh=False)
-            self.bar.start_t += seconds
-            self.bar.last_print_t += seconds
         elif self.mode == "log":
             self._line(f"kernels ready in {seconds:.1f} s")
 
@@ -74,6 +74,16 @@ class Progress:
 
     def add(self, members: float) -> None:
         self.done = min(self.total, self.done + members)
+        if self.restart:
+            # the segment that compiled: counted, but neither in the rate nor in tqdm's
+            # smoothed rate (the bar's counter moves without a timed sample)
+            self.restart = False
+            self.rate_t0, self.rate_done = time.monotonic(), self.done
+            if self.bar is not None:
+                self.bar.n += members
+                self.bar.last_print_n, self.bar.last_print_t = self.bar.n, self.bar._time()
+                self.bar.refresh()
+            return
         if self.bar is not None:
             self.bar.update(members)
         elif self.mode == "log":
@@ -84,7 +94,7 @@ class Progress:
 
     def status(self, now=None) -> str:
         now = time.monotonic() if now is None else now
-        rate = (self.done - self.start_done) / max(now - self.t0, 1e-9)
+        rate = (self.done - self.rate_done) / max(now - self.rate_t0, 1e-9)
         eta = (self.total - self.done) / rate if rate > 0 else float("inf")
         eta_text = _clock(eta) if eta != float("inf") else "?"
         digits = 2 if self.unit != "member" and rate < 10 else 0  # a few launches a second
