@@ -96,3 +96,21 @@ def test_thresholds_against_the_fig5a_sweep(model):
         worst = int(np.argmax(np.abs(p_scan - p_thr) - tol))
         assert np.all(np.abs(p_scan - p_thr) <= tol), (
             f"N = {n}, {model}: at A = {ratios[worst]} A_c p = {p_scan[worst]:.3f} (scan) vs {p_thr[worst]:.3f}")
+
+
+def test_a_search_says_when_its_launches_compile(monkeypatch, capsys):
+    # the engine's notice of a kernel it builds reaches the search's progress (which counts
+    # launches, not member-steps); a build is forced, whatever this process compiled before
+    from taichi_pend._engine import _driver, _kernels
+
+    built = _driver.get_lanes_kernel
+
+    def building(spec, workspace):
+        _kernels._built("a kernel (as if new)")
+        return built(spec, workspace)
+
+    monkeypatch.setattr(_driver, "get_lanes_kernel", building)
+    th = tp.thresholds(**{**FAST, "n_runs": 4, "n_steps": 2000}, progress="log")
+    err = capsys.readouterr().err
+    assert "compiling kernels" in err and "a kernel (as if new)" in err and "kernels ready in" in err, err
+    assert th.A_star.shape[-1] == 4

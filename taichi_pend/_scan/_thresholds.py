@@ -129,9 +129,10 @@ class _Bisection:
     status: np.ndarray  # BELOW, INSIDE, ABOVE
 
 
-def _survives(members, a_c, ratios, rows, numerics, n_values, weights=None) -> np.ndarray:
+def _survives(members, a_c, ratios, rows, numerics, n_values, weights=None, notices=None) -> np.ndarray:
     """Whether members ``rows`` survive tau_max at amplitude ``ratios * a_c`` (one launch;
-    ``weights``: a_i / A per term, where the amplitudes depend on the frequencies)."""
+    ``weights``: a_i / A per term, where the amplitudes depend on the frequencies; ``notices``:
+    what the engine tells of the kernels it compiles goes there, see :class:`_Notices`)."""
     amp = (ratios * a_c[rows])[:, None]
     if weights is not None:
         amp = amp * weights[rows]
@@ -143,7 +144,20 @@ def _survives(members, a_c, ratios, rows, numerics, n_values, weights=None) -> n
                                  damping=members.damping[rows],
                                  excitation=first[inverse.ravel()].astype(np.int64))
     # a member's amplitudes share its excitation, unless the amplitudes are per term
-    return ~integrate(subset, numerics, n_values=n_values, shared=weights is None).fell
+    return ~integrate(subset, numerics, n_values=n_values, shared=weights is None, progress=notices).fell
+
+
+class _Notices:
+    """The progress a search's launches report to: the search counts launches itself
+    (``bar.add``), so the engine's member-steps are dropped, and what it says of the kernels it
+    compiles goes to ``bar`` (``compiling``, ``kernels_ready``, where the bar has them)."""
+
+    def __init__(self, bar):
+        self.compiling = getattr(bar, "compiling", None)
+        self.kernels_ready = getattr(bar, "kernels_ready", None)
+
+    def update(self, member_steps) -> None:
+        pass
 
 
 def _search_members(task, search: Search, bar) -> dict:
@@ -158,11 +172,12 @@ def _search_members(task, search: Search, bar) -> dict:
     state = _Bisection(low=np.full(M, grid[0]), high=np.full(M, grid[-1]), status=np.full(M, BELOW, np.int8))
     undecided = np.arange(M)
     top = coarse
+    notices = _Notices(bar)
     while top >= 0 and undecided.size:  # coarse pass, from the top down, COARSE_AMPLITUDES at a time
         js = np.arange(top, max(top - (COARSE_AMPLITUDES or coarse + 1), -1), -1)
         rows = np.tile(undecided, js.size)
         stands = _survives(members, a_c, np.repeat(grid[js], undecided.size), rows, task.numerics,
-                           task.n_values, weights).reshape(js.size, undecided.size)
+                           task.n_values, weights, notices).reshape(js.size, undecided.size)
         falls = ~stands
         fell = falls.any(axis=0)
         j = js[np.argmax(falls, axis=0)[fell]]  # the highest grid amplitude where the member falls
@@ -175,15 +190,15 @@ def _search_members(task, search: Search, bar) -> dict:
         top -= js.size
     active = np.flatnonzero(state.status == INSIDE)
     while active.size:  # bisection, every member of the chunk in one launch per BISECTION_LEVELS steps
-        active = _bisect(state, active, rtol, lambda ratios, rows: _survives(members, a_c, ratios, rows,
-                                                                             task.numerics, task.n_values, weights))
+        active = _bisect(state, active, rtol, lambda ratios, rows: _survives(
+            members, a_c, ratios, rows, task.numerics, task.n_values, weights, notices))
         bar.add(BISECTION_LEVELS)
     inside = np.flatnonzero(state.status == INSIDE)
     verified = np.zeros(M, bool)
     if inside.size:  # both amplitudes in one launch: they share the member's excitation
         top = state.high[inside]
         stands = _survives(members, a_c, np.concatenate([top * (1 + 2 * rtol), top * (1 - 2 * rtol)]),
-                           np.tile(inside, 2), task.numerics, task.n_values, weights).reshape(2, inside.size)
+                           np.tile(inside, 2), task.numerics, task.n_values, weights, notices).reshape(2, inside.size)
         verified[inside] = stands[0] & ~stands[1]
     bar.add(2)  # the two verification amplitudes
     ratio = np.where(state.status == INSIDE, state.high, np.nan)
