@@ -8,9 +8,9 @@ scans, amplitude-ratio/epsilon grids, the cosmological problem; and with ``--ful
 minutes) friction (damped and undamped pendulums of one excitation, both layouts), every
 frequency law and an amplitude exponent, threshold searches (both models, damped; the lanes
 layout), and the data of every experiment of ``taichi-pend reproduce --quick`` (the paper's, the
-maps and the threshold experiments, those beyond the paper) for both models.  For each scan: ``p``, ``n_survived``,
-``mean_tau`` and ``tau``, and for the member-level calls and the float32 scan the final angles
-``theta``; for a search and an experiment's data every numeric variable.
+maps and the threshold experiments, those beyond the paper) for both models.  For each scan:
+``p``, ``n_survived``, ``mean_tau`` and ``tau``, and for the member-level calls and the float32
+scan the final angles ``theta``; for a search and an experiment's data every numeric variable.
 
     python tools/recorded_results.py record tests/data/recorded_results.npz --full
     python tools/recorded_results.py compare tests/data/recorded_results.npz [--full] [--exact]

@@ -100,8 +100,8 @@ def _rows_func(spec, ws, real):
     (the nonlinear sine's whole-vector branches give the same bits to every lane below 2^20 rad,
     float32 4096 rad, which a lane that fell early in a block does not pass in its remaining
     steps), so the replayed states are those of a run that tests every step; a pendulum falls
-    once, so the replay is rare.  (One call site of the RK4 step, and no test in its loop: the nonlinear
-    step is most of the kernel's code, and its compile time.)"""
+    once, so the replay is rare.  (One call site of the RK4 step, and no test in its loop: the
+    nonlinear step is most of the kernel's code, and its compile time.)"""
     ti = _runtime.taichi()
     L = ws.lanes
     Fb = ws.halves

@@ -28,7 +28,6 @@ class Progress:
         self.unit = unit
         self.units = unit + ("es" if unit.endswith(("s", "sh", "ch", "x")) else "s")
         self.done = float(done)
-        self.start_done = float(done)
         self.interval, self.stream = interval, stream or sys.stderr
         self.t0 = self.t_last = time.monotonic()
         self.building = False  # between compiling() and kernels_ready()
