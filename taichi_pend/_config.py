@@ -417,8 +417,8 @@ class RunOptions:
         with False, a scan over budget raises ValueError.
     chunk_members : int, optional
         Upper bound on the members of one chunk (whole cells, at least one).  Default: on the
-        CPU what the engine's minimum workspace holds (about 16,000 members of N <= 128, so no
-        kernel is compiled twice in a process), 2**20 on a GPU; fewer where ``max_memory`` demands.
+        CPU what the engine's workspace holds in one launch (about 16,000 members of N <= 128),
+        2**20 on a GPU; fewer where ``max_memory`` demands.
     progress : bool, "bar", "log" or None
         A tqdm bar of members done, rate and ETA (True or "bar"), a plain log line on stderr
         every 30 s ("log"), nothing (False); None: a bar on a terminal, else nothing.

@@ -21,3 +21,23 @@ def taichi_cpu():
 
     assert tp.init("cpu") == "cpu"
     yield
+
+
+@pytest.fixture(autouse=True)
+def kernel_log(request):
+    """With TAICHI_PEND_KERNEL_LOG=FILE, every kernel a test builds in this process is appended
+    to FILE as a line "test id, arch, kernel" (tab-separated): the specialisations the suite
+    compiles, and which test compiles each first (``tools/kernel_log.py`` sums them up)."""
+    path = os.environ.get("TAICHI_PEND_KERNEL_LOG")
+    if not path:
+        yield
+        return
+    from taichi_pend._engine import _kernels, _runtime
+
+    def record(description):
+        arch = _runtime.runtime_info()["arch"]
+        with open(path, "a", encoding="utf-8") as log:
+            log.write(f"{request.node.nodeid}\t{arch}\t{description}\n")
+
+    with _kernels.on_build(record):
+        yield

@@ -161,9 +161,11 @@ def test_lanes_on_cuda_loops_over_batches_not_grain_slots(monkeypatch):
     assert grain == 1, f"lanes kernel on CUDA launched with grain={grain} ({n_batches} batches)"
 
 
-def test_workspace_and_kernels_survive_a_small_call_then_a_large_n_chunk(monkeypatch):
-    # a small call at N = 10, then a scan chunk of 16,000 members at N = 100 (members of many
-    # K): the second must reuse the first one's workspace and so its compiled kernels
+def test_one_workspace_and_its_kernels_serve_calls_of_every_size(monkeypatch):
+    # a small call at N = 10, a scan chunk of 16,000 members at N = 100 (members of many K),
+    # then 20,000 members, more batches than the workspace holds: all reuse the first call's
+    # workspace and so its compiled kernels, and the large call, which runs in turns of the
+    # workspace's batches, gives its members' results bit for bit as calls of a quarter do
     monkeypatch.setitem(_runtime._state, "workspaces", {})
     made, built = [], []
 
@@ -181,19 +183,33 @@ def test_workspace_and_kernels_survive_a_small_call_then_a_large_n_chunk(monkeyp
     monkeypatch.setattr(_workspace, "Workspace", Counting)
     monkeypatch.setattr(_lanes_kernels, "build_advance", counting(_lanes_kernels.build_advance))
     numerics = tp.Numerics(n_steps=4, resync_every=2)
+    M = 20_000
+    assert M > _workspace.BATCHES * _driver.LANES
     try:
         integrate(_members(4, 10), numerics, layout="lanes")
         integrate(_members(16_000, 100, seed=1), numerics, layout="lanes")
+        rng = np.random.default_rng(2)
+        omega, phi = rng.uniform(100.0, 500.0, (M, 10)), rng.uniform(0.0, 2 * np.pi, (M, 10))
+
+        def members(part):
+            return prepare_members(omega[part], phi[part], np.full(omega[part].shape[0], 60.0), 1.0)
+
+        whole = integrate(members(slice(None)), numerics, layout="lanes")
+        quarters = [integrate(members(slice(q, q + M // 4)), numerics, layout="lanes") for q in range(0, M, M // 4)]
     finally:
         for ws in _runtime._state["workspaces"].values():
             ws.destroy()
     assert len(made) == 1, f"workspaces allocated (precision, lanes, batches, terms): {made}"
     again = [spec for i, spec in enumerate(built) if spec in built[:i]]
     assert not again, f"lanes kernels compiled again: {again}"
+    for name in ("theta", "dtheta"):
+        parts = np.concatenate([getattr(r, name) for r in quarters])
+        moved = np.count_nonzero(getattr(whole, name) != parts)
+        assert moved == 0, f"{name} of {moved} of {M} members differ between one call in turns and four calls"
 
 
 @pytest.mark.parametrize("n_values", [1, 3])
-def test_members_that_fit_fill_at_most_the_minimum_workspace(n_values):
+def test_members_that_fit_fill_at_most_the_workspace(n_values):
     # the worst packing: every (N, K) group of the n_values N present, all but one of them a
     # single member (LANES - 1 empty lanes each), the rest of the members in the last
     M = members_that_fit(n_values)
@@ -203,9 +219,9 @@ def test_members_that_fit_fill_at_most_the_minimum_workspace(n_values):
     n_sines = np.repeat([n for n, _ in groups], counts)
     k_of = np.repeat([k for _, k in groups], counts)
     pack = _driver._pack(n_sines, k_of, np.arange(M), np.arange(M))  # each its own excitation
-    assert pack.n_batches <= _workspace.MIN_BATCHES, (
+    assert pack.n_batches <= _workspace.BATCHES, (
         f"members_that_fit({n_values}) = {M} members packed into {pack.n_batches} batches, more "
-        f"than the minimum workspace's {_workspace.MIN_BATCHES}")
+        f"than the workspace's {_workspace.BATCHES}")
 
 
 def test_overlapping_quiet_blocks_leave_stdout_as_it_was():
@@ -282,8 +298,8 @@ def test_failed_init_keeps_the_verbose_setting(monkeypatch):
 
 
 @pytest.mark.parametrize("n_max", [10, 100])
-def test_fixed_bytes_covers_the_minimum_workspace(n_max):
-    ws = _workspace.Workspace("float64", _driver.LANES, _workspace.workspace_batches(1),
+def test_fixed_bytes_covers_the_workspace(n_max):
+    ws = _workspace.Workspace("float64", _driver.LANES, _workspace.BATCHES,
                               _workspace.workspace_terms(n_max))
     try:
         allocated = _field_bytes(_workspace_fields(ws))
@@ -291,7 +307,7 @@ def test_fixed_bytes_covers_the_minimum_workspace(n_max):
         ws.destroy()
     fixed = tp._engine.fixed_bytes("float64", n_max)
     assert allocated <= fixed <= allocated + 1024, (
-        f"fixed_bytes('float64', {n_max}) = {fixed} B, the minimum workspace allocates {allocated} B")
+        f"fixed_bytes('float64', {n_max}) = {fixed} B, the workspace allocates {allocated} B")
     assert tp._engine.fixed_bytes("float64", n_max, "cpu", "direct") == 0, "the direct method uses no workspace"
     assert tp._engine.fixed_bytes("float64", n_max, "cuda") == 0, "CUDA runs the member layout"
 

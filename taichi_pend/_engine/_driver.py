@@ -56,21 +56,21 @@ MEMBER_LAUNCHES = 16
 MEMBER_GROUP = 4
 LANES = 16  # members per SIMD batch of the lanes kernel (two AVX-512 registers of float64)
 LAYOUTS = ("lanes", "member")
-#: Members (lanes) the minimum workspace holds.  A launch packs fewer: see members_that_fit.
-WORKSPACE_MEMBERS = _workspace.MIN_BATCHES * LANES
+#: Members (lanes) the workspace holds.  A launch packs fewer: see members_that_fit.
+WORKSPACE_MEMBERS = _workspace.BATCHES * LANES
 
 
 def members_that_fit(n_values: int = 1) -> int:
-    """Members of at most ``n_values`` distinct N that one call integrates in the minimum
-    workspace whatever their K, so without reallocating it or compiling its kernels again.
+    """Members of at most ``n_values`` distinct N that one launch of the lanes kernels holds
+    (in the workspace's batches) whatever their K; more take turns.
 
     :func:`_pack` starts each (N, K) group at a new batch, so a launch of G groups leaves at most
     LANES - 1 lanes of each empty; G <= n_values (K_MAX + 1), and G <= the members.  A scan whose
-    chunks hold at most this many members (and N <= ``_workspace.MIN_TERMS``) reuses one
-    workspace after any earlier call.
+    chunks hold at most this many members (and N <= ``_workspace.MIN_TERMS``) launches each
+    segment of a chunk once per scheme.
     """
     groups = n_values * (_interp.K_MAX + 1)
-    return max(_workspace.MIN_BATCHES, WORKSPACE_MEMBERS - (LANES - 1) * groups)
+    return max(_workspace.BATCHES, WORKSPACE_MEMBERS - (LANES - 1) * groups)
 
 
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
@@ -79,10 +79,11 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     Its omega, phi, amplitude (``amp_cols`` columns), omega0^2 and damping in float64 on the host and
     the Taichi side, N, its state (theta, theta', fall step, tau), and the larger of the two
     layouts' per-term scratch: the lanes layout's c2 (host and Taichi side), its share of the
-    workspace fields (:func:`._workspace.member_share`, as allocated) and the packing arrays of
-    a launch; the member layout's c2 (host and Taichi side) and the u, v scratch of its resync
-    (Taichi side), within the five per term counted.  The workspace's fixed part
-    (:func:`._workspace.floor_bytes`) is not per member and not included.
+    workspace fields (:func:`._workspace.member_share`) and the packing arrays of a launch; the
+    member layout's c2 (host and Taichi side) and the u, v scratch of its resync (Taichi side),
+    within the five per term counted.  The workspace itself, of a fixed size, is
+    :func:`._workspace.floor_bytes`, held once per process; its share counted per member as well
+    is a margin.
     """
     real = np.dtype(numpy_real(precision)).itemsize
     inputs = 2 * 8 * (2 * n_max + amp_cols + 2) + 4
@@ -636,15 +637,17 @@ class _LanesRun:
 
     def _launch(self, spec: KernelSpec, rows: np.ndarray, k_start: int, n_seg: int) -> None:
         """Pack the pendulums ``rows``, resynchronise their excitations in the workspace, advance
-        them by ``n_seg`` steps and scatter their state back."""
+        them by ``n_seg`` steps and scatter their state back.  A packing of more batches than
+        the workspace holds runs in turns of its batches (each batch is independent: the
+        results do not depend on the turns)."""
         members = self.members
         pack = _pack(members.n_sines, self.k_of, self.excitation, rows)
         B, order, row, lane = pack.n_batches, pack.order, pack.row, pack.lane
         n_max = members.omega.shape[1]
-        ws = get_workspace(spec.precision, LANES, B, n_max)
+        ws = get_workspace(spec.precision, LANES, n_max)
         kernel = get_lanes_kernel(spec, ws)
+        resync = get_resync_kernel(ws, members.amp.shape[1] > 1, spec.libm)
         t_u, t_v = self._resync_times(pack.member, k_start, bool(spec.points))
-        get_resync_kernel(ws, members.amp.shape[1] > 1, spec.libm)(*self.device, pack.member, t_u, t_v, B, n_max)
         R = pack.total_rows
         w0, amp, gamma = np.zeros((R, LANES)), np.zeros((R, LANES)), np.zeros((R, LANES))
         th = np.zeros((R, LANES), dtype=self.theta.dtype)
@@ -657,8 +660,15 @@ class _LanesRun:
         th[row, lane] = self.theta[order]
         pv[row, lane] = self.dtheta[order]
         state[row, lane] = 0
-        kernel(B, lanes_grain(self.arch, B), pack.n_terms, pack.n_coarse, pack.row_start, pack.n_rows, w0, amp, gamma,
-               th, pv, state, k_start, n_seg, self.numerics.dt)
+        turn = ws.shape[0]
+        for b0 in range(0, B, turn):
+            b1 = min(B, b0 + turn)
+            lanes = slice(b0 * LANES, b1 * LANES)
+            resync(*self.device, pack.member[lanes], t_u[lanes], t_v[lanes], b1 - b0, n_max)
+            # the rows are addressed from row_start, so every turn takes the whole row arrays
+            kernel(b1 - b0, lanes_grain(self.arch, b1 - b0), pack.n_terms[b0:b1], pack.n_coarse[b0:b1],
+                   pack.row_start[b0:b1], pack.n_rows[b0:b1], w0, amp, gamma, th, pv, state, k_start, n_seg,
+                   self.numerics.dt)
         self.theta[order] = th[row, lane]
         self.dtheta[order] = pv[row, lane]
         self.fallen[order] = state[row, lane]

@@ -39,8 +39,8 @@ import functools
 
 from . import _lanes_kernels, _member_kernels, _runtime
 
-__all__ = ["KernelSpec", "CPU_GRAIN", "block_dim", "lanes_grain", "get_advance_kernel", "get_lanes_kernel",
-           "get_resync_kernel", "on_build"]
+__all__ = ["KernelSpec", "CPU_GRAIN", "block_dim", "describe", "lanes_grain", "get_advance_kernel",
+           "get_lanes_kernel", "get_resync_kernel", "on_build"]
 
 #: Who is told when a kernel is built (see :func:`on_build`)
 _BUILD_HOOKS: list = []
@@ -163,6 +163,26 @@ class KernelSpec:
             raise ValueError(f"n_interpolated={self.n_interpolated} must be among n_sines={self.n_sines}")
 
 
+def describe(spec: KernelSpec) -> str:
+    """What a kernel of ``spec`` is, in a few words: its model, method, layout and the options
+    it is specialised on (the words a build announces, see :func:`on_build`)."""
+    options = [spec.precision]
+    if spec.method == "recurrence":
+        options.append("interpolated" if spec.points else "summed")
+    if spec.layout == "member" and spec.n_sines:
+        options.append("N = " + ", ".join(map(str, spec.n_sines)))
+    if spec.group > 1:
+        options.append(f"{spec.group} pendulums a thread")
+    if spec.amp_per_term:
+        options.append("amplitudes per term")
+    if spec.damped:
+        options.append("damped")
+    if not spec.libm:
+        options.append("own sines")
+    where = "lanes kernel" if spec.layout == "lanes" else f"{spec.method} kernel, one thread per member"
+    return f"{spec.model} {where} ({', '.join(options)})"
+
+
 def get_advance_kernel(spec: KernelSpec):
     """The compiled one-thread-per-member kernel for ``spec`` (direct method, or the recurrence
     in the member layout) in this runtime."""
@@ -171,7 +191,7 @@ def get_advance_kernel(spec: KernelSpec):
 
 @functools.cache
 def _build_member(spec: KernelSpec, epoch: int):  # epoch: a re-init invalidates compiled kernels
-    _built(f"{spec.model} {spec.method} kernel ({spec.precision}, one thread per member)")
+    _built(describe(spec))
     if spec.method == "direct":
         return _member_kernels.build_direct(spec)
     return _member_kernels.build_recurrence(spec)
@@ -181,7 +201,7 @@ def get_lanes_kernel(spec: KernelSpec, workspace):
     """The compiled lanes-layout recurrence kernel for ``spec``, bound to ``workspace``."""
     kernel = workspace.kernels.get(spec)
     if kernel is None:
-        _built(f"{spec.model} lanes kernel ({spec.precision})")
+        _built(f"{describe(spec)}, workspace {workspace.shape[0]} x {workspace.shape[1]}")
         kernel = workspace.kernels[spec] = _lanes_kernels.build_advance(spec, workspace)
     return kernel
 
@@ -192,6 +212,7 @@ def get_resync_kernel(workspace, amp_per_term: bool, libm: bool = True):
     key = ("resync", amp_per_term, libm)
     kernel = workspace.kernels.get(key)
     if kernel is None:
-        _built("resync kernel")
+        _built(f"resync kernel ({'amplitudes per term' if amp_per_term else 'one amplitude'}"
+               f"{'' if libm else ', own sines'}), workspace {workspace.shape[0]} x {workspace.shape[1]}")
         kernel = workspace.kernels[key] = _lanes_kernels.build_resync(workspace, amp_per_term, libm)
     return kernel

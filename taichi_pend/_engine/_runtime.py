@@ -37,6 +37,13 @@ UNTESTED_ARCHS = {
     "amdgpu": "Taichi's AMDGPU backend is not tested here; use arch='vulkan' on the same GPU",
 }
 
+#: Taichi compile options of the CPU backend.  Taichi's CFG passes (store-to-load forwarding and
+#: dead-store elimination over the whole kernel) took 80 % of the nonlinear lanes kernel's
+#: compile time; LLVM's own passes, which follow, do that work on the CPU, and the kernels'
+#: results and speed are the same without them (BENCHMARKS.md, "Compile time").  The GPU
+#: backends keep Taichi's defaults.
+CPU_COMPILE_OPTIONS = {"cfg_optimization": False}
+
 _state = {"arch": None, "asked": "auto", "threads": None, "verbose": False, "epoch": 0, "workspaces": {},
           "thread": None, "device": None}
 _pool = {"executor": None, "ident": None}
@@ -157,7 +164,7 @@ def _start(arch: str, *, threads, offline_cache: bool, verbose: bool) -> _device
         return _start_vulkan(ti, arch, kwargs, verbose, cuda_error)
     _forget_runtime()
     with _quiet(not verbose):
-        ti.init(arch=ti.cpu, **kwargs)
+        ti.init(arch=ti.cpu, **CPU_COMPILE_OPTIONS, **kwargs)
     return _devices.cpu_device()
 
 

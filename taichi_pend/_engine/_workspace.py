@@ -6,11 +6,12 @@ ndarrays here, so the per-term state of the recurrence lives in three vector fie
 together (array-of-structures) in their own SNode tree, which is destroyed when a larger one is
 needed or Taichi is re-initialised.  No field exists before the first integration.
 
-Compiled lanes kernels are bound to a workspace's fields, so a workspace that grows compiles
-them again (seconds).  Workspaces therefore start at :data:`MIN_BATCHES` batches (16384 members
-with 16 lanes: a scan chunk of 160 cells of 100 runs) of :data:`MIN_TERMS` terms and grow in
-steps of 512 batches; the memory this costs is :func:`floor_bytes`, the per-member part
-:func:`member_share`.
+Compiled lanes kernels are bound to a workspace's fields, so a workspace of another size
+compiles them again (seconds to half a minute).  A workspace therefore has :data:`BATCHES`
+batches whatever the call (16384 members with 16 lanes: a scan chunk of 160 cells of 100 runs;
+the driver launches a larger call's batches in turns of at most that many) and
+:data:`MIN_TERMS` terms, more only for members of more terms (in steps of 64); the memory this
+costs is :func:`floor_bytes`, the per-member part of it :func:`member_share`.
 """
 
 from __future__ import annotations
@@ -21,23 +22,21 @@ from . import _runtime
 from ._interp import K_MAX, POINTS, weight_table
 from ._tifuncs import numpy_real, real_type
 
-__all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "MIN_BATCHES", "MIN_TERMS", "member_share", "floor_bytes",
+__all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "BATCHES", "MIN_TERMS", "member_share", "floor_bytes",
            "workspace_terms"]
 
-#: Smallest workspace, in batches: one that covers the chunks of typical scans, so that a scan
-#: after a small call (a warm-up, a ``simulate``) reuses the compiled kernels (measured: the
-#: first 11 x 11 x 40 cell scan of 100 runs after a small one, with an empty offline cache,
-#: 7.7 s with a workspace sized to the small call, 0.14 s with this one).  Costs at most
+#: Batches of every workspace: enough for the chunks of typical scans in one launch, and the same
+#: for every call, so that no call after the first compiles the kernels again for another size
+#: (measured: the first 11 x 11 x 40 cell scan of 100 runs after a small call, with an empty
+#: offline cache, 7.7 s with a workspace sized to the small call, 0.14 s with this one).  Costs
 #: :func:`floor_bytes` (about 70 MB in float64, 35 MB in float32, at N <= 128) once per process.
-#: How many members fit, given the padding of the driver's batches: ``_driver.members_that_fit``.
-MIN_BATCHES = 1024
+#: How many members fit one launch, given the padding of the driver's batches:
+#: ``_driver.members_that_fit``.
+BATCHES = 1024
 #: Smallest term count of a workspace: N <= 128 (the paper's scans go up to N = 100) after a
 #: small call at any N reuses its compiled kernels (measured: a 21 x 21 cell scan of 100 runs at
 #: N = 100 after a simulate at N = 10, empty offline cache: 6.9 s with a workspace of 16 terms).
 MIN_TERMS = 128
-#: Batches a workspace grows by beyond MIN_BATCHES.
-BATCH_STEP = 512
-
 
 def recurrence_shapes(batches: int, n_terms: int) -> dict:
     """Shapes of the recurrence's lane-vector fields: name -> (batches, terms)."""
@@ -87,10 +86,9 @@ def member_share(precision: str, n_max: int, points: int = POINTS) -> int:
 
 
 def floor_bytes(precision: str, lanes: int, n_max: int, points: int = POINTS) -> int:
-    """Bytes a workspace holds beyond its members' :func:`member_share`, at most: MIN_BATCHES
-    batches (all of it while fewer are needed; above, the rounding to BATCH_STEP <= MIN_BATCHES
-    adds less) and the weight table.  About 70 MB in float64, 35 MB in float32, at N <= 128."""
-    return (MIN_BATCHES * lanes * member_share(precision, n_max, points)
+    """Bytes a workspace holds: its :data:`BATCHES` batches and the weight table.  About 70 MB
+    in float64, 35 MB in float32, at N <= 128."""
+    return (BATCHES * lanes * member_share(precision, n_max, points)
             + int(np.prod(weights_shape(points))) * _itemsize(precision))
 
 
@@ -98,12 +96,6 @@ def workspace_terms(n_terms: int) -> int:
     """Terms a workspace for ``n_terms`` is allocated with: MIN_TERMS, or the next multiple of 64
     above it."""
     return max(MIN_TERMS, -(-n_terms // 64) * 64)
-
-
-def workspace_batches(batches: int) -> int:
-    """Batches a workspace for ``batches`` is allocated with: at least MIN_BATCHES, in steps of
-    BATCH_STEP."""
-    return max(MIN_BATCHES, -(-batches // BATCH_STEP) * BATCH_STEP)
 
 
 class Workspace:
@@ -182,19 +174,18 @@ class Workspace:
         self._tree.destroy()
 
 
-def get_workspace(precision: str, lanes: int, batches: int, n_terms: int) -> Workspace:
-    """A workspace at least this large for the current runtime (see :func:`workspace_batches`,
-    :func:`workspace_terms`), reused while calls fit; when one does not, the new workspace
-    covers both it and the old one."""
+def get_workspace(precision: str, lanes: int, n_terms: int) -> Workspace:
+    """The workspace of the current runtime for members of up to ``n_terms`` terms: BATCHES
+    batches of :func:`workspace_terms` terms, reused while calls fit; when one does not (more
+    terms), the new workspace covers both it and the old one."""
     cache = _runtime.workspaces()
     key = (precision, lanes)
     ws = cache.get(key)
-    if ws is not None and ws.fits(batches, n_terms):
+    if ws is not None and ws.fits(BATCHES, n_terms):
         return ws
     if ws is not None:
-        batches = max(batches, ws.shape[0])
         n_terms = max(n_terms, ws.shape[1])
         ws.destroy()
-    ws = Workspace(precision, lanes, workspace_batches(batches), workspace_terms(n_terms))
+    ws = Workspace(precision, lanes, BATCHES, workspace_terms(n_terms))
     cache[key] = ws
     return ws

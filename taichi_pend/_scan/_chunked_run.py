@@ -44,10 +44,8 @@ __all__ = ["ChunkedRun", "Field", "Outcome", "cells_per_chunk", "default_max_mem
            "provenance", "run"]
 
 #: Default members per chunk on a GPU: large enough to fill it, small enough that memory stays
-#: flat however large the run.  On the CPU a chunk holds what the engine's minimum workspace
-#: takes (``_engine.members_that_fit``: about 16,000 members of N <= 128), so a run never
-#: reallocates the workspace or compiles its kernels again after an earlier, smaller call; a
-#: chunk (the unit that is checkpointed, sent to a worker and counted by the progress bar) then
+#: flat however large the run.  On the CPU a chunk holds what the engine's workspace takes
+#: in one launch (``_engine.members_that_fit``: about 16,000 members of N <= 128); a chunk (the unit that is checkpointed, sent to a worker and counted by the progress bar) then
 #: takes seconds.
 GPU_CHUNK_MEMBERS = 1 << 20
 
@@ -125,8 +123,8 @@ def default_max_memory() -> int:
 
 def cells_per_chunk(plan: ScanPlan, options: RunOptions) -> int:
     """Cells per chunk: as many as ``options.max_memory`` and ``options.chunk_members`` allow
-    (by default, on a GPU ``GPU_CHUNK_MEMBERS``, on the CPU what the engine's minimum workspace
-    holds).
+    (by default, on a GPU ``GPU_CHUNK_MEMBERS``, on the CPU what the engine's workspace
+    holds in one launch).
 
     The budget covers the members in flight and the engine's fixed workspace (held once per
     process whatever the chunk, see ``_engine.fixed_bytes``)."""
