@@ -438,7 +438,8 @@ class RunOptions:
     max_memory: int | None = dataclasses.field(default=None, metadata=_toml("bytes"))
     allow_chunking: bool = dataclasses.field(default=True, metadata=_toml("bool"))
     chunk_members: int | None = dataclasses.field(default=None, metadata=_toml("int"))
-    progress: Any = dataclasses.field(default=None, metadata=_toml(None, flag="--progress"))
+    progress: Any = dataclasses.field(default=None,
+                                      metadata=_toml(None, flag="shown by default; --quiet turns it off"))
     checkpoint: Any = dataclasses.field(default=None, metadata=_toml(None, flag="--checkpoint DIR"))
     shard: Any = dataclasses.field(default=None, metadata=_toml(None, flag="--shard i/n"))
     executor: Any = dataclasses.field(default=None, metadata=_toml(None, flag="--workers K"))

@@ -145,3 +145,72 @@ def test_verbose_reaches_the_worker_processes(scan_file, tmp_path):
                "--workers", "1", "--threads", "1", "--verbose")
     # one "Starting on arch" line from this process, one from the worker
     assert out.count("[Taichi] Starting on arch") == 2, out
+
+
+def test_an_error_prints_every_line_of_its_message(scan_file, tmp_path, capsys):
+    # a changed scan resumed into its old checkpoint: the first line says what is wrong, the
+    # later ones what differs and how to fix it; none of them may be dropped
+    checkpoint = tmp_path / "ck"
+    assert _scan(scan_file, tmp_path, "--checkpoint", str(checkpoint), "--keep-checkpoint") == 0
+    capsys.readouterr()
+    scan_file.write_text(SCAN_FILE.replace("n_runs = 2", "n_runs = 3"))
+    assert _scan(scan_file, tmp_path, "--checkpoint", str(checkpoint), "--overwrite") == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert lines[0].startswith("taichi-pend: error: ") and "belongs to a different scan" in lines[0], err
+    assert any("n_runs" in line for line in lines[1:]), f"what differs is not printed:\n{err}"
+    assert "use another checkpoint directory" in err, f"the fix is not printed:\n{err}"
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["diagram", "scan", "reproduce"])
+def test_an_arch_that_cannot_start_is_one_error_not_a_traceback(command, scan_file, tmp_path, capsys):
+    args = {"diagram": ["diagram", "--quick", "--n-sines", "3", "--out", str(tmp_path / "d.png")],
+            "scan": ["scan", str(scan_file), "--out", str(tmp_path / "s.nc"), "--quiet"],
+            "reproduce": ["reproduce", "--quick", "--only", "fig5a", "--out", str(tmp_path / "r")]}[command]
+    try:
+        rc = main([*args, "--arch", "cuda"])
+    finally:
+        tp.init("cpu")
+    if rc == 0:
+        pytest.skip("a CUDA GPU is usable here")
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("taichi-pend: error: --arch cuda: "), err
+    assert "use arch='cpu'" in err and "Traceback" not in err, err
+
+
+def test_reproduce_refuses_an_empty_only(tmp_path, capsys):
+    for only in ("", "fig1,", " , "):
+        assert main(["reproduce", "--quick", "--only", only, "--out", str(tmp_path / "r"), "--arch", "cpu"]) == 2
+        err = capsys.readouterr().err
+        assert "--only" in err and "empty name" in err, err
+    assert not (tmp_path / "r").exists(), "a refused --only started the run"
+    from taichi_pend._paper._reproduce import reproduce
+
+    with pytest.raises(ValueError, match="names no experiment"):
+        reproduce(only=[], out_dir=str(tmp_path / "r"))
+
+
+def test_the_help_shows_each_options_default_and_no_markup(capsys):
+    for argv in (["--help"], ["diagram", "--help"], ["scan", "--help"]):
+        with pytest.raises(SystemExit):
+            main(argv)
+        out = capsys.readouterr().out
+        assert "``" not in out, f"reST markup in taichi-pend {' '.join(argv)}:\n{out}"
+        assert "taichi_pend._" not in out, f"a private module named in taichi-pend {' '.join(argv)}:\n{out}"
+        if argv[0] == "diagram":
+            for option in ("--n-sines", "--seed", "--model", "--step", "--arch"):
+                text = out[out.index(f"\n  {option}"):].split("\n  -")[1]
+                assert "default" in text, f"diagram {option} does not show its default:\n{text}"
+
+
+def test_a_scan_never_replaces_a_finished_result_unasked(scan_file, tmp_path, capsys):
+    assert _scan(scan_file, tmp_path) == 0
+    out = tmp_path / "s.nc"
+    before = out.stat().st_mtime_ns
+    capsys.readouterr()
+    assert _scan(scan_file, tmp_path) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out} exists" in err and "--overwrite" in err, err
+    assert out.stat().st_mtime_ns == before, "the refused scan touched the finished result"
+    assert _scan(scan_file, tmp_path, "--overwrite") == 0

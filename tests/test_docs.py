@@ -13,11 +13,16 @@ import json
 import re
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
 
 import taichi_pend as tp
+
+# the docs' extensions need Sphinx and docutils: without the docs extra these tests skip
+pytest.importorskip("sphinx", reason="the docs tests need the docs extra: pip install -e '.[docs]'")
+pytest.importorskip("docutils", reason="the docs tests need the docs extra: pip install -e '.[docs]'")
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))
@@ -274,3 +279,24 @@ def test_sphinx_build_passes_with_warnings_as_errors(tmp_path):
     assert run.returncode == 0, run.stderr[-5000:]
     for page in ["index", "getting-started", "tutorial", "physics", "reproducing", "api", "cli", "performance"]:
         assert (tmp_path / "html" / f"{page}.html").is_file(), page
+
+
+def test_without_the_docs_extra_these_tests_skip_instead_of_failing_to_collect():
+    # a test environment with only the test extra: Sphinx and docutils cannot be imported
+    code = textwrap.dedent("""
+        import sys
+
+        class NoDocsExtra:  # as if neither were installed
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in ("sphinx", "docutils"):
+                    raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+        sys.meta_path.insert(0, NoDocsExtra())
+        import pytest
+        sys.exit(pytest.main(["-q", "-p", "no:cacheprovider", "-o", "addopts=", sys.argv[1]]))
+        """)
+    run = subprocess.run([sys.executable, "-c", code, __file__], capture_output=True, text=True, timeout=300,
+                         cwd=Path(__file__).resolve().parents[1])
+    # exit status 5: nothing ran (the module skipped), where a collection error gives 2
+    assert run.returncode in (0, 5) and "skipped" in run.stdout and "error" not in run.stdout.lower(), (
+        f"tests/test_docs.py without Sphinx and docutils: exit {run.returncode}\n{run.stdout[-2000:]}{run.stderr[-2000:]}")

@@ -49,6 +49,9 @@ def test_good_file_gives_scan_arguments(tmp_path):
     (GOOD.replace("stop = 300", "stop = 50"), r"line 2: omega_min: stop=50 is below start=100"),
     (GOOD.replace('"512 MiB"', '"lots"'), r"line 10: max_memory: 'lots' is not a size"),
     (GOOD + 'checkpoint = "ck"\n', r"line 11: checkpoint belongs on the command line \(--checkpoint DIR\)"),
+    # scan and thresholds show progress by default and have --quiet, no --progress
+    (GOOD + "progress = true\n", r"line 11: progress belongs on the command line \(shown by default; --quiet turns "
+                                  r"it off\)"),
     (GOOD.replace("seed = 2026\n", ""), r"add `seed = <integer>`"),
     (GOOD.replace("n_sines = {start = 10, stop = 40, step = 10}\n", ""), r"the key n_sines is missing"),
 ])
@@ -115,6 +118,15 @@ def test_a_progress_bar_leaves_the_compile_out_of_its_rate():
     prog.update(100 * 100)
     assert prog.bar.n == 600
     prog.close()
+
+
+def test_a_progress_bar_counts_members_not_kilomembers():
+    prog = Progress(200_000, 10, mode="bar")
+    prog.add(50_000)
+    text = str(prog.bar)
+    prog.close()
+    assert "members/s" in text and "kmember" not in text, text
+    assert "50.0k/200k" in text, text
 
 
 def test_the_engine_announces_the_launches_that_build_kernels():

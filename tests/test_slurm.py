@@ -200,6 +200,15 @@ def test_the_array_runs_on_first_submit_and_a_rerun_task_resumes(slurm, tmp_path
                if name.startswith(f"scan-{rerun}")), f"the rerun did not resume from its checkpoint: {logs}"
     assert not checkpoint.exists(), "the checkpoint stays behind after the shard is written"
 
+    # the whole array again: every shard is done, so each task says so and neither fails nor
+    # replaces its shard (a scan refuses an --out that exists)
+    stamps = {p.name: p.stat().st_mtime_ns for p in (work / "shards").glob("shard-*.nc")}
+    again = _sbatch(slurm, script, cwd=work)
+    assert set(slurm.wait_ended(again, range(SHARDS)).values()) == {"COMPLETED"}, slurm.diagnostics()
+    done = [p.read_text() for p in work.glob(f"scan-{again}_*.out")]
+    assert len(done) == SHARDS and all("is done" in text for text in done), done
+    assert {p.name: p.stat().st_mtime_ns for p in (work / "shards").glob("shard-*.nc")} == stamps
+
     merged = work / "scan.nc"
     shards = sorted(str(p) for p in (work / "shards").glob("shard-*.nc"))
     subprocess.run([sys.executable, "-m", "taichi_pend", "merge", *shards, "--out", str(merged)], cwd=work,

@@ -20,6 +20,12 @@ def test_wilson_interval_matches_scipy(n):
             f"k={ki}, n={n}: ours ({lo}, {hi}) vs scipy ({ci.low}, {ci.high})")
 
 
+@pytest.mark.parametrize("n", [7, 20, 100, 1000])
+def test_wilson_bounds_are_exactly_0_and_1_where_no_run_or_every_run_stands(n):
+    low, high = tp.wilson_interval([0, n], n)
+    assert low[0] == 0.0 and high[1] == 1.0, f"n={n}: p_low at k=0 is {low[0]!r}, p_high at k=n is {high[1]!r}"
+
+
 def test_wilson_interval_rejects_bad_counts():
     with pytest.raises(ValueError):
         tp.wilson_interval(5, 4)

@@ -46,9 +46,15 @@ def test_the_runtime_names_the_vulkan_device(vulkan):
 
 
 # the member layout member by member against the float64 reference (both models, ragged N,
-# summed / interpolated / mixed, per-term amplitudes), and the other kernels as well
-@pytest.mark.parametrize("model", ["linear", "nonlinear"])
-@pytest.mark.parametrize("path", list(KERNEL_PATHS))
+# summed / interpolated / mixed, per-term amplitudes), and the other kernels as well.  The lanes
+# layout's nonlinear kernels run in its mixed case alone: one call holds summed and interpolated
+# batches, so it compiles and checks both (its interp and summed cases differ from it in the
+# excitation only, which the linear cases check; each added a minute on lavapipe)
+VULKAN_CASES = [(model, path) for model in ("linear", "nonlinear") for path in KERNEL_PATHS
+                if not (model == "nonlinear" and path in ("lanes-interp", "lanes-summed"))]
+
+
+@pytest.mark.parametrize("model, path", VULKAN_CASES, ids=[f"{p}-{m}" for m, p in VULKAN_CASES])
 def test_every_kernel_equals_the_reference(vulkan, monkeypatch, model, path):
     # the lanes layout (the CPU's) resynchronises every 100 steps here: on a GPU its batches of
     # other K make every step's loops as long as the longest's, and llvmpipe ends a thread's

@@ -64,7 +64,10 @@ def wilson_interval(n_success, n_trials, confidence: float = 0.95):
     denom = 1.0 + z**2 / n
     centre = (p + z**2 / (2 * n)) / denom
     half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / denom
-    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    # at k = 0 (k = n) the low (high) bound is exactly 0 (1); computed, it rounds to ~1e-18 off
+    low = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))
+    high = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
+    return low, high
 
 
 def best_cell(p, order=None) -> dict:

@@ -4,6 +4,7 @@ shard, checkpoint, worker processes, progress, SIGTERM handled like Ctrl-C, the 
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import signal
 import sys
@@ -67,8 +68,12 @@ def run_job(args, run, kwargs, *, describe: str = ""):
     shard = parse_shard(args.shard) if args.shard else shard_from_env()
     if args.workers < 0:
         raise ValueError(f"--workers {args.workers}: give 0 (chunks in this process) or a number of processes")
-    # a result that could not be written would be lost after hours: the paths are checked first
+    # a result that could not be written would be lost after hours: the paths are checked first;
+    # and a finished result is never replaced unless asked
     check_writable(args.out, "--out")
+    if os.path.exists(args.out) and not args.overwrite:
+        raise ValueError(f"--out {args.out} exists (a finished result is never replaced unasked); give --out "
+                         "another file, remove it, or add --overwrite")
     checkpoint = args.checkpoint or args.out + ".checkpoint"
     check_folder(checkpoint, "--checkpoint")
     executor = None
@@ -102,9 +107,10 @@ def run_job(args, run, kwargs, *, describe: str = ""):
 
 
 def add_job_options(parser) -> None:
-    """The options of a job command after its config file: ``--out``, ``--checkpoint``,
+    """The options of a job command after its config file: ``--out``, ``--overwrite``, ``--checkpoint``,
     ``--keep-checkpoint``, ``--shard``, ``--workers``, ``--max-memory`` and ``--quiet``."""
-    parser.add_argument("--out", required=True, help="NetCDF file to write")
+    parser.add_argument("--out", required=True, help="NetCDF file to write (not one that exists: see --overwrite)")
+    parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists, when the run finishes")
     parser.add_argument("--checkpoint", default=None, metavar="DIR",
                         help="checkpoint directory (default OUT.checkpoint, removed after success)")
     parser.add_argument("--keep-checkpoint", action="store_true", help="keep the default checkpoint after success")

@@ -19,7 +19,7 @@ from .._scan._io import check_folder, check_writable, save
 from .._scan._progress import command_line_mode
 from .._validation import check_positive, check_positive_int
 from .._version import __version__
-from ._options import add_runtime_options, start_runtime
+from ._options import ArchUnavailable, add_runtime_options, start_runtime
 from ._scan_commands import add_result_commands, add_scan_command
 from ._slurm import add_slurm_command
 from ._thresholds_command import add_thresholds_command
@@ -77,9 +77,12 @@ def _reproduce(args) -> int:
 
     matplotlib.use("Agg")
 
+    only = None if args.only is None else [s.strip() for s in args.only.split(",")]
+    if only is not None and "" in only:
+        raise ValueError(f"--only {args.only!r} has an empty name; give comma-separated experiments, e.g. "
+                         "--only fig1,fig2, or a group: paper, members, beyond")
     check_folder(args.out, "--out")
     arch = start_runtime(args)
-    only = [s.strip() for s in args.only.split(",")] if args.only else None
     print(f"taichi-pend {__version__} on {arch}: reproducing "
           f"{', '.join(only) if only else 'the paper and the members'} ({'quick' if args.quick else 'full'} size) "
           f"into {args.out}/", flush=True)
@@ -99,22 +102,29 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"taichi-pend: error: {command + ': ' if command else ''}{message} (see {self.prog} --help)\n")
 
 
+#: What ``taichi-pend --help`` says before the commands
+DESCRIPTION = ("The stochastic stability of an inverted pendulum whose pivot is driven by a sum of N sines "
+               "with random frequencies: stability diagrams, scans, every member's threshold, the paper's "
+               "figures. 'taichi-pend COMMAND --help' shows a command's options.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="taichi-pend", description=__doc__)
+    parser = _Parser(prog="taichi-pend", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"taichi-pend {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser("diagram", help="a stability diagram p(omega_min, omega_max) at A = A_c, to PNG")
     d.add_argument("--out", default="diagram.png", help="PNG to write (default diagram.png)")
     d.add_argument("--data", default=None, help="also save the scan as NetCDF here")
     d.add_argument("--quick", action="store_true", help="coarse grid, 20 runs per cell")
-    d.add_argument("--n-sines", type=int, default=100)
+    d.add_argument("--n-sines", type=int, default=100, help="N, the sines of the drive (default %(default)s)")
     d.add_argument("--length", type=float, default=_GRID["length"], help="m (default %(default)s)")
     d.add_argument("--n-runs", type=int, default=None,
                    help=f"runs per cell (default {_GRID['n_runs']}, 20 with --quick)")
     d.add_argument("--n-steps", type=int, default=_NUMERICS.n_steps, help="tau_max (default %(default)s)")
-    d.add_argument("--step", type=int, default=None, help="grid step in rad/s")
-    d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--model", choices=MODELS, default=_NUMERICS.model)
+    d.add_argument("--step", type=int, default=None, help="grid step in rad/s (default 20, 50 with --quick)")
+    d.add_argument("--seed", type=int, default=0, help="the seed of every draw (default %(default)s)")
+    d.add_argument("--model", choices=MODELS, default=_NUMERICS.model,
+                   help="linear, or nonlinear with sin(theta) (default %(default)s)")
     add_runtime_options(d)
     d.set_defaults(func=_diagram)
     r = sub.add_parser("reproduce", help="the paper's figures, their data and report.md")
@@ -134,10 +144,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-#: What a user's input can make a command raise: said in one line (exit status 2), with the
-#: traceback only under ``--verbose``
+#: What a user's input can make a command raise (an arch that cannot start included): said
+#: without a traceback (exit status 2), the traceback only under ``--verbose``
 INPUT_ERRORS = (ValueError, TypeError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-                PermissionError)
+                PermissionError, ArchUnavailable)
+
+
+def error_text(exc: BaseException) -> str:
+    """What the command line prints for ``exc``: ``taichi-pend: error: `` and its first line
+    (what is wrong), then every later line of it as it is (what differs, how to fix it)."""
+    first, *rest = (str(exc) or type(exc).__name__).splitlines()
+    return "\n".join([f"taichi-pend: error: {first}", *rest])
 
 
 def main(argv=None) -> int:
@@ -147,8 +164,7 @@ def main(argv=None) -> int:
     except INPUT_ERRORS as exc:
         if getattr(args, "verbose", False):
             raise
-        print(f"taichi-pend: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
-              file=sys.stderr)
+        print(error_text(exc), file=sys.stderr)
         return 2
 
 

@@ -13,8 +13,8 @@ from .._engine._devices import vulkan_devices
 from .._engine._runtime import ARCHS, current_device, init, requested, runtime_info
 from .._version import __version__
 
-__all__ = ["add_runtime_options", "job_threads", "runtime_summary", "start_runtime", "thread_count",
-           "worker_initializer"]
+__all__ = ["ArchUnavailable", "add_runtime_options", "job_threads", "runtime_summary", "start_runtime",
+           "thread_count", "worker_initializer"]
 
 
 def job_threads() -> int:
@@ -50,16 +50,37 @@ def thread_count(threads: int | None = None, workers: int = 0) -> int:
 
 def add_runtime_options(parser) -> None:
     """Add ``--arch``, ``--threads`` and ``--verbose`` to an argparse (sub)parser."""
-    parser.add_argument("--arch", choices=ARCHS, default="auto")
+    parser.add_argument("--arch", choices=ARCHS, default="auto",
+                        help="where the kernels run: auto (a CUDA GPU when one is usable, else the CPU), cpu, "
+                             "cuda, vulkan, or gpu (CUDA, else a Vulkan GPU) (default %(default)s)")
     parser.add_argument("--threads", type=int, default=None, metavar="N",
                         help="CPU threads in all (default: SLURM_CPUS_PER_TASK, else the CPUs this "
                              "process may run on); shared among --workers where there are any")
     parser.add_argument("--verbose", action="store_true", help="show Taichi's banner and log lines")
 
 
+class ArchUnavailable(RuntimeError):
+    """The arch ``--arch`` asks for cannot start here: ``reason`` is ``tp.init``'s message
+    (what to use instead), the message that prefixed by the option."""
+
+    def __init__(self, arch: str, reason: str):
+        super().__init__(f"--arch {arch}: {reason}")
+        self.reason = reason
+
+
 def start_runtime(args, workers: int = 0) -> str:
-    """Initialise Taichi as the parsed options say; return the arch in use."""
-    return init(args.arch, threads=thread_count(args.threads, workers), verbose=args.verbose)
+    """Initialise Taichi as the parsed options say; return the arch in use.
+
+    Raises
+    ------
+    ArchUnavailable
+        If ``--arch`` names a backend this machine cannot start (no CUDA GPU, no Vulkan
+        device), with ``tp.init``'s message prefixed by the option."""
+    threads = thread_count(args.threads, workers)
+    try:
+        return init(args.arch, threads=threads, verbose=args.verbose)
+    except RuntimeError as exc:
+        raise ArchUnavailable(args.arch, str(exc)) from None
 
 
 def worker_initializer(args):
@@ -85,8 +106,8 @@ def runtime_summary(args) -> tuple[str, bool]:
         device = current_device()
         threads = f", {runtime_info()['threads'] or job_threads()} threads" if device.arch == "cpu" else ""
         where = f"runs on {device.describe()}{threads}"
-    except RuntimeError as exc:
-        where, started = f"cannot start: {exc}", False
+    except ArchUnavailable as exc:
+        where, started = f"cannot start: {exc.reason}", False
     info = runtime_info()
     lines = [f"taichi-pend {__version__}, Taichi {info['taichi_version']}, Python {platform.python_version()}",
              f"--arch {args.arch} {where}"]

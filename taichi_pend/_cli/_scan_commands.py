@@ -77,7 +77,9 @@ def _merge(args) -> int:
 def add_scan_command(sub) -> None:
     """Register ``scan`` on an argparse subparsers object."""
     s = sub.add_parser("scan", help="run a scan described in a TOML file, checkpointed, to NetCDF")
-    s.add_argument("config", help="scan description (TOML; see taichi_pend._scan._scanfile)")
+    s.add_argument("config", help="the scan as a TOML file: every parameter of tp.scan is a key, e.g. "
+                   "omega_min = [100, 200], n_sines = 10, n_runs = 100 (the tutorial's 'A scan file from the "
+                   "command line' lists them)")
     add_job_options(s)
     add_runtime_options(s)
     s.set_defaults(func=_scan)

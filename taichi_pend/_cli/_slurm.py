@@ -54,6 +54,10 @@ if [ -z "${{SLURM_ARRAY_TASK_ID:-}}" ]; then
     exit 2
 fi
 mkdir -p {dir}
+if [ -e {dir}/shard-"${{SLURM_ARRAY_TASK_ID}}".nc ]; then
+    echo "taichi-pend: shard ${{SLURM_ARRAY_TASK_ID}} is done ({dir}/shard-${{SLURM_ARRAY_TASK_ID}}.nc); nothing to run"
+    exit 0
+fi
 exec {python} -m taichi_pend {command} {config} --out {dir}/shard-"${{SLURM_ARRAY_TASK_ID}}".nc \\
     --shard "${{SLURM_ARRAY_TASK_ID}}/{shards}" --arch {arch} --threads "${{SLURM_CPUS_PER_TASK}}"
 """

@@ -264,7 +264,10 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
         Called with one line per experiment and model (time and files written).
     """
     known = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
-    names = list(DEFAULT) if not only else _expand(only)
+    names = list(DEFAULT) if only is None else _expand(only)
+    if not names or "" in names:
+        raise ValueError(f"only={only!r} names no experiment; leave it out for the default run (the paper and "
+                         f"the members) or name experiments of {', '.join(known)} or the groups {', '.join(GROUPS)}")
     unknown = [n for n in names if n not in known]
     if unknown:
         raise ValueError(f"unknown experiment(s) {unknown}; choose from {', '.join(known)} or the groups "

@@ -37,7 +37,7 @@ class Progress:
         if mode == "bar":
             from tqdm.auto import tqdm
 
-            self.bar = tqdm(total=total_members, initial=done, unit=unit, unit_scale=True,
+            self.bar = tqdm(total=total_members, initial=done, unit=" " + self.units, unit_scale=True,
                             desc=desc, leave=False, smoothing=0.1)
         elif mode == "log" and done:
             self._line(f"resuming with {done:,} of {total_members:,} {self.units} already done")
