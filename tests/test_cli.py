@@ -72,7 +72,20 @@ def test_slurm_template_passes_the_threads_on(scan_file, capsys):
     assert "#SBATCH --cpus-per-task=8" in script
     exec_line = script[script.index("exec "):]
     assert exec_line.startswith(f"exec {sys.executable} -m taichi_pend scan {scan_file} ")
-    assert '--threads "${SLURM_CPUS_PER_TASK}"' in exec_line and '--shard "${SLURM_ARRAY_TASK_ID}/10"' in exec_line
+    # two cells: two array tasks (one shard each), not the default ten with eight empty
+    assert '--threads "${SLURM_CPUS_PER_TASK}"' in exec_line and '--shard "${SLURM_ARRAY_TASK_ID}/2"' in exec_line
+    assert "#SBATCH --array=0-1" in script
+
+
+def test_slurm_template_refuses_what_the_job_would_refuse(scan_file, tmp_path, capsys):
+    # a value the scan refuses (every array task would fail on it), and more shards than cells
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SCAN_FILE.replace("omega_max = 500", "omega_max = 50"))
+    assert main(["slurm-template", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: taichi-pend scan would refuse it" in err and "omega" in err, err
+    assert main(["slurm-template", str(scan_file), "--shards", "5"]) == 2
+    assert "the job has 2 cells, so 3 tasks would compute nothing; use --shards 2 or fewer" in capsys.readouterr().err
 
 
 def test_slurm_template_fits_the_partition(scan_file, capsys, monkeypatch):

@@ -324,3 +324,23 @@ def test_verbose_init_after_a_quiet_one_does_not_warn_about_our_log_level():
     assert done.returncode == 0, done.stderr
     assert "overridden" not in done.stderr + done.stdout, done.stderr
     assert "Starting on arch=x64" in done.stdout + done.stderr, "the verbose init printed nothing"
+
+
+def test_after_a_failed_init_the_runtime_starts_again_as_the_last_good_one():
+    # init("cpu", threads=1), then an init that fails (tearing the runtime down): the next call
+    # starts the runtime again on one thread, as runtime_info() kept saying, not on every core
+    tp.init("cpu", threads=1)
+    try:
+        try:
+            tp.init("cuda")
+            pytest.skip("a CUDA GPU is usable here")
+        except RuntimeError:
+            pass
+        assert tp.runtime_info()["threads"] == 1
+        tp.simulate(np.full((2, 1), 300.0), np.zeros((2, 1)), 10.0, 1.0, n_steps=10)
+        info = tp.runtime_info()
+        cfg = _runtime.taichi().lang.impl.current_cfg()
+        assert (info["arch"], info["threads"], cfg.cpu_max_num_threads) == ("cpu", 1, 1), (
+            f"restarted as {info['arch']} with {cfg.cpu_max_num_threads} threads; runtime_info says {info['threads']}")
+    finally:
+        tp.init("cpu")

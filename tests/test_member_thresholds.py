@@ -89,3 +89,23 @@ def test_member_critical_amplitude_is_the_papers_for_the_mean():
         tp.member_critical_amplitude(np.ones((2, 3)), n_sines=[4, 1])
     with pytest.raises(ValueError, match="omega > 0"):
         tp.member_critical_amplitude([300.0, -1.0])
+
+
+def test_a_shard_and_an_empty_selection_are_refused_by_name():
+    ds = _synthetic(n_runs=40)
+    shard = ds.assign(computed=("n_sines", np.array([True, False])))  # N = 40 is another shard's
+    shard.attrs["shard"] = "1/2"
+    with pytest.raises(ValueError, match="compare_member_thresholds: ds is shard 1/2.*merge_shards"):
+        tp.compare_member_thresholds(shard, n_boot=10)
+    with pytest.raises(ValueError, match="compare_member_thresholds: ds holds no members"):
+        tp.compare_member_thresholds(ds.isel(run=[]), n_boot=10)
+
+
+def test_member_critical_amplitude_names_the_weights_and_the_length_it_cannot_use():
+    omega = np.full((2, 3), 300.0)
+    with pytest.raises(ValueError, match="weights are 0 for every term of a member"):
+        tp.member_critical_amplitude(omega, weights=np.array([[1.0, 0.5, 0.0], [0.0, 0.0, 0.0]]))
+    for length in (np.ones(3), np.ones((2, 1))):  # neither one value nor one per member
+        with pytest.raises(ValueError, match=r"length of shape .* does not broadcast over the members, shape \(2,\)"):
+            tp.member_critical_amplitude(omega, length=length)
+    assert tp.member_critical_amplitude(omega, length=np.array([0.5, 2.0])).shape == (2,)

@@ -42,3 +42,33 @@ def test_cli_reports_bad_input(capsys):
     rc = main(["diagram", "--quick", "--n-sines", "0", "--n-steps", "10", "--out", "x.png"])
     assert rc == 2
     assert "--n-sines=0 must be an integer >= 1" in capsys.readouterr().err
+
+
+def test_plot_sel_takes_a_value_on_the_grid_and_refuses_one_off_it(tmp_path, capsys):
+    ds = tp.scan(omega_min=[100, 200], omega_max=500, n_sines=[3, 10], n_runs=2, seed=0, n_steps=200)
+    path = tmp_path / "s.nc"
+    tp.save(ds, path)
+    assert main(["plot", str(path), "--sel", "n_sines=10", "--out", str(tmp_path / "ok.png")]) == 0
+    capsys.readouterr()
+    # N = 7 is not on the grid: refused with the values there, not drawn as its nearest, N = 10
+    assert main(["plot", str(path), "--sel", "n_sines=7", "--out", str(tmp_path / "no.png")]) == 2
+    err = capsys.readouterr().err
+    assert "n_sines = 7 is not on the grid" in err and "3, 10" in err, err
+    assert not (tmp_path / "no.png").exists()
+
+
+def test_plot_draws_a_thresholds_result_as_its_threshold_map(tmp_path, capsys):
+    ds = tp.thresholds(omega_min=[100, 200], omega_max=[400, 500], n_sines=3, length=0.05, n_runs=4, seed=0,
+                       n_steps=300)
+    path = tmp_path / "t.nc"
+    tp.save(ds, path)
+    out = tmp_path / "t.png"
+    assert main(["plot", str(path), "--out", str(out)]) == 0, capsys.readouterr().err
+    assert out.stat().st_size > 1000
+    from taichi_pend._analysis._overview import plot_scan
+
+    fig, (mesh,) = plot_scan(ds)
+    drawn = np.ma.filled(np.asarray(mesh.get_array(), dtype=float).reshape(2, 2), np.nan)
+    expected = (ds.A0 / ds.A_c).transpose("omega_max", "omega_min").values
+    np.testing.assert_allclose(drawn, expected, equal_nan=True, err_msg="the map is not A0 / A_c")
+    plt.close(fig)

@@ -59,9 +59,12 @@ def test_quick_fig1_fig2_cli(tmp_path, capsys, monkeypatch):
 
 def test_cache_with_another_config_is_recomputed(tmp_path, monkeypatch):
     calls = _small_experiments(monkeypatch)
-    _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path))
-    _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path))
+    said = []
+    _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path), log=said.append)
+    assert said == [], "a first run said it reused data"
+    _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path), log=said.append)
     assert len(calls) == 1
+    assert len(said) == 1 and "fig1 (linear): the data of an earlier run" in said[0] and "--recompute" in said[0], said
     monkeypatch.setattr(_data, "FIG1_N", (10, 20))  # a different configuration
     _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path))
     assert len(calls) == 2

@@ -36,6 +36,9 @@ def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path):
     spectra = tp.load(out / "data" / "spectra-linear-quick.nc")
     assert list(spectra.frequency_law.values) == [law for law, _ in _beyond.SPECTRA]
     assert re.search(r"A0 / A_c lies in \d\.\d+–\d\.\d+ over the spectra", report)
+    # taichi-pend info reads every data file the run wrote (the spectra's has a string coordinate)
+    for data in sorted((out / "data").glob("*.nc")):
+        assert main(["info", str(data)]) == 0, data.name
 
 
 def test_the_default_run_leaves_beyond_out():

@@ -85,6 +85,28 @@ def test_bad_input_names_what_to_give():
         tp.survival_curve(ds, confidence=1.5)
 
 
+def test_an_empty_selection_is_refused_by_name():
+    ds = _synthetic([[1, 2, 10], [3, 10, 10]], 10)
+    for empty in (ds.isel(run=[]), ds.isel(length=[])):
+        with pytest.raises(ValueError, match="survival_curve: ds holds no members"):
+            tp.survival_curve(empty)
+
+
+def test_a_saved_curve_loads_back_and_info_describes_it(tmp_path, capsys):
+    from taichi_pend._cli._main import main
+
+    ds = tp.scan(omega_min=300.0, omega_max=600.0, n_sines=3, length=[0.05, 0.5], n_runs=6, seed=0, n_steps=400,
+                 theta0=0.3, keep_tau=True)
+    curves = tp.survival_curve(ds, times=[0.0, 0.01, 0.04])
+    path = tmp_path / "curves.nc"
+    tp.save(curves, path)
+    back = tp.load(path)
+    xr.testing.assert_identical(back, curves)
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "S(t) at 3 times" in out and "length 2" in out, out
+
+
 def test_plot_draws_a_curve_and_a_band_per_cell():
     ds = _synthetic([[1, 2, 2, 5, 10], [10, 10, 10, 10, 3], [4, 4, 4, 4, 4]], 10)
     lines = tp.plot_survival(tp.survival_curve(ds))

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._config import UNITS
 from ._amplitudes import verified_fraction
-from ._plotting import LABELS, VALUE_LABELS, plot_diagram
+from ._plotting import LABELS, VALUE_LABELS, plot_diagram, plot_threshold_map
 from ._stats import best_cell
 
 __all__ = ["describe", "plot_scan"]
@@ -24,11 +24,19 @@ def _unit(name: str) -> str:
 
 def _values(coord) -> str:
     v = coord.values
+    if v.dtype.kind not in "iuf":  # labels (a string coordinate)
+        return "{" + ", ".join(map(str, v[:6])) + (", …}" if v.size > 6 else "}")
     if v.size <= 6:
         return "{" + ", ".join(f"{x:g}" for x in v) + "}"
     step = np.diff(v)
     regular = np.allclose(step, step[0])
     return f"[{v[0]:g} … {v[-1]:g}]" + (f" step {step[0]:g}" if regular else "")
+
+
+def _scalar(coord) -> str:
+    """A scalar coordinate's value: a number as ``%g``, anything else (a label) as it is."""
+    value = coord.values.item()
+    return f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
 
 
 def describe(ds, name: str = "scan") -> str:
@@ -41,14 +49,16 @@ def describe(ds, name: str = "scan") -> str:
     if "shard" in a:
         done = int(ds["computed"].sum())
         lines[0] += f" (shard {a['shard']}: {done} of {ds['computed'].size} cells computed; merge the shards)"
-    dims = list(ds.A_c.dims)  # the cells' dimensions, in a scan and in a thresholds result
+    # the cells' dimensions: A_c's in a scan and a thresholds result, those of S but time in
+    # survival curves
+    dims = list(ds.A_c.dims) if "A_c" in ds else [d for d in ds.S.dims if d != "time"]
     if dims:
         lines.append("dimensions: " + "; ".join(
             f"{d} {ds.sizes[d]} {_values(ds[d])}{_unit(d)}" for d in dims))
     fixed = [c for c in ds.coords if ds[c].ndim == 0]
     if fixed:
         lines.append("fixed: " + ", ".join(
-            f"{c} = {float(ds[c]):g}{_unit(c)}" for c in fixed))
+            f"{c} = {_scalar(ds[c])}{_unit(c)}" for c in fixed))
     n_cells = int(np.prod([ds.sizes[d] for d in dims], dtype=np.int64))
     n_runs = int(a.get("n_runs", 0))
     lines.append(f"members: {n_cells:,} cells x {n_runs:,} runs = {n_cells * n_runs:,}; tau_max = "
@@ -59,6 +69,12 @@ def describe(ds, name: str = "scan") -> str:
                  f"taichi-pend {a.get('taichi_pend_version')}, taichi {a.get('taichi_version')}")
     if "config_fingerprint" in a:
         lines.append(f"config fingerprint {a['config_fingerprint'][:16]}…")
+    if "S" in ds:  # survival curves: the fraction standing over time
+        end = ds.S.isel(time=-1).values
+        lines.append(f"S(t) at {len(ds.time)} times in [{float(ds.time[0]):g}, {float(ds.time[-1]):g}] s; at "
+                     f"t = {float(ds.time[-1]):g} s: min {np.nanmin(end):.3f}, max {np.nanmax(end):.3f} "
+                     f"({ds.attrs.get('confidence', 0.95):.0%} Wilson intervals)")
+        return "\n".join(lines)
     if "A0" in ds:  # every member's threshold: how they lie against A_c
         for name in ("A0", "A_numerical"):
             ratio = (ds[name] / ds.A_c).values
@@ -105,10 +121,13 @@ def _image(da, ax, x, y, var):
     return mesh
 
 
-def plot_scan(ds, *, var: str = "p", max_panels: int = MAX_PANELS):
-    """A figure of ``var`` for any scan: stability diagrams when omega_min and omega_max are
-    dimensions (one panel per value of the others), else an image over the last two dimensions,
-    else p against the only dimension with its Wilson band.
+def plot_scan(ds, *, var: str | None = None, max_panels: int = MAX_PANELS):
+    """A figure of ``var`` for any scan or thresholds result: stability diagrams when omega_min
+    and omega_max are dimensions (one panel per value of the others; for a thresholds result
+    the threshold maps of :func:`taichi_pend.plot_threshold_map`), else an image over the last
+    two dimensions, else p against the only dimension with its Wilson band.
+
+    ``var``: default ``"p"`` for a scan, ``"A0"`` for a thresholds result.
 
     Returns
     -------
@@ -118,8 +137,12 @@ def plot_scan(ds, *, var: str = "p", max_panels: int = MAX_PANELS):
     """
     import matplotlib.pyplot as plt
 
+    thresholds = "bracket_status" in ds  # a tp.thresholds result
+    if var is None:
+        var = "A0" if thresholds else "p"
     if var not in ds:
         raise ValueError(f"var={var!r} is not in the dataset; choose one of {', '.join(ds.data_vars)}")
+    threshold_map = thresholds and var in ("A0", "A_numerical")
     da = ds[var]
     dims = list(da.dims)
     if not dims:
@@ -141,7 +164,9 @@ def plot_scan(ds, *, var: str = "p", max_panels: int = MAX_PANELS):
     for ax, combo in zip(axes.flat, combos, strict=False):
         sel = dict(zip(rest, combo, strict=True))
         sub = ds.sel(sel) if sel else ds
-        if plane == ["omega_min", "omega_max"]:
+        if plane == ["omega_min", "omega_max"] and threshold_map:
+            artists.append(plot_threshold_map(sub, ax=ax, var=var)[0])
+        elif plane == ["omega_min", "omega_max"]:
             artists.append(plot_diagram(sub, ax=ax, var=var)[0])
         elif len(plane) == 2:
             artists.append(_image(sub[var], ax, plane[0], plane[1], var))

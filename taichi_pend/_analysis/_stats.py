@@ -32,6 +32,18 @@ def require_variables(ds, names, function: str, *, what: str = "a scan result (t
                          f"of its variables must keep {', '.join(map(repr, [*names, *dims]))})")
 
 
+def require_members(ds, function: str) -> None:
+    """Refuse a shard of a run (it holds cells it did not compute) and an empty selection (a
+    dimension of length 0): the statistics of ``function`` need every member they describe."""
+    if "computed" in ds.variables and not bool(ds.computed.all()):
+        raise ValueError(f"{function}: ds is shard {ds.attrs.get('shard', '?')} of a run, with cells it did not "
+                         "compute; join the shards first (taichi_pend.merge_shards)")
+    empty = [str(d) for d, n in ds.sizes.items() if n == 0]
+    if empty:
+        raise ValueError(f"{function}: ds holds no members (an empty selection of {', '.join(empty)}); select at "
+                         "least one value of each dimension")
+
+
 def check_confidence(confidence) -> float:
     """A coverage in (0, 1), as a float; else ValueError naming ``confidence``."""
     if isinstance(confidence, bool) or not isinstance(confidence, numbers.Real) or not 0 < confidence < 1:

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._validation import as_finite_array, shown
 from ._plotting import axes_or_new, labelling_dim, per_value, value_label
-from ._stats import check_confidence, require_variables, wilson_interval
+from ._stats import check_confidence, require_members, require_variables, wilson_interval
 
 __all__ = ["plot_survival", "survival_curve"]
 
@@ -61,17 +61,15 @@ def survival_curve(ds, times=None, *, confidence: float = 0.95):
     xarray.Dataset
         Dimensions: the scan's cell dimensions and ``time`` (s).  ``S`` (fraction standing),
         ``S_low`` and ``S_high`` (its interval), ``n_standing`` (members), and the coordinate
-        ``step`` (the whole steps before each time).  Attributes ``n_runs``, ``dt``,
-        ``n_steps`` and ``confidence``.
+        ``step`` (the whole steps before each time).  Attributes: the scan's (its configuration
+        and provenance), and ``n_runs``, ``dt``, ``n_steps`` and ``confidence``.
     """
     import xarray as xr
 
     require_variables(ds, ("tau", "n_survived"), "survival_curve",
                       what="a scan result with keep_tau=True (taichi_pend.scan(..., keep_tau=True))", dims=("run",))
     confidence = check_confidence(confidence)
-    if "computed" in ds.variables and not bool(ds.computed.all()):
-        raise ValueError(f"survival_curve: ds is shard {ds.attrs.get('shard', '?')} of a scan, with cells it did not "
-                         "compute; join the shards first (taichi_pend.merge_shards)")
+    require_members(ds, "survival_curve")
     dt, n_steps = _horizon(ds)
     tau_max = n_steps * dt
     if times is None:
@@ -102,7 +100,10 @@ def survival_curve(ds, times=None, *, confidence: float = 0.95):
          "S_low": (dims, low, {"long_name": f"lower bound, {confidence:.0%} Wilson interval", **attrs}),
          "S_high": (dims, high, {"long_name": f"upper bound, {confidence:.0%} Wilson interval", **attrs}),
          "n_standing": (dims, standing.astype(np.int64), {"long_name": "members standing after t"})},
-        coords=coords, attrs={"n_runs": n_runs, "dt": dt, "n_steps": n_steps, "confidence": confidence})
+        coords=coords,
+        # the scan's configuration and provenance go with it (tp.save writes it, tp.load reads it back)
+        attrs={**ds.attrs, "title": "survival curves S(t) of a taichi-pend scan", "n_runs": n_runs, "dt": dt,
+               "n_steps": n_steps, "confidence": confidence})
     return out
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from .._analysis._overview import describe, plot_scan
 from .._scan import _survival
 from .._scan._io import check_writable, load, save
@@ -44,10 +46,16 @@ def _selection(ds, pairs):
         if not sep or key not in ds.dims:
             raise ValueError(f"--sel {pair!r}: write DIM=VALUE with DIM one of {', '.join(ds.p.dims)}")
         try:
-            sel[key] = float(value)
+            wanted = float(value)
         except ValueError:
             raise ValueError(f"--sel {pair!r}: {value!r} is not a number") from None
-    return ds.sel(sel, method="nearest") if sel else ds
+        there = ds[key].values
+        match = np.flatnonzero(np.isclose(there, wanted, rtol=1e-9, atol=0.0))
+        if match.size == 0:
+            raise ValueError(f"--sel {pair!r}: {key} = {value} is not on the grid; its values are "
+                             f"{', '.join(f'{v:g}' for v in there)}")
+        sel[key] = there[match[0]]
+    return ds.sel(sel) if sel else ds
 
 
 def _plot(args) -> int:
@@ -95,7 +103,8 @@ def add_result_commands(sub) -> None:
     p = sub.add_parser("plot", help="draw the diagrams (or curves) a scan result holds")
     p.add_argument("file")
     p.add_argument("--out", default=None, help="PNG/PDF to write (default: FILE with .png)")
-    p.add_argument("--var", default="p", help="variable to draw (p or mean_tau)")
+    p.add_argument("--var", default=None, help="variable to draw (default: p for a scan, A0 for a thresholds "
+                   "result, drawn as its threshold map; also mean_tau, A_numerical, ...)")
     p.add_argument("--sel", action="append", metavar="DIM=VALUE", help="select one value of a dimension")
     p.set_defaults(func=_plot)
     m = sub.add_parser("merge", help="join shard results into the full scan")

@@ -12,17 +12,24 @@ run by ``bash`` instead of ``sbatch``.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import shlex
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+from .._config import Grid
 from .._engine._runtime import ARCHS
+from .._scan import _survival, _thresholds
 from .._scan._scanfile import load_scan_file
 from .._version import __version__
 
 __all__ = ["add_slurm_command", "partition_cpus"]
+
+#: Array tasks of a template unless --shards says otherwise (fewer where the job has fewer cells)
+DEFAULT_SHARDS = 10
 
 SCRIPT = """#!/bin/bash
 # taichi-pend {command} of {config} as a SLURM job array: array task i computes shard i of {shards},
@@ -77,10 +84,28 @@ def partition_cpus(partition: str | None = None) -> int | None:
     return max(counts) if counts else None
 
 
+def _job_cells(args) -> int:
+    """The cells of the job's file, its values checked as the job will check them (a file the
+    job refuses is refused here, not by every array task)."""
+    thresholds = args.command == "thresholds"
+    kwargs = load_scan_file(args.config, search=thresholds)
+    try:
+        (_thresholds.thresholds_fingerprint if thresholds else _survival.scan_fingerprint)(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{args.config}: taichi-pend {args.command} would refuse it: {exc}") from None
+    grid = {f.name for f in dataclasses.fields(Grid)} - {"n_runs", "seed"}
+    return math.prod(len(v) for k, v in kwargs.items() if k in grid and isinstance(v, (list, tuple)))
+
+
 def _slurm_template(args) -> int:
-    load_scan_file(args.config, search=args.command == "thresholds")  # refuse a broken file now
+    cells = _job_cells(args)  # refuse a broken file now
+    if args.shards is None:
+        args.shards = min(DEFAULT_SHARDS, cells)
     if args.shards < 1:
         raise ValueError(f"--shards {args.shards}: need at least 1")
+    if args.shards > cells:
+        raise ValueError(f"--shards {args.shards}: the job has {cells} cell{'s' if cells != 1 else ''}, so "
+                         f"{args.shards - cells} tasks would compute nothing; use --shards {cells} or fewer")
     available = partition_cpus(args.partition)
     if args.cpus is not None and args.cpus < 1:
         raise ValueError(f"--cpus {args.cpus}: need at least 1")
@@ -113,7 +138,8 @@ def add_slurm_command(sub) -> None:
     t.add_argument("config", help="the job's TOML file")
     t.add_argument("--command", choices=("scan", "thresholds"), default="scan",
                    help="the job: taichi-pend scan (default) or taichi-pend thresholds")
-    t.add_argument("--shards", type=int, default=10, help="array tasks, one shard each (default 10)")
+    t.add_argument("--shards", type=int, default=None,
+                   help=f"array tasks, one shard each (default {DEFAULT_SHARDS}, or one per cell where the job has fewer)")
     t.add_argument("--cpus", type=int, default=None,
                    help="CPUs per task (default: the most a node of the partition has, from sinfo; else 16)")
     t.add_argument("--mem", default="16G", help="memory per task (default 16G)")

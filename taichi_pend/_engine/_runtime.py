@@ -249,9 +249,15 @@ def on_taichi_thread(fn, *args, **kwargs):
 
 def ensure_init(arch: str = "auto", *, threads: int | None = None) -> str:
     """Initialise with ``arch`` (and ``threads``) if nobody in this process has yet; return the
-    arch in use.  An executor's worker process thus initialises Taichi once, at its first chunk."""
+    arch in use.  An executor's worker process thus initialises Taichi once, at its first chunk.
+    Where an earlier :func:`init` succeeded and a later one failed (which tears the runtime
+    down), the runtime starts again as the one that succeeded (its arch and threads, which
+    :func:`runtime_info` kept saying)."""
     if _state["arch"] is None:
-        init(arch, threads=threads)
+        if _state["epoch"]:
+            init(_state["asked"], threads=_state["threads"], verbose=_state["verbose"])
+        else:
+            init(arch, threads=threads)
     return _state["arch"]
 
 

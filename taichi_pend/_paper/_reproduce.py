@@ -202,13 +202,14 @@ def _cached(path: str, fingerprint: str):
 
 
 def compute(name: str, *, quick: bool, model: str, out_dir: str, recompute: bool = False,
-            progress: bool | None = None):
+            progress: bool | None = None, log=None):
     """The dataset of experiment ``name``.
 
     Loaded from ``out_dir/data`` if a cache computed under the same fingerprint
     (:func:`cache_key`: the arch in use now is part of it, so a cache computed on another arch
-    is recomputed) is there and ``recompute`` is False; else computed, checkpointed while it
-    runs, and saved.  Experiments that share data (``data_from``) share the cache file.
+    is recomputed) is there and ``recompute`` is False, which ``log`` (a callable, optional) is
+    told; else computed, checkpointed while it runs, and saved.  Experiments that share data
+    (``data_from``) share the cache file.
     """
     source = _experiment(name).source
     exp = _experiment(source)
@@ -218,6 +219,8 @@ def compute(name: str, *, quick: bool, model: str, out_dir: str, recompute: bool
     if not recompute:
         ds = _cached(path, fingerprint)
         if ds is not None:
+            if log is not None:
+                log(f"{source} ({model}): the data of an earlier run, {path} (--recompute computes them again)")
             return ds
     os.makedirs(os.path.dirname(path), exist_ok=True)
     if exp.run is not None:  # not a scan: no checkpoint; it records its fingerprint as a scan does
@@ -281,7 +284,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
         key = (_experiment(name).source, m)
         if key not in datasets:
             datasets[key] = compute(key[0], quick=quick, model=m, out_dir=out_dir, recompute=recompute,
-                                    progress=progress)
+                                    progress=progress, log=log)
         return datasets[key]
 
     sections = [f"# Reproduction report ({'quick' if quick else 'full'} size)\n"]
