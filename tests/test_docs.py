@@ -300,3 +300,10 @@ def test_without_the_docs_extra_these_tests_skip_instead_of_failing_to_collect()
     # exit status 5: nothing ran (the module skipped), where a collection error gives 2
     assert run.returncode in (0, 5) and "skipped" in run.stdout and "error" not in run.stdout.lower(), (
         f"tests/test_docs.py without Sphinx and docutils: exit {run.returncode}\n{run.stdout[-2000:]}{run.stderr[-2000:]}")
+
+
+def test_the_readme_lists_every_page_of_the_docs():
+    readme = (DOCS.parent / "README.md").read_text()
+    missing = [page.name for page in sorted(DOCS.glob("*.rst")) if page.name != "index.rst"
+               and f"(docs/{page.name})" not in readme]
+    assert not missing, f"README.md's list of pages leaves out {missing}"

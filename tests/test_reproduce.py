@@ -198,3 +198,18 @@ def test_cache_key_is_the_scans_own_config_fingerprint(tmp_path, monkeypatch):
     again = _reproduce.compute("table1", quick=True, model="linear", out_dir=str(tmp_path / "other"))
     assert len(calls) == 2, "a cache with the experiment's config_fingerprint was recomputed"
     assert again.attrs["config_fingerprint"] == ds.attrs["config_fingerprint"]
+
+
+def test_table1_report_gives_each_p_max_its_interval_and_says_how_wide_they_are():
+    import xarray as xr
+
+    from taichi_pend._paper import _reports
+
+    p = np.array([[[0.30, 0.55], [0.45, 0.40]], [[0.10, 0.05], [0.20, 0.15]]])
+    ds = xr.Dataset({"p": (("length", "omega_min", "omega_max"), p)},
+                    coords={"length": [0.5, 9.8], "omega_min": [100.0, 200.0], "omega_max": [400.0, 500.0]},
+                    attrs={"n_runs": 20})
+    text = _reports.table_1(ds, "linear")
+    low, high = tp.wilson_interval(11, 20)
+    assert f"| 0.55 ({float(low):.2f}–{float(high):.2f}) |" in text, text
+    assert "With 20 runs a cell" in text and "lies above its cell's own p" in text, text

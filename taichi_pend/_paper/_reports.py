@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from .._analysis._fits import critical_amplitude_sweep
-from .._analysis._stats import DIAGRAM_ORDER, best_cell
+from .._analysis._stats import DIAGRAM_ORDER, best_cell, wilson_interval
 from ._data import FIG1_N, PAPER_FIG5A, PAPER_TABLE1, boltzmann_fits, table1
 
 __all__ = ["fig1", "fig2", "fig3", "fig4", "fig5a", "fig5b", "fig6", "table_1", "which_model"]
@@ -49,14 +49,20 @@ def fig4(ds, model) -> str:
 
 
 def table_1(ds, model) -> str:
-    lines = ["| l (m) | ω_min | ω_max | p_max | paper ω_min | paper ω_max | paper p_max |",
+    n_runs = int(ds.attrs["n_runs"])
+    lines = ["| l (m) | ω_min | ω_max | p_max (95 % interval) | paper ω_min | paper ω_max | paper p_max |",
              "|---|---|---|---|---|---|---|"]
     for ell, wmin, wmax, pmax in table1(ds):
         paper = PAPER_TABLE1.get(round(ell, 2), ("–", "–", "–"))
-        lines.append(f"| {ell:g} | {wmin:g} | {wmax:g} | {pmax:.2f} | {paper[0]} | {paper[1]} | {paper[2]} |")
+        low, high = wilson_interval(round(pmax * n_runs), n_runs)
+        lines.append(f"| {ell:g} | {wmin:g} | {wmax:g} | {pmax:.2f} ({float(low):.2f}–{float(high):.2f}) | "
+                     f"{paper[0]} | {paper[1]} | {paper[2]} |")
     return ("Maximum survival probability per length over the (ω_min, ω_max) grid, beside the "
             "paper's Table I (where several cells reach p_max, the one with the smallest ω_min, "
-            "then the smallest ω_max, is listed).\n\n" + "\n".join(lines))
+            f"then the smallest ω_max, is listed). With {n_runs} runs a cell, p_max is known to the "
+            "interval beside it (95 %, Wilson) and, the largest of many cells, lies above its "
+            "cell's own p; the cell itself may differ from the paper's where neighbours are as "
+            "good within their intervals.\n\n" + "\n".join(lines))
 
 
 def fig5a(ds, model) -> str:
