@@ -50,6 +50,11 @@ def test_plot_sel_takes_a_value_on_the_grid_and_refuses_one_off_it(tmp_path, cap
     tp.save(ds, path)
     assert main(["plot", str(path), "--sel", "n_sines=10", "--out", str(tmp_path / "ok.png")]) == 0
     capsys.readouterr()
+    from taichi_pend._analysis._overview import plot_scan
+
+    fig, _ = plot_scan(ds.sel(n_sines=10))  # the figure names the N and l its panels share
+    assert "N = 10" in fig._suptitle.get_text() and "l = 9.8" in fig._suptitle.get_text(), fig._suptitle.get_text()
+    plt.close(fig)
     # N = 7 is not on the grid: refused with the values there, not drawn as its nearest, N = 10
     assert main(["plot", str(path), "--sel", "n_sines=7", "--out", str(tmp_path / "no.png")]) == 2
     err = capsys.readouterr().err

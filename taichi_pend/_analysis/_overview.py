@@ -176,6 +176,8 @@ def plot_scan(ds, *, var: str | None = None, max_panels: int = MAX_PANELS):
             ax.set_title(_panel_title(ds, sel))
     for ax in axes.flat[len(combos):]:
         ax.set_visible(False)
-    fig.suptitle(f"{ds.attrs.get('model', '')} model, N_run = {ds.attrs.get('n_runs')}, "
-                 f"tau_max = {ds.attrs.get('n_steps')} steps")
+    # the parameters every panel shares (N, l, ...: scalar coordinates), then the run's numerics
+    fixed = [VALUE_LABELS[c].format(float(ds[c])) for c in VALUE_LABELS if c in ds.coords and ds[c].ndim == 0]
+    fig.suptitle(", ".join([*fixed, f"{ds.attrs.get('model', '')} model, N_run = {ds.attrs.get('n_runs')}, "
+                                    f"tau_max = {ds.attrs.get('n_steps')} steps"]))
     return fig, artists
