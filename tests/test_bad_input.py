@@ -51,7 +51,15 @@ def results(tmp_path_factory):
     # two shards of different runs (another seed): not parts of one scan
     tp.save(tp.scan(**SMALL, shard=(0, 2)), d / "shard0.nc")
     tp.save(tp.scan(**{**SMALL, "seed": 2}, shard=(1, 2)), d / "shard1-other.nc")
-    return dict(scan=scan, sweep=sweep, th=th, dir=d)
+    th_kw = dict(omega_min=[300.0, 400.0], omega_max=600.0, n_sines=10, length=0.05, n_runs=4, n_steps=300, seed=2,
+                 theta0=0.3, bracket=(0.2, 2.2), rtol=1e-2)
+    # results of every kind a function that reads one may be handed: each kind, a shard of a
+    # scan and of a search, empty selections, survival curves, a saved and loaded copy
+    kinds = {"scan": scan, "sweep": sweep, "thresholds": th, "scan shard": tp.scan(**SMALL, keep_tau=True, shard=(0, 2)),
+             "thresholds shard": tp.thresholds(**th_kw, shard=(1, 2)), "no runs": scan.isel(run=[]),
+             "no cells": scan.isel(omega_min=[]), "thresholds, no runs": th.isel(run=[]),
+             "survival curves": tp.survival_curve(scan, times=[0.0, 0.01]), "loaded": tp.load(d / "scan.nc")}
+    return dict(scan=scan, sweep=sweep, th=th, dir=d, kinds=kinds)
 
 
 # --- the cases, one by one --------------------------------------------------------------------
@@ -331,7 +339,7 @@ def probes(results):
 
 #: What a probe's message may name instead of the parameter
 _A_FILE = ("no scan result at", "taichi-pend result", "is a folder")  # a message that names the file
-ALIASES = {"data": ("ds",), "curves": ("ds",), "grid": ("omega_min", "Grid"),
+ALIASES = {"ds": ("the dataset",), "data": ("ds", "the dataset"), "curves": ("ds",), "grid": ("omega_min", "Grid"),
            "parts": ("merge", "shard", "part", *_A_FILE), "path": _A_FILE, "A": ("A ", "A=")}
 
 
@@ -358,6 +366,9 @@ def _check_call(name, param, call, value):
         pytest.fail(f"{name}({param}={value!r}) raised {type(exc).__name__}: {exc}")
     finally:
         plt.close("all")
+    if name == "verified_fraction" and not bool((value.bracket_status == 0).any()):
+        assert math.isnan(result), f"verified_fraction of a search with no member inside: {result!r}, not NaN"
+        return  # NaN: the documented answer where no member lies inside the bracket
     assert _finite(result), f"{name}({param}={value!r}) returned a non-finite {result!r}"
 
 
@@ -382,6 +393,9 @@ def test_odd_values_are_refused_by_name_or_accepted(results, name, data):
             value = [str(results["dir"] / "shard0.nc"), str(results["dir"] / "shard1-other.nc")]
         if name == "merge_shards" and isinstance(value, str):
             value = data.draw(st.sampled_from([[value], value]), label="as")
+    elif param in ("ds", "data", "curves") and data.draw(st.booleans(), label="a result of some kind"):
+        kind = data.draw(st.sampled_from(sorted(results["kinds"])), label="kind")
+        value = results["kinds"][kind]
     else:
         value = data.draw(ODD, label="value")
     cwd = os.getcwd()

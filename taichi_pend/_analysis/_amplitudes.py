@@ -11,7 +11,7 @@ import numpy as np
 
 from .._config import BELOW, INSIDE
 from .._validation import as_finite_array
-from ._stats import require_variables, wilson_interval
+from ._stats import require_members, require_variables, wilson_interval
 
 __all__ = ["bracket_text", "combined_fingerprint", "join_searches", "p_of_amplitude", "require_thresholds",
            "search_bracket", "stands", "verified_fraction"]
@@ -73,7 +73,7 @@ def verified_fraction(ds) -> float:
     float
         Members verified over members inside the bracket, in [0, 1].
     """
-    require_thresholds(ds, ("bracket_status", "verified"), "verified_fraction")
+    require_thresholds(ds, ("bracket_status", "verified"), "verified_fraction", whole=False)  # info on a shard
     inside = ds.bracket_status.values == INSIDE
     return float(ds.verified.values[inside].mean()) if inside.any() else float("nan")
 
@@ -108,10 +108,13 @@ def stands(status, a_star, A):
     return (status == BELOW) | ((status == INSIDE) & (a_star <= A))
 
 
-def require_thresholds(ds, names, function: str) -> None:
+def require_thresholds(ds, names, function: str, *, whole: bool = True) -> None:
     """Refuse ``ds`` unless it is a :func:`taichi_pend.thresholds` result holding ``names`` over
-    its ``run`` dimension (a variable subset may have dropped them)."""
+    its ``run`` dimension (a variable subset may have dropped them) and, with ``whole``, every
+    member it describes (not a shard, not an empty selection: :func:`._stats.require_members`)."""
     require_variables(ds, names, function, what="a result of taichi_pend.thresholds", dims=("run",))
+    if whole:
+        require_members(ds, function)
 
 
 def p_of_amplitude(ds, A, *, confidence: float = 0.95):

@@ -26,7 +26,7 @@ from .._config import INSIDE
 from ._amplitudes import require_thresholds
 from ._bootstrap import resampled_runs
 from ._plotting import axes_or_new, labelling_dim, per_value, value_label
-from ._stats import check_confidence, require_members
+from ._stats import check_confidence
 
 __all__ = ["MEMBER_STATISTICS", "compare_member_thresholds", "plot_member_thresholds"]
 
@@ -95,7 +95,6 @@ def compare_member_thresholds(ds, *, n_boot: int = 1000, confidence: float = 0.9
     import xarray as xr
 
     require_thresholds(ds, ("A_star", "bracket_status", "A_c_member"), "compare_member_thresholds")
-    require_members(ds, "compare_member_thresholds")
     confidence = check_confidence(confidence)
     a_star = ds.A_star.transpose(..., "run")
     cells = a_star.dims[:-1]

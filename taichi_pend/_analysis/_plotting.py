@@ -289,7 +289,7 @@ def plot_vs_ratio(ds, ax=None, *, var: str = "p", dim: str | None = None):
     for value, sub in per_value(ds, dim):
         da = sub[var]
         if set(da.dims) - set(band):
-            raise ValueError(f"plot_vs_ratio draws {var} over (omega_min, omega_max) and one more dimension, "
+            raise ValueError(f"plot_vs_ratio: ds.{var} must lie over (omega_min, omega_max) and one more dimension, "
                              f"got dims {ds[var].dims}; select the others first or pass dim=")
         ratio = (sub.omega_min / sub.omega_max).broadcast_like(da).transpose(*da.dims).values.ravel()
         order = np.argsort(ratio, kind="stable")
