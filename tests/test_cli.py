@@ -131,6 +131,26 @@ def test_diagram_summary_names_a_maximal_cell(tmp_path, monkeypatch, capsys):
     assert "p_max at omega_min=100, omega_max=500" in out, out
 
 
+def test_diagram_sets_the_axes_the_amplitude_and_the_friction(tmp_path, monkeypatch, capsys):
+    given = {}
+
+    def fake(**kwargs):
+        given.update(kwargs)
+        return _tied_diagram()
+
+    monkeypatch.setattr("taichi_pend._scan._survival.scan", fake)  # what the diagram command calls
+    assert main(["diagram", "--omega-min", "100:200", "--omega-max", "500", "--step", "50", "--amplitude-ratio",
+                 "1.2", "--damping", "0.5", "--n-sines", "2", "--arch", "cpu", "--out", str(tmp_path / "d.png")]) == 0
+    assert list(given["omega_min"]) == [100, 150, 200] and list(given["omega_max"]) == [500], given
+    assert given["amplitude_ratio"] == 1.2 and given["damping"] == 0.5, given
+    assert "A=1.2 A_c" in capsys.readouterr().out
+    for bad, option in ((["--omega-min", "300:100"], "--omega-min '300:100'"), (["--damping", "-1"], "--damping -1"),
+                        (["--omega-max", "400:450", "--step", "100"], "--step 100")):
+        assert main(["diagram", *bad, "--arch", "cpu", "--out", str(tmp_path / "x.png")]) == 2
+        assert option in capsys.readouterr().err
+    assert not (tmp_path / "x.png").exists()
+
+
 def _run(tmp_path, *args):
     """stdout and stderr of ``python -m taichi_pend ARGS`` with Taichi's logging left as it is."""
     env = {k: v for k, v in os.environ.items() if k not in ("TI_LOG_LEVEL", "ENABLE_TAICHI_HEADER_PRINT")}

@@ -42,26 +42,33 @@ def _diagram(args) -> int:
     for option, value in (("--step", step), ("--n-runs", n_runs), ("--n-sines", args.n_sines),
                           ("--n-steps", args.n_steps)):
         check_positive_int(option, value)
-    if step > 200:
-        raise ValueError(f"--step {step}: the grid spans 200 rad/s (omega_min 100..300, omega_max 400..600); "
-                         "use --step 200 or less")
+    (lo_min, hi_min), (lo_max, hi_max) = _span("--omega-min", args.omega_min), _span("--omega-max", args.omega_max)
+    spans = [hi - lo for lo, hi in ((lo_min, hi_min), (lo_max, hi_max)) if hi > lo]
+    if spans and step > min(spans):
+        raise ValueError(f"--step {step}: the grid spans {hi_min - lo_min:g} rad/s (omega_min {args.omega_min}) "
+                         f"and {hi_max - lo_max:g} rad/s (omega_max {args.omega_max}); use a smaller --step")
     check_positive("--length", args.length)
+    check_positive("--amplitude-ratio", args.amplitude_ratio)
+    if not args.damping >= 0:
+        raise ValueError(f"--damping {args.damping}: the friction rate gamma (1/s) must be >= 0")
     check_writable(args.out, "--out", netcdf=False)
     if args.data:
         check_writable(args.data, "--data")
     arch = start_runtime(args)
-    wmin = np.arange(100, 301, step)
-    wmax = np.arange(400, 601, step)
+    wmin = np.arange(lo_min, hi_min + 1e-9, step)
+    wmax = np.arange(lo_max, hi_max + 1e-9, step)
+    amplitude = "A=A_c" if args.amplitude_ratio == 1 else f"A={args.amplitude_ratio:g} A_c"
     print(f"taichi-pend {__version__} on {arch}: {wmin.size}x{wmax.size} cells, N={args.n_sines}, "
-          f"N_run={n_runs}, l={args.length} m, A=A_c, tau_max={args.n_steps}", flush=True)
+          f"N_run={n_runs}, l={args.length} m, {amplitude}, tau_max={args.n_steps}", flush=True)
     t0 = time.perf_counter()
     ds = _survival.scan(omega_min=wmin, omega_max=wmax, n_sines=args.n_sines, length=args.length,
-                      n_runs=n_runs, seed=args.seed, n_steps=args.n_steps, model=args.model,
-                      progress=command_line_mode())
+                        amplitude_ratio=args.amplitude_ratio, damping=args.damping, n_runs=n_runs, seed=args.seed,
+                        n_steps=args.n_steps, model=args.model, progress=command_line_mode())
     elapsed = time.perf_counter() - t0
     fig, ax = plt.subplots(figsize=(5.5, 4.5), constrained_layout=True)
     plot_diagram(ds, ax=ax)
-    ax.set_title(rf"$N={args.n_sines}$, $l={args.length:g}$ m, $A=A_c$, $N_{{run}}={n_runs}$")
+    ratio = "" if args.amplitude_ratio == 1 else f"{args.amplitude_ratio:g}\\,"
+    ax.set_title(rf"$N={args.n_sines}$, $l={args.length:g}$ m, $A={ratio}A_c$, $N_{{run}}={n_runs}$")
     fig.savefig(args.out, dpi=120)
     if args.data:
         save(ds, args.data)
@@ -70,6 +77,18 @@ def _diagram(args) -> int:
           f"p_max at omega_min={best['omega_min']:g}, omega_max={best['omega_max']:g}; "
           f"wrote {args.out}")
     return 0
+
+
+def _span(option: str, text: str) -> tuple[float, float]:
+    """``"100:300"`` -> (100.0, 300.0), the first at most the second (``"300"``: one value)."""
+    parts = text.split(":")
+    try:
+        lo, hi = (float(parts[0]), float(parts[-1])) if len(parts) in (1, 2) else (None, None)
+    except ValueError:
+        lo = hi = None
+    if lo is None or not 0 < lo <= hi < float("inf"):
+        raise ValueError(f"{option} {text!r}: give START:STOP in rad/s, 0 < START <= STOP (e.g. 100:300), or one value")
+    return lo, hi
 
 
 def _reproduce(args) -> int:
@@ -122,6 +141,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"runs per cell (default {_GRID['n_runs']}, 20 with --quick)")
     d.add_argument("--n-steps", type=int, default=_NUMERICS.n_steps, help="tau_max (default %(default)s)")
     d.add_argument("--step", type=int, default=None, help="grid step in rad/s (default 20, 50 with --quick)")
+    d.add_argument("--omega-min", default="100:300", metavar="START:STOP",
+                   help="the omega_min axis, rad/s, every --step (default %(default)s)")
+    d.add_argument("--omega-max", default="400:600", metavar="START:STOP",
+                   help="the omega_max axis, rad/s, every --step (default %(default)s)")
+    d.add_argument("--amplitude-ratio", type=float, default=1.0,
+                   help="the amplitude A in units of each cell's A_c (default %(default)s)")
+    d.add_argument("--damping", type=float, default=0.0, help="the friction rate gamma, 1/s (default %(default)s)")
     d.add_argument("--seed", type=int, default=0, help="the seed of every draw (default %(default)s)")
     d.add_argument("--model", choices=MODELS, default=_NUMERICS.model,
                    help="linear, or nonlinear with sin(theta) (default %(default)s)")
