@@ -40,7 +40,7 @@ extensions = [
 
 # Pages whose examples the build runs, in docs/_generated/PAGE/, before it reads any page (their
 # figures are drawn then); an output that differs from the page stops the build.
-executed_examples = ["getting-started", "tutorial"]
+executed_examples = ["getting-started", "tutorial", "beyond"]
 
 exclude_patterns = ["_build", "_generated", "README.md", "figures/report.rst", "figures/beyond/report.rst"]
 templates_path = ["_templates"]
