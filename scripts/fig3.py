@@ -17,7 +17,7 @@ plt.switch_backend("agg")  # files only, no window
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("--quick", action="store_true", help="5 x 5 cells of 20 runs, in seconds")
     parser.add_argument("--model", choices=("linear", "nonlinear"), default="linear")
     parser.add_argument("--out", default="fig3.png")

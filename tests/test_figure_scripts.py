@@ -36,6 +36,15 @@ def test_the_script_is_a_short_program_on_the_public_api(name):
 
 
 @pytest.mark.parametrize("name", NAMES)
+def test_the_scripts_help_says_what_it_draws_in_whole_sentences(name, capsys):
+    with pytest.raises(SystemExit):
+        load_script(name).main(["--help"])
+    help_text = capsys.readouterr().out
+    description = " ".join(help_text.split("\n\n")[1].split())
+    assert description.endswith("."), f"scripts/{name}.py --help stops mid-sentence: {description!r}"
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_the_script_computes_the_data_of_reproduce_only_name(name, tmp_path):
     out = tmp_path / (f"{name}.md" if name == "table1" else f"{name}.png")
     ds = load_script(name).main(["--quick", "--out", str(out)])
