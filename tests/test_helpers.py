@@ -44,3 +44,17 @@ def test_band_tells_distant_proportions_apart():
 def test_band_works_element_wise():
     p = np.array([0.0, 0.5, 0.9])
     np.testing.assert_allclose(band(p, p, 200, 200), [band(float(x), float(x), 200, 200) for x in p])
+
+
+def test_the_kernel_log_counts_each_distinct_kernel_and_its_first_test(tmp_path, capsys):
+    from helpers import load_script
+
+    log = tmp_path / "kernels.tsv"
+    log.write_text("t.py::a\tcpu\tlinear lanes kernel (float64, summed)\n"
+                   "t.py::b\tcpu\tlinear lanes kernel (float64, summed)\n"
+                   "t.py::b\tvulkan\tlinear lanes kernel (float64, summed)\n")
+    load_script("kernel_log").main([str(log)])
+    out = capsys.readouterr().out
+    assert out.startswith("3 builds of 2 distinct kernels"), out
+    assert "     2  cpu     linear lanes kernel (float64, summed)  [t.py::a]" in out, out
+    assert "     1  vulkan  linear lanes kernel (float64, summed)  [t.py::b]" in out, out
