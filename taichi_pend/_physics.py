@@ -130,8 +130,6 @@ def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem
         if np.any(~np.any(used & (c_sq > 0), axis=-1)):
             raise ValueError("member_critical_amplitude: weights are 0 for every term of a member, which is then "
                              "not driven (no A_c,r); give each member a nonzero weight")
-    inverse_sq = np.where(used, c_sq / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
-    omega0_sq = omega0_squared(problem, length=length, g=g)
     members = omega.shape[:-1]
     for name, value in (("length", length), ("g", g)):
         try:
@@ -141,7 +139,8 @@ def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem
         if not fits:
             raise ValueError(f"member_critical_amplitude: {name} of shape {np.shape(value)} does not broadcast "
                              f"over the members, shape {members}; give one value or one per member")
-    out = averaged_threshold(omega0_sq, inverse_sq)
+    inverse_sq = np.where(used, c_sq / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
+    out = averaged_threshold(omega0_squared(problem, length=length, g=g), inverse_sq)
     if not np.all(np.isfinite(out)):
         raise ValueError("member_critical_amplitude: omega (or length, g) so large or small that A_c,r overflows; "
                          "give frequencies in rad/s")

@@ -83,10 +83,10 @@ def _span(option: str, text: str) -> tuple[float, float]:
     """``"100:300"`` -> (100.0, 300.0), the first at most the second (``"300"``: one value)."""
     parts = text.split(":")
     try:
-        lo, hi = (float(parts[0]), float(parts[-1])) if len(parts) in (1, 2) else (None, None)
+        lo, hi = float(parts[0]), float(parts[-1])
     except ValueError:
-        lo = hi = None
-    if lo is None or not 0 < lo <= hi < float("inf"):
+        lo = hi = float("nan")  # refused below, as every comparison with NaN fails
+    if len(parts) > 2 or not 0 < lo <= hi < float("inf"):
         raise ValueError(f"{option} {text!r}: give START:STOP in rad/s, 0 < START <= STOP (e.g. 100:300), or one value")
     return lo, hi
 

@@ -60,8 +60,8 @@ def add_runtime_options(parser) -> None:
 
 
 class ArchUnavailable(RuntimeError):
-    """The arch ``--arch`` asks for cannot start here: ``reason`` is ``tp.init``'s message
-    (what to use instead), the message that prefixed by the option."""
+    """The arch ``--arch`` asks for cannot start here.  ``reason`` is ``tp.init``'s message (what
+    to use instead); the exception's message is that reason prefixed by the option."""
 
     def __init__(self, arch: str, reason: str):
         super().__init__(f"--arch {arch}: {reason}")

@@ -93,8 +93,9 @@ def _job_cells(args) -> int:
         (_thresholds.thresholds_fingerprint if thresholds else _survival.scan_fingerprint)(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{args.config}: taichi-pend {args.command} would refuse it: {exc}") from None
-    grid = {f.name for f in dataclasses.fields(Grid)} - {"n_runs", "seed"}
-    return math.prod(len(v) for k, v in kwargs.items() if k in grid and isinstance(v, (list, tuple)))
+    fields = {f.name for f in dataclasses.fields(Grid)}
+    grid = Grid(**{k: v for k, v in kwargs.items() if k in fields})
+    return math.prod(values.size for values, is_dimension in grid.axes().values() if is_dimension)
 
 
 def _slurm_template(args) -> int:

@@ -38,6 +38,7 @@ BATCHES = 1024
 #: N = 100 after a simulate at N = 10, empty offline cache: 6.9 s with a workspace of 16 terms).
 MIN_TERMS = 128
 
+
 def recurrence_shapes(batches: int, n_terms: int) -> dict:
     """Shapes of the recurrence's lane-vector fields: name -> (batches, terms)."""
     return {"u": (batches, n_terms), "v": (batches, n_terms), "c2": (batches, n_terms)}
@@ -163,8 +164,8 @@ class Workspace:
             self._windows[points] = (*fields.values(), tree)
         return self._windows[points][:2]
 
-    def fits(self, batches: int, n_terms: int) -> bool:
-        return batches <= self.shape[0] and n_terms <= self.shape[1]
+    def fits(self, n_terms: int) -> bool:
+        return n_terms <= self.shape[1]
 
     def destroy(self) -> None:
         self.kernels.clear()
@@ -181,7 +182,7 @@ def get_workspace(precision: str, lanes: int, n_terms: int) -> Workspace:
     cache = _runtime.workspaces()
     key = (precision, lanes)
     ws = cache.get(key)
-    if ws is not None and ws.fits(BATCHES, n_terms):
+    if ws is not None and ws.fits(n_terms):
         return ws
     if ws is not None:
         n_terms = max(n_terms, ws.shape[1])

@@ -44,9 +44,10 @@ __all__ = ["ChunkedRun", "Field", "Outcome", "cells_per_chunk", "default_max_mem
            "provenance", "run"]
 
 #: Default members per chunk on a GPU: large enough to fill it, small enough that memory stays
-#: flat however large the run.  On the CPU a chunk holds what the engine's workspace takes
-#: in one launch (``_engine.members_that_fit``: about 16,000 members of N <= 128); a chunk (the unit that is checkpointed, sent to a worker and counted by the progress bar) then
-#: takes seconds.
+#: flat however large the run.  On the CPU a chunk holds what the engine's workspace takes in
+#: one launch (``_engine.members_that_fit``: about 16,000 members of N <= 128); a chunk (the
+#: unit that is checkpointed, sent to a worker and counted by the progress bar) then takes
+#: seconds.
 GPU_CHUNK_MEMBERS = 1 << 20
 
 
