@@ -14,6 +14,21 @@ if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 
+#: Processes of ``pytest -n auto`` (the default options): one per core, at most this many.  Each
+#: holds its own Taichi runtime (about 1 GiB with the suite's kernels) on all cores.
+MAX_WORKERS = 4
+
+
+def pytest_xdist_auto_num_workers(config):
+    """Workers of ``-n auto``: PYTEST_XDIST_AUTO_NUM_WORKERS where set, else one per core up to
+    :data:`MAX_WORKERS`."""
+    wanted = os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS")
+    if wanted:
+        return int(wanted)
+    return max(1, min(MAX_WORKERS, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                      else os.cpu_count() or 1))
+
+
 @pytest.fixture(scope="session", autouse=True)
 def taichi_cpu():
     """Every default test runs on the CPU backend; a test asking for a GPU cannot fall back."""
