@@ -61,7 +61,13 @@ CHILD = textwrap.dedent("""
     import json, sys, time
     import numpy as np
     import taichi_pend as tp
-    from taichi_pend._engine import _driver, _lanes_kernels, _member_kernels, integrate, prepare_members
+    from taichi_pend._engine import integrate, prepare_members
+    try:  # the layouts' subpackages
+        from taichi_pend._engine import _layout as sines
+        from taichi_pend._engine._lanes import _kernels as lanes
+        from taichi_pend._engine._member import _run as member
+    except ImportError:  # a baseline from before them
+        from taichi_pend._engine import _driver as sines, _lanes_kernels as lanes, _member_kernels as member
     model, precision, layout, scheme, damped, own = sys.argv[1:7]
     damped, own = damped == "1", own == "1"
     timings = []
@@ -85,12 +91,12 @@ CHILD = textwrap.dedent("""
             return call
         return wrapped
 
-    _lanes_kernels.build_advance = timed(_lanes_kernels.build_advance, "lanes")
-    _lanes_kernels.build_resync = timed(_lanes_kernels.build_resync, "resync")
-    _member_kernels.build_recurrence = timed(_member_kernels.build_recurrence, "member")
-    _member_kernels.build_direct = timed(_member_kernels.build_direct, "direct")
+    lanes.build_advance = timed(lanes.build_advance, "lanes")
+    lanes.build_resync = timed(lanes.build_resync, "resync")
+    member.build_recurrence = timed(member.build_recurrence, "member")
+    member.build_direct = timed(member.build_direct, "direct")
     if own:
-        _driver.libm_sines = lambda arch: False
+        sines.libm_sines = lambda arch: False
     tp.init("cpu")
     n = 1 if scheme == "summed" else 20
     rng = np.random.default_rng(0)

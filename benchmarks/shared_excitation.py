@@ -4,7 +4,7 @@ shared by every pendulum that has it.
 The cells of a scan that differ only in amplitude, epsilon or length have the same members'
 terms (common random numbers), and so do the amplitudes of a threshold search: the package
 integrates their pendulums from one computation of s(t) = sum_i sin(omega_i t + phi_i), f = A s
-(``taichi_pend._engine._driver.excitations``).  This script times each experiment with two
+(``taichi_pend._engine._members.excitations``).  This script times each experiment with two
 source trees of the package in turn:
 
 * ``old``: the package at ``--baseline`` (a git revision, exported with ``git archive`` into a

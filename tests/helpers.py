@@ -11,7 +11,8 @@ import numpy as np
 import xarray as xr
 
 import taichi_pend as tp
-from taichi_pend._engine import _driver, integrate, prepare_members
+from taichi_pend._engine import integrate, prepare_members
+from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._interp import member_steps
 from taichi_pend._engine._reference import simulate_reference
 
@@ -186,7 +187,7 @@ def record_member_launches(monkeypatch, calls=None):
     where the device has a loop limit; a recurrence row's pendulums in row order); ``calls`` (a
     list) receives ((spec, members), k_start) of every single launch."""
     launches = []
-    real = _driver.get_advance_kernel
+    real = member_run.get_advance_kernel
 
     def get(spec):
         kernel = real(spec)
@@ -209,7 +210,7 @@ def record_member_launches(monkeypatch, calls=None):
 
         return launch
 
-    monkeypatch.setattr(_driver, "get_advance_kernel", get)
+    monkeypatch.setattr(member_run, "get_advance_kernel", get)
     return launches
 
 

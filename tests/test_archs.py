@@ -10,9 +10,12 @@ from helpers import compare_with_reference, no_kernel, random_ensemble, record_m
 
 import taichi_pend as tp
 from taichi_pend._cli import main as cli
-from taichi_pend._engine import _devices, _driver, _runtime, integrate, prepare_members
-from taichi_pend._engine._member_kernels import loop_iterations
-from taichi_pend._engine._tifuncs import HALF_PI, lane_funcs, step_funcs
+from taichi_pend._engine import _devices, _layout, _runtime, integrate, prepare_members
+from taichi_pend._engine._kernels import KernelSpec
+from taichi_pend._engine._lanes._funcs import lane_funcs
+from taichi_pend._engine._member import _run as member_run
+from taichi_pend._engine._member._kernels import loop_iterations
+from taichi_pend._engine._tifuncs import HALF_PI, step_funcs
 
 SOFTWARE = _devices.Device(arch="vulkan", name="llvmpipe (LLVM 15.0.6, 256 bits)", kind="CPU", software=True,
                            loop_limit=65535)
@@ -157,7 +160,7 @@ def test_the_fall_test_decides_as_the_cosine(dtype):
 @pytest.mark.parametrize("path", ["member", "member-interp", "direct", "lanes-mixed"])
 def test_the_gpu_kernels_own_sine_equals_the_reference_on_the_cpu(monkeypatch, model, path):
     # the kernels every GPU arch runs (the own float64 sine instead of libm's), compiled here
-    monkeypatch.setattr(_driver, "libm_sines", lambda arch: False)
+    monkeypatch.setattr(_layout, "libm_sines", lambda arch: False)
     compare_with_reference(monkeypatch, path, random_ensemble(1, n_values=(1, 4, 20)), model=model)
 
 
@@ -180,36 +183,36 @@ def test_a_loop_limit_splits_launches_and_changes_no_result(monkeypatch, method)
     np.testing.assert_array_equal(capped.theta, free.theta)
     spec = max((c[0][0] for c in calls), key=lambda sp: (sp.n_sines or (20,))[0] + sp.points)
     assert loop_iterations(spec, 3000, 70, 20, 64) > limit, "the case needs a run beyond the limit"
-    assert len(launches) > _driver.MEMBER_LAUNCHES if method == "direct" else len(launches) > 1
+    assert len(launches) > member_run.MEMBER_LAUNCHES if method == "direct" else len(launches) > 1
     for n_rows, _, k_start, n_run in launches:
         need = loop_iterations(spec, n_run, 70, 20, n_rows)
-        assert need <= _driver.LOOP_BUDGET * limit, f"launch at step {k_start}: {need} loop iterations"
+        assert need <= _layout.LOOP_BUDGET * limit, f"launch at step {k_start}: {need} loop iterations"
         if method == "recurrence":
             assert k_start % 70 == 0 and (n_run % 70 == 0 or k_start + n_run == 3000)
 
 
 def test_a_segment_beyond_a_loop_limit_is_refused_before_any_kernel(monkeypatch):
     monkeypatch.setattr(_runtime, "loop_limit", lambda: 9000)
-    real = _driver.get_advance_kernel
-    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
+    real = member_run.get_advance_kernel
+    monkeypatch.setattr(member_run, "get_advance_kernel", no_kernel)
     with pytest.raises(ValueError, match=r"ends a kernel thread's loops after 9000 iterations, silently, and one "
                                          r"resync segment of resync_every=10000 steps here runs up to \d+: "
                                          r"use resync_every <= (\d+) there") as refused:
         integrate(_ensemble(), tp.Numerics(n_steps=20_000, theta0=0.3), layout="member")
     fits = int(refused.value.args[0].split("resync_every <= ")[1].split()[0])
     # the suggested period fits, one step more does not
-    monkeypatch.setattr(_driver, "get_advance_kernel", real)
+    monkeypatch.setattr(member_run, "get_advance_kernel", real)
     integrate(_ensemble(), tp.Numerics(n_steps=2 * fits, resync_every=fits, theta0=0.3), layout="member")
     with pytest.raises(ValueError, match="resync segment"):
         integrate(_ensemble(), tp.Numerics(n_steps=2 * fits + 2, resync_every=fits + 1, theta0=0.3), layout="member")
 
 
 def test_the_loop_bounds_grow_with_every_loop():
-    spec = _driver.KernelSpec(model="linear", method="recurrence", precision="float64", layout="member",
+    spec = KernelSpec(model="linear", method="recurrence", precision="float64", layout="member",
                               block_dim=128, n_sines=(20,), n_interpolated=(20,), points=12)
-    summed = _driver.KernelSpec(model="linear", method="recurrence", precision="float64", layout="member",
+    summed = KernelSpec(model="linear", method="recurrence", precision="float64", layout="member",
                                 block_dim=128, n_sines=(20,))
-    direct = _driver.KernelSpec(model="linear", method="direct", precision="float64", layout="member",
+    direct = KernelSpec(model="linear", method="direct", precision="float64", layout="member",
                                 block_dim=128)
     # the direct method's 43 a step at N = 20 (measured on llvmpipe: 1500 steps ran, 1600 did not)
     assert loop_iterations(direct, 1500, 10**6, 20, 1) < 65535 < loop_iterations(direct, 1600, 10**6, 20, 1)

@@ -13,16 +13,17 @@ import pytest
 
 import taichi_pend as tp
 from taichi_pend._engine import (
-    _driver,
-    _lanes_kernels,
     _runtime,
-    _workspace,
     integrate,
     member_bytes,
     members_that_fit,
     prepare_members,
 )
 from taichi_pend._engine._interp import K_MAX, POINTS
+from taichi_pend._engine._lanes import _kernels as lanes_kernels
+from taichi_pend._engine._lanes import _run as lanes_run
+from taichi_pend._engine._lanes import _workspace
+from taichi_pend._engine._member import _run as member_run
 
 
 def _members(n_members, n_sines, seed=0, n_max=None):
@@ -59,7 +60,7 @@ def _workspace_fields(ws):
 def test_member_bytes_covers_the_fields_a_workspace_allocates(precision, n_terms):
     # per member: what two real workspaces (one batch count and twice it) differ by, over
     # their extra members; the weight table, the same for both, is a fixed cost
-    lanes, batches = _driver.LANES, 64
+    lanes, batches = lanes_run.LANES, 64
     terms = _workspace.workspace_terms(n_terms)  # as get_workspace allocates them
     small = _workspace.Workspace(precision, lanes, batches, terms)
     large = _workspace.Workspace(precision, lanes, 2 * batches, terms)
@@ -83,7 +84,7 @@ def test_member_layout_refuses_members_whose_n_is_not_compiled(monkeypatch):
     def no_kernel(*args, **kwargs):
         raise AssertionError("a kernel was built before the members were checked")
 
-    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
+    monkeypatch.setattr(member_run, "get_advance_kernel", no_kernel)
     members = _members(8, [4, 4, 4, 4, 20, 20, 20, 20])
     with pytest.raises(ValueError, match=r"n_sines.*4.*n_values"):
         integrate(members, tp.Numerics(n_steps=50), n_values=(20,), layout="member")
@@ -103,7 +104,7 @@ def _spec_for(monkeypatch, arch, numerics, layout):
         seen.append(spec)
         raise _Built
 
-    monkeypatch.setattr(_driver, "get_advance_kernel", record)
+    monkeypatch.setattr(member_run, "get_advance_kernel", record)
     with pytest.raises(_Built):
         integrate(_members(4, 6), numerics, layout=layout)
     return seen[0]
@@ -125,7 +126,7 @@ def _lanes_launch(monkeypatch, arch):
     """(spec, arguments) of the first lanes-kernel launch when the runtime reports ``arch``."""
     info = dict(_runtime.runtime_info(), arch=arch)
     monkeypatch.setattr(_runtime, "runtime_info", lambda: info)
-    monkeypatch.setattr(_driver, "get_resync_kernel", lambda ws, per_term, libm: lambda *args: None)
+    monkeypatch.setattr(lanes_run, "get_resync_kernel", lambda ws, per_term, libm: lambda *args: None)
     seen = []
 
     def record(spec, ws):
@@ -134,7 +135,7 @@ def _lanes_launch(monkeypatch, arch):
             raise _Built
         return kernel
 
-    monkeypatch.setattr(_driver, "get_lanes_kernel", record)
+    monkeypatch.setattr(lanes_run, "get_lanes_kernel", record)
     with pytest.raises(_Built):
         integrate(_members(4, 6), tp.Numerics(n_steps=10), layout="lanes")
     return seen[0]
@@ -181,10 +182,10 @@ def test_one_workspace_and_its_kernels_serve_calls_of_every_size(monkeypatch):
         return wrapped
 
     monkeypatch.setattr(_workspace, "Workspace", Counting)
-    monkeypatch.setattr(_lanes_kernels, "build_advance", counting(_lanes_kernels.build_advance))
+    monkeypatch.setattr(lanes_kernels, "build_advance", counting(lanes_kernels.build_advance))
     numerics = tp.Numerics(n_steps=4, resync_every=2)
     M = 20_000
-    assert M > _workspace.BATCHES * _driver.LANES
+    assert M > _workspace.BATCHES * lanes_run.LANES
     try:
         integrate(_members(4, 10), numerics, layout="lanes")
         integrate(_members(16_000, 100, seed=1), numerics, layout="lanes")
@@ -218,7 +219,7 @@ def test_members_that_fit_fill_at_most_the_workspace(n_values):
     counts[0] += M - counts.sum()
     n_sines = np.repeat([n for n, _ in groups], counts)
     k_of = np.repeat([k for _, k in groups], counts)
-    pack = _driver._pack(n_sines, k_of, np.arange(M), np.arange(M))  # each its own excitation
+    pack = lanes_run.pack(n_sines, k_of, np.arange(M), np.arange(M))  # each its own excitation
     assert pack.n_batches <= _workspace.BATCHES, (
         f"members_that_fit({n_values}) = {M} members packed into {pack.n_batches} batches, more "
         f"than the workspace's {_workspace.BATCHES}")
@@ -299,7 +300,7 @@ def test_failed_init_keeps_the_verbose_setting(monkeypatch):
 
 @pytest.mark.parametrize("n_max", [10, 100])
 def test_fixed_bytes_covers_the_workspace(n_max):
-    ws = _workspace.Workspace("float64", _driver.LANES, _workspace.BATCHES,
+    ws = _workspace.Workspace("float64", lanes_run.LANES, _workspace.BATCHES,
                               _workspace.workspace_terms(n_max))
     try:
         allocated = _field_bytes(_workspace_fields(ws))

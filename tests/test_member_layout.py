@@ -13,7 +13,9 @@ import pytest
 from helpers import band, force_interpolation, no_kernel, ragged_amp, random_ensemble, record_member_launches
 
 import taichi_pend as tp
-from taichi_pend._engine import _driver, _runtime, integrate, prepare_members
+from taichi_pend._engine import _runtime, integrate, prepare_members
+from taichi_pend._engine._lanes import _run as lanes_run
+from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._interp import K_MAX, member_steps
 from taichi_pend._engine._reference import simulate_reference
 from taichi_pend._engine._tifuncs import HALF_PI, fall_threshold, propagator
@@ -108,7 +110,7 @@ def test_standing_members_are_repacked_between_launches(monkeypatch, method):
     assert 0.3 < res.fell.mean() < 0.95, f"uninformative: fell {res.fell.mean()}"
     k = member_steps(omega, n_sines, numerics)
     key = n_sines.astype(np.int64) * (K_MAX + 1) + k
-    assert 2 < len(launches) <= _driver.MEMBER_LAUNCHES
+    assert 2 < len(launches) <= member_run.MEMBER_LAUNCHES
     if method == "recurrence":  # each kernel: the members of its N and scheme, only those, in one
         schemes = set()         # launch per round
         per_round = {}
@@ -141,7 +143,7 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
     out, counts = {}, {}
     launches = record_member_launches(monkeypatch)
     for wanted in (1, 16, 10**6):
-        monkeypatch.setattr(_driver, "MEMBER_LAUNCHES", wanted)
+        monkeypatch.setattr(member_run, "MEMBER_LAUNCHES", wanted)
         launches.clear()
         out[wanted] = integrate(members, numerics, layout="member")
         counts[wanted] = len(launches)
@@ -174,9 +176,9 @@ def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatc
 
     monkeypatch.setattr(np, "sin", counting_sin)
     res = integrate(members, numerics, layout="member")
-    assert len(launches) <= _driver.MEMBER_LAUNCHES, f"{len(launches)} launches for 2000 resync segments"
+    assert len(launches) <= member_run.MEMBER_LAUNCHES, f"{len(launches)} launches for 2000 resync segments"
     assert not calls, f"the host computed sines {len(calls)} times"
-    assert res.tau.min() > 10 * numerics.resync_every * _driver.MEMBER_LAUNCHES, "the run must span the launches"
+    assert res.tau.min() > 10 * numerics.resync_every * member_run.MEMBER_LAUNCHES, "the run must span the launches"
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
@@ -261,8 +263,8 @@ def test_float32_propagator_computes_in_float32(real):
     (lambda m: integrate(m, tp.Numerics(n_steps=50), layout="members"), r"layout='members'"),
 ], ids=["n-not-compiled", "bad-layout"])
 def test_bad_input_is_refused_before_any_kernel(monkeypatch, call, match):
-    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
-    monkeypatch.setattr(_driver, "get_lanes_kernel", no_kernel)
+    monkeypatch.setattr(member_run, "get_advance_kernel", no_kernel)
+    monkeypatch.setattr(lanes_run, "get_lanes_kernel", no_kernel)
     omega, phi, amp, w0, _ = random_ensemble(2, M=8, n_values=(20,))
     members = prepare_members(omega, phi, amp, w0, np.array([4, 4, 4, 4, 20, 20, 20, 20]))
     with pytest.raises(ValueError, match=match):

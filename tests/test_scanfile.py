@@ -151,11 +151,11 @@ def test_the_engine_announces_the_launches_that_build_kernels():
 
         def __init__(self, build=False):
             if build:  # the member layout builds its kernels with the run
-                _kernels._built("a kernel of the run")
+                _kernels.built("a kernel of the run")
 
         def segment(self, k_start, n_seg):
             if k_start == 10:
-                _kernels._built("a kernel")
+                _kernels.built("a kernel")
             return 1
 
     run = _driver._run_segments(Run, 2, Numerics(n_steps=30), Recorder())

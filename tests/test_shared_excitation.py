@@ -1,4 +1,4 @@
-"""One excitation for every pendulum that shares it (``_engine._driver.excitations``).
+"""One excitation for every pendulum that shares it (``_engine._members.excitations``).
 
 Cells of a scan that differ only in amplitude, epsilon or length have the same members' terms
 (common random numbers), so both layouts integrate their pendulums from one computation of
@@ -16,7 +16,9 @@ import pytest
 from helpers import force_interpolation, record_member_launches
 
 import taichi_pend as tp
-from taichi_pend._engine import _driver, integrate, prepare_members
+from taichi_pend._engine import _members, integrate, prepare_members
+from taichi_pend._engine._lanes import _run as lanes_run
+from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._reference import simulate_reference
 from taichi_pend._scan import _chunks, _thresholds
 
@@ -28,7 +30,7 @@ GRID = dict(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=[
 
 
 def _scan(monkeypatch, share, **kw):
-    monkeypatch.setattr(_driver, "SHARE_EXCITATIONS", share)
+    monkeypatch.setattr(_members, "SHARE_EXCITATIONS", share)
     return tp.scan(**{**GRID, **kw})
 
 
@@ -59,7 +61,7 @@ def test_grouped_lanes_match_the_member_layout_and_the_reference(monkeypatch, mo
     w0 = rng.choice([100.0, 400.0, 900.0], 30)
     amp = rng.uniform(0.5, 1.5, 30) * np.sqrt(2 * w0 * 300 * 600 / n_sines)  # about the Kapitza A_c
     members = prepare_members(omega, phi, amp, w0, n_sines)
-    assert np.unique(_driver.excitations(members)).size == 6
+    assert np.unique(_members.excitations(members)).size == 6
     numerics = tp.Numerics(n_steps=2500, model=model, theta0=0.3, resync_every=600)
     lanes = integrate(members, numerics, layout="lanes")
     member = integrate(members, numerics, layout="member")
@@ -73,7 +75,7 @@ def test_grouped_lanes_match_the_member_layout_and_the_reference(monkeypatch, mo
 @pytest.mark.parametrize("hashes", ["own", "all equal"])
 def test_excitations_group_equal_terms_only(monkeypatch, hashes):
     if hashes == "all equal":  # every row collides: the rows themselves decide
-        monkeypatch.setattr(_driver, "_row_hashes", lambda key: np.zeros(key.shape[0], dtype=np.uint64))
+        monkeypatch.setattr(_members, "_row_hashes", lambda key: np.zeros(key.shape[0], dtype=np.uint64))
     rng = np.random.default_rng(0)
     omega = rng.uniform(1.0, 2.0, (6, 4))
     phi = rng.uniform(-1.0, 1.0, (6, 4))
@@ -82,10 +84,10 @@ def test_excitations_group_equal_terms_only(monkeypatch, hashes):
     phi[2, 3] += 1e-12  # ... but for one phase
     omega[4, :2], phi[4, :2] = omega[3, :2], phi[3, :2]  # 3 and 4 share their first two terms
     n = np.array([4, 4, 4, 2, 2, 3], dtype=np.int32)
-    shared = _driver.excitations(prepare_members(omega, phi, np.arange(6.0), 1.0, n))
+    shared = _members.excitations(prepare_members(omega, phi, np.arange(6.0), 1.0, n))
     np.testing.assert_array_equal(shared, [0, 0, 2, 3, 3, 5])
     per_term = prepare_members(omega, phi, np.ones((6, 4)), 1.0, n)  # f = sum a_i sin: nothing to share
-    np.testing.assert_array_equal(_driver.excitations(per_term), np.arange(6))
+    np.testing.assert_array_equal(_members.excitations(per_term), np.arange(6))
 
 
 def test_the_packing_gives_every_pendulum_one_place_with_its_excitation():
@@ -96,19 +98,19 @@ def test_the_packing_gives_every_pendulum_one_place_with_its_excitation():
     n_sines = np.where(drawn % 2, 4, 30).astype(np.int32)  # an excitation has one N
     k_of = np.where(n_sines == 30, 5, 0)
     rows = np.sort(rng.choice(M, 400, replace=False))
-    pack = _driver._pack(n_sines, k_of, excitation, rows)
+    pack = lanes_run.pack(n_sines, k_of, excitation, rows)
     assert sorted(pack.order) == sorted(rows)
-    places = pack.row * _driver.LANES + pack.lane
+    places = pack.row * lanes_run.LANES + pack.lane
     assert np.unique(places).size == rows.size, "two pendulums in one place"
     batch = np.searchsorted(pack.row_start, pack.row, side="right") - 1
     assert np.all(pack.row < pack.row_start[batch] + pack.n_rows[batch])
-    held = pack.member[batch * _driver.LANES + pack.lane]
+    held = pack.member[batch * lanes_run.LANES + pack.lane]
     np.testing.assert_array_equal(excitation[held], excitation[pack.order])
     np.testing.assert_array_equal(n_sines[held], n_sines[pack.order])
     np.testing.assert_array_equal(pack.n_terms[batch], n_sines[pack.order])
     np.testing.assert_array_equal(pack.n_coarse[batch], k_of[pack.order])
     counts = np.bincount(excitation[rows])
-    assert pack.n_batches < -(-rows.size // _driver.LANES), "the pendulums must share batches"
+    assert pack.n_batches < -(-rows.size // lanes_run.LANES), "the pendulums must share batches"
     assert pack.n_rows.max() == counts.max()
 
 
@@ -141,13 +143,13 @@ def test_the_search_gives_the_same_thresholds_whatever_it_integrates_together(mo
 
 def test_a_threshold_search_launch_shares_each_members_excitation(monkeypatch):
     seen = []
-    real = _driver._pack
+    real = lanes_run.pack
 
     def pack(n_sines, k_of, excitation, rows):
         seen.append(rows.size / np.unique(excitation[rows]).size)
         return real(n_sines, k_of, excitation, rows)
 
-    monkeypatch.setattr(_driver, "_pack", pack)
+    monkeypatch.setattr(lanes_run, "pack", pack)
     tp.thresholds(omega_min=300.0, omega_max=600.0, n_sines=10, length=0.02, n_runs=4, seed=2, theta0=0.3,
                   n_steps=3000, bracket=(0.0, 2.0), coarse=6, rtol=1e-2)
     together = min(_thresholds.COARSE_AMPLITUDES or 7, 7)  # coarse = 6: 7 amplitudes
@@ -166,7 +168,7 @@ def test_sharing_is_off_with_amplitudes_per_term():
     scaled = integrate(dataclasses.replace(members, amp=amp[:, :1].copy()), tp.Numerics(n_steps=2000, theta0=0.3))
     # sum_i a sin and A sum_i sin agree up to rounding: the fates, not necessarily the last bits
     np.testing.assert_array_equal(res.fell, scaled.fell)
-    assert np.unique(_driver.excitations(members)).size == 4
+    assert np.unique(_members.excitations(members)).size == 4
 
 
 def _member_layout(monkeypatch):
@@ -186,17 +188,17 @@ def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypa
     _member_layout(monkeypatch)
     calls, widths = [], []
     record_member_launches(monkeypatch, calls)
-    real_rows = _driver._member_rows
+    real_rows = member_run.member_rows
 
     def rows(*args):
         out = real_rows(*args)
         widths.append(int((out >= 0).sum(axis=1).max()))
         return out
 
-    monkeypatch.setattr(_driver, "_member_rows", rows)
+    monkeypatch.setattr(member_run, "member_rows", rows)
     grouped = _scan(monkeypatch, True, model=model)
-    assert calls and all(spec.group == _driver.MEMBER_GROUP for (spec, _), _k in calls)
-    assert widths[0] == _driver.MEMBER_GROUP, f"the first launch's rows hold at most {widths[0]} pendulums"
+    assert calls and all(spec.group == member_run.MEMBER_GROUP for (spec, _), _k in calls)
+    assert widths[0] == member_run.MEMBER_GROUP, f"the first launch's rows hold at most {widths[0]} pendulums"
     alone = _scan(monkeypatch, False, model=model)
     tau = grouped.tau.values
     fell = tau < GRID["n_steps"]
@@ -214,7 +216,7 @@ def test_the_member_layouts_rows_hold_one_excitation_each():
     # an excitation has one (N, K); its pendulums with friction run another kernel (another key)
     key = np.where(drawn % 3, 5, 31 * 8 + 2) + 1000 * (rng.random(M) < 0.3)
     live = np.sort(rng.choice(M, 450, replace=False))
-    rows = _driver._member_rows(key, excitation, live, G)
+    rows = member_run.member_rows(key, excitation, live, G)
     placed = rows[rows >= 0]
     assert sorted(placed) == sorted(live), "every standing pendulum in one place"
     assert np.all(rows[:, 0] >= 0), "a row starts with a pendulum"
@@ -235,7 +237,7 @@ def test_the_member_layouts_rows_do_not_depend_on_their_width(monkeypatch, model
     _member_layout(monkeypatch)
     runs = {}
     for width in (1, 3, 4):
-        monkeypatch.setattr(_driver, "MEMBER_GROUP", width)
+        monkeypatch.setattr(member_run, "MEMBER_GROUP", width)
         runs[width] = _scan(monkeypatch, True, model=model)
     for width in (1, 3):
         np.testing.assert_array_equal(runs[width].tau.values, runs[4].tau.values, err_msg=f"rows of {width}")
@@ -259,7 +261,7 @@ def test_the_member_layouts_rows_are_decided_by_the_grid_not_the_chunk(monkeypat
     record_member_launches(monkeypatch, calls)
     whole = _scan(monkeypatch, True)
     one_cell = _scan(monkeypatch, True, chunk_members=GRID["n_runs"])
-    assert {spec.group for (spec, _), _k in calls} == {_driver.MEMBER_GROUP}
+    assert {spec.group for (spec, _), _k in calls} == {member_run.MEMBER_GROUP}
     np.testing.assert_array_equal(whole.tau.values, one_cell.tau.values)
     calls.clear()
     alone = tp.scan(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=0.05, amplitude_ratio=0.8,

@@ -101,15 +101,16 @@ def test_thresholds_against_the_fig5a_sweep(model):
 def test_a_search_says_when_its_launches_compile(monkeypatch, capsys):
     # the engine's notice of a kernel it builds reaches the search's progress (which counts
     # launches, not member-steps); a build is forced, whatever this process compiled before
-    from taichi_pend._engine import _driver, _kernels
+    from taichi_pend._engine import _kernels
+    from taichi_pend._engine._lanes import _run as lanes_run
 
-    built = _driver.get_lanes_kernel
+    built = lanes_run.get_lanes_kernel
 
     def building(spec, workspace):
-        _kernels._built("a kernel (as if new)")
+        _kernels.built("a kernel (as if new)")
         return built(spec, workspace)
 
-    monkeypatch.setattr(_driver, "get_lanes_kernel", building)
+    monkeypatch.setattr(lanes_run, "get_lanes_kernel", building)
     th = tp.thresholds(**{**FAST, "n_runs": 4, "n_steps": 2000}, progress="log")
     err = capsys.readouterr().err
     assert "compiling kernels" in err and "a kernel (as if new)" in err and "kernels ready in" in err, err

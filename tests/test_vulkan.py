@@ -17,7 +17,8 @@ import test_member_layout as tml
 from helpers import KERNEL_PATHS, band, compare_with_reference, no_kernel, random_ensemble, record_member_launches
 
 import taichi_pend as tp
-from taichi_pend._engine import _driver, _runtime, integrate, prepare_members
+from taichi_pend._engine import _layout, _runtime, integrate, prepare_members
+from taichi_pend._engine._member import _run as member_run
 
 pytestmark = pytest.mark.vulkan
 
@@ -89,7 +90,7 @@ def test_launches_stay_within_the_loop_limit(vulkan, monkeypatch):
     # the direct method at N = 20 runs 43 loop iterations a step: on llvmpipe one launch of its
     # 3000 steps would be cut off after 65,535; the driver splits the run so that every launch
     # stays within the limit, and the result equals the reference
-    from taichi_pend._engine._member_kernels import loop_iterations
+    from taichi_pend._engine._member._kernels import loop_iterations
 
     limit = _runtime.loop_limit()
     if not limit:
@@ -101,7 +102,7 @@ def test_launches_stay_within_the_loop_limit(vulkan, monkeypatch):
     assert loop_iterations(calls[0][0][0], 3000, 3000, 20, 48) > limit, "the case needs a run beyond the limit"
     for n_rows, _, k_start, n_run in launches:
         need = loop_iterations(calls[0][0][0], n_run, 3000, 20, n_rows)
-        assert need <= _driver.LOOP_BUDGET * limit, f"the launch at step {k_start} runs up to {need} loop iterations"
+        assert need <= _layout.LOOP_BUDGET * limit, f"the launch at step {k_start} runs up to {need} loop iterations"
     assert res.fell.any()
 
 
@@ -109,7 +110,7 @@ def test_a_segment_beyond_the_loop_limit_is_refused_before_any_kernel(vulkan, mo
     limit = _runtime.loop_limit()
     if not limit:
         pytest.skip(f"{vulkan['device']} does not end loops early")
-    monkeypatch.setattr(_driver, "get_advance_kernel", no_kernel)
+    monkeypatch.setattr(member_run, "get_advance_kernel", no_kernel)
     omega, phi, amp, w0, n = random_ensemble(0, n_values=(20,))
     members = prepare_members(omega, phi, amp, w0, n)
     with pytest.raises(ValueError, match=r"resync_every=1000000 steps .* use resync_every <= \d+"):

@@ -62,7 +62,9 @@ import traceback
 import numpy as np
 
 import taichi_pend as tp
-from taichi_pend._engine import _driver, _interp, _runtime, integrate, prepare_members
+from taichi_pend._engine import _interp, _runtime, integrate, prepare_members
+from taichi_pend._engine._lanes import _run as lanes_run
+from taichi_pend._engine._member import _run as member_run
 from taichi_pend._scan import _chunks
 
 MODELS = ("linear", "nonlinear")
@@ -151,8 +153,8 @@ def kernel_timer():
     holding the seconds spent."""
     ti = _runtime.taichi()
     spent = [0.0]
-    names = ("get_advance_kernel", "get_lanes_kernel", "get_resync_kernel")
-    real = {name: getattr(_driver, name) for name in names}
+    names = ((member_run, "get_advance_kernel"), (lanes_run, "get_lanes_kernel"), (lanes_run, "get_resync_kernel"))
+    real = {(module, name): getattr(module, name) for module, name in names}
 
     def wrap(get):
         def timed_get(*args):
@@ -169,13 +171,13 @@ def kernel_timer():
 
         return timed_get
 
-    for name in names:
-        setattr(_driver, name, wrap(real[name]))
+    for module, name in names:
+        setattr(module, name, wrap(real[module, name]))
     try:
         yield spent
     finally:
-        for name in names:
-            setattr(_driver, name, real[name])
+        for module, name in names:
+            setattr(module, name, real[module, name])
 
 
 @contextlib.contextmanager
@@ -262,7 +264,7 @@ def uninformative(ens: Ensemble, precision: str, ref, runs: Ensembles, member_la
     if not FALL_RANGE[0] <= fell <= FALL_RANGE[1]:
         why.append(f"fall fraction {fell:.2f} outside [{FALL_RANGE[0]}, {FALL_RANGE[1]}]")
     numerics = ens.numerics("linear", precision)
-    stride = _driver.launch_steps(numerics.n_steps, numerics.resync_every)
+    stride = member_run.launch_steps(numerics.n_steps, numerics.resync_every)
     launches = -(-numerics.n_steps // stride)
     with_falls = np.unique((ref.tau[ref.fell] - 1) // stride).size
     if with_falls < 2:

@@ -4,15 +4,16 @@ integration built on it, with its float64 NumPy reference.
 What the rest of the package uses of it is imported here; everything else is internal.
 """
 
-from ._driver import LANES, WORKSPACE_MEMBERS, integrate, member_bytes, members_that_fit, simulate
+from ._driver import LANES, WORKSPACE_MEMBERS, integrate, member_bytes, members_that_fit
+from ._lanes import floor_bytes
 from ._members import MemberResult, Members, prepare_members
 from ._runtime import GPU_ARCHS, ensure_init, init, on_taichi_thread, requested, runtime_info
-from ._workspace import floor_bytes
+from ._simulate import simulate
 
 
 def fixed_bytes(precision: str, n_max: int, arch: str = "cpu", method: str = "recurrence") -> int:
     """Memory the engine holds once per process whatever the members (bytes): the lanes
-    workspace's minimum size (see ``_workspace.floor_bytes``) where the lanes kernels run (the
+    workspace's minimum size (see ``_lanes._workspace.floor_bytes``) where the lanes kernels run (the
     recurrence on the CPU); nothing on a GPU or for the direct method."""
     if arch in GPU_ARCHS or method == "direct":
         return 0

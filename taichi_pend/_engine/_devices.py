@@ -27,7 +27,7 @@ _LOADER_NAMES = ("libvulkan.so.1", "libvulkan.so", "vulkan-1.dll", "libvulkan.1.
 #: counter per shader invocation, shared by every loop and not reset when a loop is entered
 #: again (LP_MAX_TGSI_LOOP_ITERATIONS, 65535): on lavapipe a direct-method launch of 1500 steps at
 #: N = 20 (43 iterations a step, 64,500 in all) matched the CPU, one of 1600 (68,800) did not.
-#: The engine keeps each launch below it (``_driver``).
+#: The engine keeps each launch below it (``_layout.LOOP_BUDGET``).
 LOOP_LIMITS = {"llvmpipe": 65535}
 
 

@@ -1,46 +1,41 @@
-"""Taichi kernels for the ensemble integration: what they depend on (:class:`KernelSpec`) and
-the cached factories that build them per configuration, never at import.
+"""What a Taichi kernel of the integration depends on (:class:`KernelSpec`), the words that
+describe it, who is told when one is built (:func:`on_build`), and its block size.  The kernels
+themselves are built by their layout, per configuration and never at import:
 
-One launch advances every standing member by one segment of ``n_seg`` RK4 steps.  Kernels are
-specialised at compile time on the frozen :class:`KernelSpec` (model, method, precision,
-layout), so options are ``ti.static`` branches:
+* ``_lanes`` (the recurrence's default on the CPU): one thread per batch of 16 excitations
+  that share N, each one SIMD lane: the terms of a member, whose sum s(t) drives every pendulum
+  with the same terms (f = A s; the cells of a scan that differ in amplitude, epsilon or
+  length, the amplitudes of a threshold search), held in rows of pendulums under the lane.  The
+  per-term state lives in a field workspace (``_lanes._workspace``) and the term loop keeps
+  four independent add chains.  The host groups excitations by N, so a ragged ensemble is still
+  one launch.  With ``points`` > 0 (the default, see ``_interp``) the recurrence runs on a
+  coarse grid of K steps and s at the half steps is interpolated; the members with K = 0 (few
+  terms) go to the kernel that sums every half step, in a second launch per segment.  A third
+  small kernel packs and resynchronises the excitations.
+* ``_member`` (the GPU's default): one thread per row of up to four pendulums that share an
+  excitation (f = A s as in the lanes layout, so the two give the same results; s computed once
+  a row), the excitation's per-term state in kernel-local vectors of static size N (kept in
+  registers); one compiled kernel per N and scheme (summed, interpolated with the lanes
+  layout's weights), each launched on the members of its (N, K > 0) (a GPU then sets each
+  body's register count on its own, and a kernel compiles once per N).  A launch spans many
+  resynchronisation segments (the kernel recomputes the sines itself), and the layout re-packs
+  the standing members between launch rounds.
+* the direct method (``_member._direct``): one thread per member, f(t) summed with a sine per
+  term per half step.
 
-* ``lanes`` (the recurrence's default on the CPU, ``_lanes_kernels``): one thread per batch of
-  16 excitations that share N, each one SIMD lane: the terms of a member, whose sum s(t) drives
-  every pendulum with the same terms (f = A s; the cells of a scan that differ in amplitude,
-  epsilon or length, the amplitudes of a threshold search), held in rows of pendulums under
-  the lane.  The per-term state lives in a field workspace (see ``_workspace``) and the term
-  loop keeps four independent add chains.  The host groups excitations by N, so a ragged
-  ensemble is still one launch.  With ``points`` > 0 (the default, see ``_interp``) the
-  recurrence runs on a coarse grid of K steps and s at the half steps is interpolated; the
-  members with K = 0 (few terms) go to the kernel that sums every half step, in a second launch
-  per segment.  A third small kernel packs and resynchronises the excitations.
-* ``member`` (``_member_kernels``, the GPU's default): one thread per row of up to four
-  pendulums that share an excitation (f = A s as in the lanes layout, so the two give the same
-  results; s computed once a row), the excitation's per-term state in kernel-local vectors of
-  static size N (kept in registers); one
-  compiled kernel per N and scheme (summed, interpolated with the lanes layout's weights), each
-  launched on the members of its (N, K > 0) (a GPU then sets each body's register count on its
-  own, and a kernel compiles once per N).  A launch spans many resynchronisation segments (the kernel
-  recomputes the sines itself), and the driver re-packs the standing members between launch
-  rounds.
-* ``direct`` (``_member_kernels``): one thread per member, f(t) summed with a sine per term per
-  half step.
-
-The pieces they share (RK4 step, propagator, fall test, lane load/store) are in ``_tifuncs``.
-For the linear model the RK4 step is applied as its exact 2x2 propagator.
+One launch advances every standing member by ``n_seg`` RK4 steps.  Kernels are specialised at
+compile time on the frozen :class:`KernelSpec` (model, method, precision, layout), so options
+are ``ti.static`` branches.  The pieces every layout shares (RK4 step, propagator, fall test)
+are in ``_tifuncs``.  For the linear model the RK4 step is applied as its exact 2x2
+propagator.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 
-from . import _lanes_kernels, _member_kernels, _runtime
-
-__all__ = ["KernelSpec", "CPU_GRAIN", "block_dim", "describe", "lanes_grain", "get_advance_kernel",
-           "get_lanes_kernel", "get_resync_kernel", "on_build"]
+__all__ = ["KernelSpec", "block_dim", "built", "describe", "on_build"]
 
 #: Who is told when a kernel is built (see :func:`on_build`)
 _BUILD_HOOKS: list = []
@@ -57,22 +52,11 @@ def on_build(callback):
         _BUILD_HOOKS.remove(callback)
 
 
-def _built(description: str) -> None:
+def built(description: str) -> None:
+    """Tell every :func:`on_build` callback that a kernel ``description`` is being built."""
     for hook in list(_BUILD_HOOKS):
         hook(description)
 
-#: Taichi 1.7's CPU backend hands each thread runs of >= 512 consecutive iterations of a
-#: parallel loop (block_dim does not change it), so a loop over a few hundred batches would run
-#: on one core.  For few batches the lanes kernel therefore loops over n_batches * grain slots
-#: and works on one slot in ``grain``: each run of 512 slots then holds one batch.
-CPU_GRAIN = 512
-
-
-def lanes_grain(arch: str, n_batches: int) -> int:
-    """Loop slots per batch of a lanes launch: CPU_GRAIN on the CPU for fewer than 4 * CPU_GRAIN
-    batches, else 1 (a plain loop over batches; on CUDA, where each slot is a GPU thread, always:
-    the slots that exit at once would idle 511 of 512 threads)."""
-    return CPU_GRAIN if arch == "cpu" and n_batches < 4 * CPU_GRAIN else 1
 
 #: Iterations per scheduling block of the parallel loop, by arch and layout.  On the CPU:
 #: 8 members (member/direct: small blocks balance the load when members fall early) and 64
@@ -183,36 +167,3 @@ def describe(spec: KernelSpec) -> str:
     return f"{spec.model} {where} ({', '.join(options)})"
 
 
-def get_advance_kernel(spec: KernelSpec):
-    """The compiled one-thread-per-member kernel for ``spec`` (direct method, or the recurrence
-    in the member layout) in this runtime."""
-    return _build_member(spec, _runtime.runtime_info()["epoch"])
-
-
-@functools.cache
-def _build_member(spec: KernelSpec, epoch: int):  # epoch: a re-init invalidates compiled kernels
-    _built(describe(spec))
-    if spec.method == "direct":
-        return _member_kernels.build_direct(spec)
-    return _member_kernels.build_recurrence(spec)
-
-
-def get_lanes_kernel(spec: KernelSpec, workspace):
-    """The compiled lanes-layout recurrence kernel for ``spec``, bound to ``workspace``."""
-    kernel = workspace.kernels.get(spec)
-    if kernel is None:
-        _built(f"{describe(spec)}, workspace {workspace.shape[0]} x {workspace.shape[1]}")
-        kernel = workspace.kernels[spec] = _lanes_kernels.build_advance(spec, workspace)
-    return kernel
-
-
-def get_resync_kernel(workspace, amp_per_term: bool, libm: bool = True):
-    """The kernel that packs members into the lanes workspace and resynchronises their sines
-    (``libm`` as in :class:`KernelSpec`)."""
-    key = ("resync", amp_per_term, libm)
-    kernel = workspace.kernels.get(key)
-    if kernel is None:
-        _built(f"resync kernel ({'amplitudes per term' if amp_per_term else 'one amplitude'}"
-               f"{'' if libm else ', own sines'}), workspace {workspace.shape[0]} x {workspace.shape[1]}")
-        kernel = workspace.kernels[key] = _lanes_kernels.build_resync(workspace, amp_per_term, libm)
-    return kernel

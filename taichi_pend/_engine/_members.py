@@ -8,7 +8,7 @@ import numpy as np
 
 from .._validation import as_finite_array
 
-__all__ = ["Members", "MemberResult", "prepare_members"]
+__all__ = ["Members", "MemberResult", "SHARE_EXCITATIONS", "excitations", "prepare_members"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -18,7 +18,7 @@ class Members:
     omega, phi : (M, Nmax) float64;  amp : (M, 1) or (M, Nmax) float64;
     omega0_sq : (M,) float64;  n_sines : (M,) int32, each in [1, Nmax];
     excitation : (M,) int64 or None: where the maker knows it, the first member with the same
-    terms as each (N, omega_i and phi_i; see ``_driver.excitations``, which finds it otherwise);
+    terms as each (N, omega_i and phi_i; see :func:`excitations`, which finds it otherwise);
     damping : (M,) float64 gamma >= 0 in 1/s (None: 0 for every member).
     """
 
@@ -110,3 +110,47 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
         n_sines=ns,
         damping=np.ascontiguousarray(gamma, dtype=np.float64),
     )
+
+
+#: Whether the kernels integrate every pendulum that shares an excitation from one computation
+#: of it (see :func:`excitations`; the lanes layout in rows under a lane, the member layout in
+#: rows of ``_member.MEMBER_GROUP`` a thread); fall steps do not depend on it (f = A s either way),
+#: only the work does (and in the member layout of ``simulate`` the row width, see
+#: ``_member.MEMBER_GROUP``).  Off, every pendulum has an excitation of its own (for benchmarks).
+SHARE_EXCITATIONS = True
+
+
+def _row_hashes(key: np.ndarray) -> np.ndarray:
+    """A 64-bit hash of each row of the uint64 array ``key`` (a weighted sum modulo 2^64)."""
+    weights = np.random.default_rng(0).integers(1, 2**63, key.shape[1], dtype=np.uint64) | np.uint64(1)
+    with np.errstate(over="ignore"):
+        return (key * weights).sum(axis=1, dtype=np.uint64)
+
+
+def excitations(members: Members) -> np.ndarray:
+    """The excitation of each member, shape (M,) int64: the index of the first member with the
+    same terms, so that members with equal excitations s(t) = sum_i sin(omega_i t + phi_i) share
+    one (the same N, and the same omega_i and phi_i in their first N columns; bit for bit).
+    Their f = A s differ in A only, and their omega0^2 may differ too: the cells of a scan that
+    differ only in amplitude, epsilon or length, and the amplitudes of a threshold search.  With
+    amplitudes per term (f = sum_i a_i sin) every member is its own.  ``members.excitation``,
+    where its maker gives it (a scan's chunk: run r of every cell with the same draws), is
+    taken as it is."""
+    M = members.size
+    if members.amp.shape[1] > 1 or not SHARE_EXCITATIONS or M == 1:
+        return np.arange(M, dtype=np.int64)
+    if members.excitation is not None:
+        return members.excitation
+    cols = np.arange(members.omega.shape[1])[None, :] < members.n_sines[:, None]
+    key = np.ascontiguousarray(np.concatenate([members.n_sines[:, None].astype(np.float64),
+                                               np.where(cols, members.omega, 0.0),
+                                               np.where(cols, members.phi, 0.0)], axis=1)).view(np.uint64)
+    # rows with equal hashes, checked equal bit for bit (a collision falls back to sorting the rows)
+    _, first, inverse = np.unique(_row_hashes(key), return_index=True, return_inverse=True)
+    shared = first[inverse.ravel()]
+    if not np.array_equal(key, key[shared]):
+        rows = key.view(np.dtype((np.void, key.itemsize * key.shape[1]))).ravel()
+        _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+        shared = first[inverse.ravel()]
+    return shared.astype(np.int64)
+

@@ -6,7 +6,7 @@ The nonlinear model's sine is a branch-free polynomial, not libm's ``sin``: a li
 scalar call per lane (64 calls per RK4 step of a 16-lane batch, in the kernels' LLVM IR), which
 no vectoriser can pack.  The polynomial is additions, multiplications, one ``floor`` and
 integer bit operations, which LLVM's SLP vectoriser packs across the lanes of a batch
-(``_lanes_kernels``); one branch per lane vector, never taken in an RK4 stage, hands a lane
+(``_lanes._kernels``); one branch per lane vector, never taken in an RK4 stage, hands a lane
 vector beyond the polynomial's range to libm (BENCHMARKS.md, "The nonlinear model's sine").
 
 Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested in

@@ -1,7 +1,7 @@
-"""Taichi functions shared by the kernels: the real type, the RK4 step and its propagator, the
-fall test, and the lane-vector pieces of the lanes kernels (term recurrence, load, fall check,
-store).  Built per configuration inside the kernel builders (``_lanes_kernels``,
-``_member_kernels``), never at import.
+"""Taichi functions every layout's kernels share: the real type, the RK4 step and its
+propagator, and the fall test.  Built per configuration inside the kernel builders
+(``_lanes._kernels``, ``_member._kernels``), never at import; the lanes layout's lane-vector
+pieces are in ``_lanes._funcs``.
 
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
@@ -13,8 +13,8 @@ import numpy as np
 from . import _runtime
 from ._sin import restoring_func
 
-__all__ = ["HALF_PI", "GRID_THREADS", "real_type", "numpy_real", "fall_threshold", "propagator", "step_funcs",
-           "term_sums", "lane_funcs"]
+__all__ = ["HALF_PI", "GRID_THREADS", "real_type", "numpy_real", "arith_type", "fall_threshold", "propagator",
+           "step_funcs"]
 
 HALF_PI = math.pi / 2
 #: Threads of a Vulkan launch of a parallel loop with a run-time bound (Taichi's SPIR-V code
@@ -168,109 +168,3 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = Fal
         return out
 
     return rk4, has_fallen
-
-
-def term_sums(ws, real):
-    """``two_sums(b, n)``: every term of batch b of ``ws`` two recurrence steps on, and the sums
-    of the terms at both (lane vectors of the real type ``real``)."""
-    ti = _runtime.taichi()
-    U, V, C = ws.u, ws.v, ws.c2
-    vec = ti.types.vector(ws.lanes, real)
-
-    @ti.func
-    def term(b, i, s1: ti.template(), s2: ti.template()):
-        # term i of every lane of batch b through two recurrence steps (half steps, or coarse
-        # points), added to the partial sums; U holds the latest value, V the one before
-        u = U[b, i]
-        v = V[b, i]
-        c = C[b, i]
-        v = c * u - v  # step k+1
-        u = c * v - u  # step k+2
-        s1 += v
-        s2 += u
-        U[b, i] = u
-        V[b, i] = v
-
-    @ti.func
-    def two_sums(b, n):
-        # every term of batch b two recurrence steps on; the sums of the terms at both.  Two terms per
-        # iteration with their own accumulators: four independent add chains, so consecutive
-        # terms do not wait on each other.  (Four terms per iteration ran no faster and took
-        # ~1.3 s longer to compile.)
-        a1 = vec(0.0)
-        a2 = vec(0.0)
-        b1 = vec(0.0)
-        b2 = vec(0.0)
-        c1 = vec(0.0)
-        c2 = vec(0.0)
-        for block in range(n // 2):
-            i = 2 * block
-            term(b, i, a1, a2)
-            term(b, i + 1, b1, b2)
-        for i in range(2 * (n // 2), n):
-            term(b, i, c1, c2)
-        return (a1 + b1) + c1, (a2 + b2) + c2
-
-    return two_sums
-
-
-def lane_funcs(lanes: int, real, damped: bool = False):
-    """Taichi functions on the ``lanes`` lanes of one row of pendulums, shared by the lanes
-    kernels: ``load`` (the damping only where ``damped``), ``advance`` (keep the new state of
-    the standing lanes, then test for falls) and ``store``."""
-    ti = _runtime.taichi()
-    L = lanes
-    vec = ti.types.vector(L, real)
-    half_pi = fall_threshold(real)
-
-    @ti.func
-    def load(r, omega0_sq: ti.template(), amplitude: ti.template(), damping: ti.template(),
-             theta: ti.template(), dtheta: ti.template(), state: ti.template()):
-        # the lanes of pendulum row r: omega0^2, the amplitude A, the damping gamma, theta,
-        # theta', and 1 where a pendulum stands
-        w0 = vec(0.0)
-        A = vec(0.0)
-        gamma = vec(0.0)
-        th = vec(0.0)
-        p = vec(0.0)
-        alive = ti.Vector.zero(ti.i32, L)
-        for lane in ti.static(range(L)):
-            w0[lane] = ti.cast(omega0_sq[r, lane], real)
-            A[lane] = ti.cast(amplitude[r, lane], real)
-            if ti.static(damped):
-                gamma[lane] = ti.cast(damping[r, lane], real)
-            th[lane] = theta[r, lane]
-            p[lane] = dtheta[r, lane]
-            alive[lane] = 1 if state[r, lane] == 0 else 0
-        return w0, A, gamma, th, p, alive
-
-    @ti.func
-    def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):
-        # standing lanes past pi/2 (cos(theta) < 0: see fall_threshold) fall at ``step``;
-        # n_alive counts those still standing
-        bound = ti.cast(half_pi, real)
-        if ((ti.abs(th) > bound) & (alive != 0)).any():
-            for lane in ti.static(range(L)):
-                if alive[lane] != 0 and ti.abs(th[lane]) > bound:
-                    alive[lane] = 0
-                    fell_at[lane] = step
-                    n_alive -= 1
-
-    @ti.func
-    def advance(th: ti.template(), p: ti.template(), th_new, p_new, alive: ti.template(),
-                fell_at: ti.template(), n_alive: ti.template(), step):
-        # the standing lanes take the new state (a fallen lane keeps the state of its fall),
-        # then those that fell at ``step`` are marked
-        th = ti.select(alive != 0, th_new, th)
-        p = ti.select(alive != 0, p_new, p)
-        check_falls(th, alive, fell_at, n_alive, step)
-
-    @ti.func
-    def store(r, th, p, fell_at, theta: ti.template(), dtheta: ti.template(), state: ti.template()):
-        for lane in ti.static(range(L)):
-            theta[r, lane] = th[lane]
-            dtheta[r, lane] = p[lane]
-            if fell_at[lane] > 0:
-                state[r, lane] = fell_at[lane]
-
-    return load, advance, store

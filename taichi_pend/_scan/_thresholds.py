@@ -72,7 +72,7 @@ QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 #: Coarse amplitudes integrated together, per member, in one launch of the coarse pass (None:
 #: all of them).  Integrated together, the pendulums of a member share one computation of its
-#: excitation (``_engine._driver.excitations``); the results are those of one amplitude at a
+#: excitation (``_engine._members.excitations``); the results are those of one amplitude at a
 #: time, from the top down, whatever this is (a member's fate at one amplitude does not depend on
 #: what else is integrated beside it).  All of them: a pendulum that shares its member's
 #: excitation costs little beside it, so the pendulums below the first fall, integrated for

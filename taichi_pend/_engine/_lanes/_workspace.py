@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _runtime
-from ._interp import K_MAX, POINTS, weight_table
-from ._tifuncs import numpy_real, real_type
+from .. import _runtime
+from .._interp import K_MAX, POINTS, weight_table
+from .._tifuncs import numpy_real, real_type
 
 __all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "BATCHES", "MIN_TERMS", "member_share", "floor_bytes",
            "workspace_terms"]
@@ -31,7 +31,7 @@ __all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "BATCHES", "MIN_TERMS", 
 #: offline cache, 7.7 s with a workspace sized to the small call, 0.14 s with this one).  Costs
 #: :func:`floor_bytes` (about 70 MB in float64, 35 MB in float32, at N <= 128) once per process.
 #: How many members fit one launch, given the padding of the driver's batches:
-#: ``_driver.members_that_fit``.
+#: ``_lanes._run.members_that_fit``.
 BATCHES = 1024
 #: Smallest term count of a workspace: N <= 128 (the paper's scans go up to N = 100) after a
 #: small call at any N reuses its compiled kernels (measured: a 21 x 21 cell scan of 100 runs at
@@ -54,7 +54,7 @@ BLOCK_STEPS = 32
 def states_shape(batches: int) -> tuple:
     """Shape of the two lane-vector fields of a row's state after each step of a block (theta
     and theta'), which the fall test replays where a lane fell in it (see
-    ``_lanes_kernels._rows_func``)."""
+    ``_kernels._rows_func``)."""
     return (batches, BLOCK_STEPS)
 
 

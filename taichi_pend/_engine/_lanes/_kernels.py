@@ -16,18 +16,21 @@ coarse intervals as fit) and step every row through it.  With the amplitudes per
 (No ``from __future__ import annotations`` here: Taichi reads the kernel annotations.)
 """
 
-from . import _runtime
-from ._sin import phase_sine
-from ._tifuncs import GRID_THREADS, fall_threshold, lane_funcs, real_type, step_funcs, term_sums
+from .. import _runtime
+from .._kernels import KernelSpec, built, describe
+from .._sin import phase_sine
+from .._tifuncs import GRID_THREADS, fall_threshold, real_type, step_funcs
+from ._funcs import lane_funcs, term_sums
 from ._workspace import BLOCK_STEPS
 
-__all__ = ["build_resync", "build_advance", "loop_iterations"]
+__all__ = ["CPU_GRAIN", "build_resync", "build_advance", "get_lanes_kernel", "get_resync_kernel", "lanes_grain",
+           "loop_iterations"]
 
 
 def loop_iterations(spec, steps: int, n_terms: int, batches: int, k_max: int, rows: int = 1) -> int:
     """An upper bound on the loop iterations one thread of a lanes launch of ``steps`` steps runs
     off the CPU (one thread per batch, batches of up to ``n_terms`` terms, K <= ``k_max`` and up
-    to ``rows`` rows of pendulums; counted as in ``_member_kernels.loop_iterations``).  The
+    to ``rows`` rows of pendulums; counted as in ``_member._kernels.loop_iterations``).  The
     threads of a SIMD group on a GPU run their loops together, so a loop runs whenever one of
     them needs it: with batches of other K in a group, the interpolation of a new interval
     (2 K loops of P) and a pass over the rows may come at every step."""
@@ -129,7 +132,7 @@ def _rows_func(spec, ws, real):
                 largest = vec(0.0)
                 f0 = A * Fb[b, 0]
                 m = 0
-                while m < J:  # (a while loop: see _member_kernels on a serial for before a nested while)
+                while m < J:  # (a while loop: see _member._kernels on a serial for before a nested while)
                     f1 = A * Fb[b, 2 * m + 1]
                     f2 = A * Fb[b, 2 * m + 2]
                     th, p = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
@@ -256,7 +259,7 @@ def build_advance(spec, ws):
     @ti.kernel
     def advance_lanes(
         n_batches: ti.i32,  # batches in this launch (<= workspace batches)
-        grain: ti.i32,  # loop slots per batch (see _kernels.lanes_grain)
+        grain: ti.i32,  # loop slots per batch (see lanes_grain)
         n_terms: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) N shared by a batch's lanes
         n_coarse: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) K shared by a batch's lanes (0: summed)
         row_start: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) first pendulum row of each batch
@@ -320,3 +323,39 @@ def build_advance(spec, ws):
                 j += J
 
     return advance_lanes
+
+
+#: Taichi 1.7's CPU backend hands each thread runs of >= 512 consecutive iterations of a
+#: parallel loop (block_dim does not change it), so a loop over a few hundred batches would run
+#: on one core.  For few batches the lanes kernel therefore loops over n_batches * grain slots
+#: and works on one slot in ``grain``: each run of 512 slots then holds one batch.
+CPU_GRAIN = 512
+
+
+def lanes_grain(arch: str, n_batches: int) -> int:
+    """Loop slots per batch of a lanes launch: CPU_GRAIN on the CPU for fewer than 4 * CPU_GRAIN
+    batches, else 1 (a plain loop over batches; on CUDA, where each slot is a GPU thread, always:
+    the slots that exit at once would idle 511 of 512 threads)."""
+    return CPU_GRAIN if arch == "cpu" and n_batches < 4 * CPU_GRAIN else 1
+
+
+def get_lanes_kernel(spec: KernelSpec, workspace):
+    """The compiled lanes-layout recurrence kernel for ``spec``, bound to ``workspace``."""
+    kernel = workspace.kernels.get(spec)
+    if kernel is None:
+        built(f"{describe(spec)}, workspace {workspace.shape[0]} x {workspace.shape[1]}")
+        kernel = workspace.kernels[spec] = build_advance(spec, workspace)
+    return kernel
+
+
+def get_resync_kernel(workspace, amp_per_term: bool, libm: bool = True):
+    """The kernel that packs members into the lanes workspace and resynchronises their sines
+    (``libm`` as in :class:`KernelSpec`)."""
+    key = ("resync", amp_per_term, libm)
+    kernel = workspace.kernels.get(key)
+    if kernel is None:
+        built(f"resync kernel ({'amplitudes per term' if amp_per_term else 'one amplitude'}"
+              f"{'' if libm else ', own sines'}), workspace {workspace.shape[0]} x {workspace.shape[1]}")
+        kernel = workspace.kernels[key] = build_resync(workspace, amp_per_term, libm)
+    return kernel
+

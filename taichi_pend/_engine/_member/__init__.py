@@ -1,0 +1,7 @@
+"""The member layout, a GPU's and the direct method's: a thread per row of pendulums that share
+an excitation, or per member (``_run``); the recurrence's kernels (``_kernels``) and the direct
+method's (``_direct``)."""
+
+from ._run import MEMBER_GROUP, MEMBER_LAUNCHES, make_run
+
+__all__ = ["MEMBER_GROUP", "MEMBER_LAUNCHES", "make_run"]
