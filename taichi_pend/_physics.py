@@ -55,26 +55,26 @@ def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, prob
     ndarray or float
         A_c in 1/s^2, broadcast over the inputs.
     """
-    wmin = as_finite_array("omega_min", omega_min)
-    wmax = as_finite_array("omega_max", omega_max)
+    omega_min = as_finite_array("omega_min", omega_min)
+    omega_max = as_finite_array("omega_max", omega_max)
     n = as_finite_array("n_sines", n_sines)
     if np.any(as_finite_array("length", length) <= 0) or np.any(as_finite_array("g", g) <= 0):
         raise ValueError("critical_amplitude needs length > 0 and g > 0")
-    w0 = omega0_squared(problem, length=length, g=g)
-    if np.any(wmin <= 0) or np.any(wmax <= wmin):
+    omega0_sq = omega0_squared(problem, length=length, g=g)
+    if np.any(omega_min <= 0) or np.any(omega_max <= omega_min):
         raise ValueError("critical_amplitude needs 0 < omega_min < omega_max")
     if np.any(n < 1):
         raise ValueError("critical_amplitude needs n_sines >= 1")
-    if np.any(w0 <= 0):
+    if np.any(omega0_sq <= 0):
         raise ValueError("critical_amplitude needs length > 0 and g > 0")
     check_choice("frequency_law", frequency_law, FREQUENCY_LAWS)
     alpha = float(as_finite_array("amplitude_exponent", amplitude_exponent, ndim=(0,)))
     if abs(alpha) > 10:
         raise ValueError(f"amplitude_exponent={alpha:g} must lie in [-10, 10]")
     if frequency_law == "uniform" and alpha == 0.0:
-        out = np.sqrt(2.0 * w0 * wmax * wmin / n)  # the paper's formula, operation for operation
+        out = np.sqrt(2.0 * omega0_sq * omega_max * omega_min / n)  # the paper's formula, operation for operation
     else:
-        out = np.sqrt(2.0 * w0 / (n * mean_inverse_square(frequency_law, wmin, wmax, n, alpha)))
+        out = np.sqrt(2.0 * omega0_sq / (n * mean_inverse_square(frequency_law, omega_min, omega_max, n, alpha)))
     return float(out) if out.ndim == 0 else out
 
 

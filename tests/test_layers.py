@@ -142,3 +142,37 @@ def test_the_readme_names_every_configuration_dataclass():
     classes = [name for name, obj in vars(config).items()
                if isinstance(obj, type) and dataclasses.is_dataclass(obj) and obj.__module__ == config.__name__]
     assert classes and all(name in line for name in classes), f"README.md's _config.py line: {line!r}; {classes}"
+
+
+#: Spellings the package does not use as names, and the name it uses for each quantity instead
+#: (the field names of ``Grid`` and ``Numerics``; inside a kernel, the value of one member, row
+#: or lane read from such an array carries ``_m``: ``omega0_sq_m``).
+OLD_SPELLINGS = {"nsin": "n_sines", "gamma": "damping", "wmin": "omega_min", "wmax": "omega_max",
+                 "w0": "omega0_sq"}
+
+
+def _names(tree):
+    """(name, line) of every name the module binds or reads: variables, arguments, attributes,
+    keywords, functions and classes (f-string expressions included; prose is not a name)."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name):
+            yield node.id, node.lineno
+        elif isinstance(node, ast.arg):
+            yield node.arg, node.lineno
+        elif isinstance(node, ast.Attribute):
+            yield node.attr, node.lineno
+        elif isinstance(node, ast.keyword) and node.arg:
+            yield node.arg, node.lineno
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            yield node.name, node.lineno
+
+
+def test_one_spelling_per_quantity():
+    found = [f"{path.relative_to(ROOT)}:{line}: {name} (use {OLD_SPELLINGS[name]})"
+             for path in MODULES.values()
+             for name, line in _names(ast.parse(path.read_text(encoding="utf-8")))
+             if name in OLD_SPELLINGS]
+    assert not found, "old spellings of a quantity used as names:\n" + "\n".join(sorted(found))
+    # the check sees names in code and in f-strings, and not in prose
+    probe = ast.parse('def f(gamma):\n    """gamma in 1/s"""\n    return f"{w0}"')
+    assert {name for name, _ in _names(probe)} & set(OLD_SPELLINGS) == {"gamma", "w0"}

@@ -55,13 +55,13 @@ def _diagram(args) -> int:
     if args.data:
         check_writable(args.data, "--data")
     arch = start_runtime(args)
-    wmin = np.arange(lo_min, hi_min + 1e-9, step)
-    wmax = np.arange(lo_max, hi_max + 1e-9, step)
+    omega_min = np.arange(lo_min, hi_min + 1e-9, step)
+    omega_max = np.arange(lo_max, hi_max + 1e-9, step)
     amplitude = "A=A_c" if args.amplitude_ratio == 1 else f"A={args.amplitude_ratio:g} A_c"
-    print(f"taichi-pend {__version__} on {arch}: {wmin.size}x{wmax.size} cells, N={args.n_sines}, "
+    print(f"taichi-pend {__version__} on {arch}: {omega_min.size}x{omega_max.size} cells, N={args.n_sines}, "
           f"N_run={n_runs}, l={args.length} m, {amplitude}, tau_max={args.n_steps}", flush=True)
     t0 = time.perf_counter()
-    ds = _survival.scan(omega_min=wmin, omega_max=wmax, n_sines=args.n_sines, length=args.length,
+    ds = _survival.scan(omega_min=omega_min, omega_max=omega_max, n_sines=args.n_sines, length=args.length,
                         amplitude_ratio=args.amplitude_ratio, damping=args.damping, n_runs=n_runs, seed=args.seed,
                         n_steps=args.n_steps, model=args.model, progress=command_line_mode())
     elapsed = time.perf_counter() - t0

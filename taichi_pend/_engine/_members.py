@@ -83,15 +83,15 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
         amp = amp[:, None]
     elif amp.shape != omega.shape:
         raise ValueError(f"amplitude has shape {amp.shape}; use (M,)=({M},) or (M, N)={omega.shape}")
-    w0 = as_finite_array("omega0_sq", omega0_sq, ndim=(0, 1))
-    w0 = np.broadcast_to(w0, (M,)) if w0.ndim == 0 else w0
-    if w0.shape != (M,):
-        raise ValueError(f"omega0_sq has shape {w0.shape}; use a float or shape (M,)=({M},)")
-    gamma = as_finite_array("damping", damping, ndim=(0, 1))
-    gamma = np.broadcast_to(gamma, (M,)) if gamma.ndim == 0 else gamma
-    if gamma.shape != (M,):
-        raise ValueError(f"damping has shape {gamma.shape}; use a float or shape (M,)=({M},)")
-    if np.any(gamma < 0):
+    omega0_sq = as_finite_array("omega0_sq", omega0_sq, ndim=(0, 1))
+    omega0_sq = np.broadcast_to(omega0_sq, (M,)) if omega0_sq.ndim == 0 else omega0_sq
+    if omega0_sq.shape != (M,):
+        raise ValueError(f"omega0_sq has shape {omega0_sq.shape}; use a float or shape (M,)=({M},)")
+    damping = as_finite_array("damping", damping, ndim=(0, 1))
+    damping = np.broadcast_to(damping, (M,)) if damping.ndim == 0 else damping
+    if damping.shape != (M,):
+        raise ValueError(f"damping has shape {damping.shape}; use a float or shape (M,)=({M},)")
+    if np.any(damping < 0):
         raise ValueError("damping must be >= 0 (the friction rate gamma in 1/s; 0: none)")
     if n_sines is None:
         ns = np.full(M, N, dtype=np.int32)
@@ -106,9 +106,9 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
         omega=np.ascontiguousarray(omega),
         phi=np.ascontiguousarray(phi),
         amp=np.ascontiguousarray(amp),
-        omega0_sq=np.ascontiguousarray(w0, dtype=np.float64),
+        omega0_sq=np.ascontiguousarray(omega0_sq, dtype=np.float64),
         n_sines=ns,
-        damping=np.ascontiguousarray(gamma, dtype=np.float64),
+        damping=np.ascontiguousarray(damping, dtype=np.float64),
     )
 
 

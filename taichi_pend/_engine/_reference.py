@@ -82,18 +82,18 @@ def _recurrence_excitation(omega, phi, amp, c2, coarse_k, k_start, n_seg, dt):
     return f_half
 
 
-def _rk4_step(th, p, w0, f0, f1, f2, dt, model, gamma=0.0):
-    """One classic RK4 step of theta'' + gamma theta' = (w0 - f) g(theta) with f0, f1, f2 at the
+def _rk4_step(th, p, omega0_sq, f0, f1, f2, dt, model, damping=0.0):
+    """One classic RK4 step of theta'' + gamma theta' = (omega0_sq - f) g(theta) with f0, f1, f2 at the
     step's start, middle and end; returns (theta, theta') after it."""
     h = dt * 0.5
     k1t = p
-    k1p = (w0 - f0) * _restoring(th, model) - gamma * k1t
+    k1p = (omega0_sq - f0) * _restoring(th, model) - damping * k1t
     k2t = p + h * k1p
-    k2p = (w0 - f1) * _restoring(th + h * k1t, model) - gamma * k2t
+    k2p = (omega0_sq - f1) * _restoring(th + h * k1t, model) - damping * k2t
     k3t = p + h * k2p
-    k3p = (w0 - f1) * _restoring(th + h * k2t, model) - gamma * k3t
+    k3p = (omega0_sq - f1) * _restoring(th + h * k2t, model) - damping * k3t
     k4t = p + dt * k3p
-    k4p = (w0 - f2) * _restoring(th + dt * k3t, model) - gamma * k4t
+    k4p = (omega0_sq - f2) * _restoring(th + dt * k3t, model) - damping * k4t
     th_new = th + dt / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
     p_new = p + dt / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
     return th_new, p_new
@@ -137,8 +137,8 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     else:  # per member: f = A s, s over the member's first n_sines terms
         scale = np.broadcast_to(amp.reshape(-1) if amp.ndim else amp, (M,))
         terms = (np.arange(N)[None, :] < np.asarray(n_sines)[:, None]).astype(float)
-    w0 = np.broadcast_to(np.asarray(omega0_sq, float), omega.shape[:1])
-    gamma = np.broadcast_to(np.asarray(damping, float), omega.shape[:1])
+    omega0_sq = np.broadcast_to(np.asarray(omega0_sq, float), omega.shape[:1])
+    damping = np.broadcast_to(np.asarray(damping, float), omega.shape[:1])
     dt = numerics.dt
     h = dt * 0.5
     th = np.full(M, numerics.theta0)
@@ -161,7 +161,7 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
                     f0 = excitation_direct(omega, phi, direct, k * h)
                     f1 = excitation_direct(omega, phi, direct, (k + 1) * h)
                     f2 = excitation_direct(omega, phi, direct, (k + 2) * h)
-                th_new, p_new = _rk4_step(th, p, w0, f0, f1, f2, dt, numerics.model, gamma)
+                th_new, p_new = _rk4_step(th, p, omega0_sq, f0, f1, f2, dt, numerics.model, damping)
                 alive = fallen == 0
                 th = np.where(alive, th_new, th)
                 p = np.where(alive, p_new, p)

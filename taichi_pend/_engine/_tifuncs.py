@@ -71,12 +71,12 @@ def fall_threshold(real) -> float:
 
 
 def propagator(real=None):
-    """``propagator(w0, f0, f1, f2, dt)``: the linear model's RK4 step as a 2x2 matrix, in the
+    """``propagator(omega0_sq, f0, f1, f2, dt)``: the linear model's RK4 step as a 2x2 matrix, in the
     real type ``real`` (None: the type of ``dt``; see :func:`arith_type`)."""
     ti = _runtime.taichi()
 
     @ti.func
-    def propagator(w0, f0, f1, f2, dt):
+    def propagator(omega0_sq, f0, f1, f2, dt):
         # For g(theta) = theta the RK4 step is exactly y_{n+1} = P y_n with a 2x2 matrix P
         # built from a_j = omega0^2 - f_j alone (expand the four stages; see _reference).
         # (benchmarks/numba_peers.py keeps a Numba copy on purpose: the same algorithm as peer.)
@@ -85,9 +85,9 @@ def propagator(real=None):
         two = ti.cast(2.0, rt)
         quarter = ti.cast(0.25, rt)
         six = ti.cast(6.0, rt)
-        a0 = w0 - f0
-        a1 = w0 - f1
-        a2 = w0 - f2
+        a0 = omega0_sq - f0
+        a1 = omega0_sq - f1
+        a2 = omega0_sq - f2
         d2 = dt * dt
         q = d2 / six
         p11 = one + q * (a0 + two * a1 + quarter * d2 * a0 * a1)
@@ -111,7 +111,7 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = Fal
     restoring = restoring_func(linear, real, libm=libm)
 
     @ti.func
-    def rk4(th, p, w0, f0, f1, f2, dt, gamma):
+    def rk4(th, p, omega0_sq, f0, f1, f2, dt, damping):
         # classic RK4 for theta' = p, p' = (omega0^2 - f(t)) g(theta) - gamma p; f at t,
         # t+dt/2, t+dt; gamma (1/s) only where damped
         th_new = th
@@ -123,20 +123,20 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = Fal
             two = ti.cast(2.0, rt)
             hh = dt * ti.cast(0.5, rt)
             k1t = p
-            k1p = (w0 - f0) * restoring(th) - gamma * k1t
+            k1p = (omega0_sq - f0) * restoring(th) - damping * k1t
             k2t = p + hh * k1p
-            k2p = (w0 - f1) * restoring(th + hh * k1t) - gamma * k2t
+            k2p = (omega0_sq - f1) * restoring(th + hh * k1t) - damping * k2t
             k3t = p + hh * k2p
-            k3p = (w0 - f1) * restoring(th + hh * k2t) - gamma * k3t
+            k3p = (omega0_sq - f1) * restoring(th + hh * k2t) - damping * k3t
             k4t = p + dt * k3p
-            k4p = (w0 - f2) * restoring(th + dt * k3t) - gamma * k4t
+            k4p = (omega0_sq - f2) * restoring(th + dt * k3t) - damping * k4t
             sixth = dt / ti.cast(6.0, rt)
             th_new = th + sixth * (k1t + two * k2t + two * k3t + k4t)
             p_new = p + sixth * (k1p + two * k2p + two * k3p + k4p)
         elif ti.static(linear):
             # P (see propagator) does not depend on the state, so the loop-carried chain is
             # one mul + one FMA instead of the ~8 dependent operations of the stage form.
-            p11, p12, p21, p22 = prop(w0, f0, f1, f2, dt)
+            p11, p12, p21, p22 = prop(omega0_sq, f0, f1, f2, dt)
             th_new = p11 * th + p12 * p
             p_new = p21 * th + p22 * p
         else:
@@ -146,13 +146,13 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = Fal
             two = ti.cast(2.0, rt)
             hh = dt * ti.cast(0.5, rt)
             k1t = p
-            k1p = (w0 - f0) * restoring(th)
+            k1p = (omega0_sq - f0) * restoring(th)
             k2t = p + hh * k1p
-            k2p = (w0 - f1) * restoring(th + hh * k1t)
+            k2p = (omega0_sq - f1) * restoring(th + hh * k1t)
             k3t = p + hh * k2p
-            k3p = (w0 - f1) * restoring(th + hh * k2t)
+            k3p = (omega0_sq - f1) * restoring(th + hh * k2t)
             k4t = p + dt * k3p
-            k4p = (w0 - f2) * restoring(th + dt * k3t)
+            k4p = (omega0_sq - f2) * restoring(th + dt * k3t)
             sixth = dt / ti.cast(6.0, rt)
             th_new = th + sixth * (k1t + two * k2t + two * k3t + k4t)
             p_new = p + sixth * (k1p + two * k2p + two * k3p + k4p)

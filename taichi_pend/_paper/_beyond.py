@@ -69,13 +69,13 @@ def damping_config(quick: bool, model: str) -> dict:
     return {**_search(quick, model, 20 if quick else 200), "damping": list(DAMPING[quick])}
 
 
-def undriven_fall(omega0_sq: float, gamma: float, theta0: float, bound: float = np.pi / 2) -> float:
+def undriven_fall(omega0_sq: float, damping: float, theta0: float, bound: float = np.pi / 2) -> float:
     """Time (s) at which theta'' + gamma theta' = omega0^2 theta from (theta0, 0) reaches
     ``bound``: the exact linear solution theta0 (l+ e^{l- t} - l- e^{l+ t}) / (l+ - l-)."""
     from scipy.optimize import brentq
 
-    disc = np.sqrt(gamma**2 + 4 * omega0_sq)
-    lp, lm = (-gamma + disc) / 2, (-gamma - disc) / 2
+    disc = np.sqrt(damping**2 + 4 * omega0_sq)
+    lp, lm = (-damping + disc) / 2, (-damping - disc) / 2
 
     def theta(t):
         return theta0 * (lp * np.exp(lm * t) - lm * np.exp(lp * t)) / (lp - lm) - bound
@@ -94,15 +94,15 @@ def _damping_table(ds):
     rows = {}
     for n in ds.n_sines.values:
         sub_p = p_of_amplitude(ds.sel(n_sines=[n]), [float(a_c.sel(n_sines=n).values.reshape(-1)[0])])
-        for gamma in ds.damping.values:
-            ac = float(a_c.sel(n_sines=n, damping=gamma))
-            cell = a0.sel(n_sines=n, damping=gamma)
-            pc = sub_p.sel(n_sines=n, damping=gamma).isel(amplitude=0)
-            w0 = float(omega0_squared(ds.attrs["problem"], length=float(ds.length), g=float(ds.attrs["g"])))
-            rows[(int(n), float(gamma))] = dict(
+        for damping in ds.damping.values:
+            ac = float(a_c.sel(n_sines=n, damping=damping))
+            cell = a0.sel(n_sines=n, damping=damping)
+            pc = sub_p.sel(n_sines=n, damping=damping).isel(amplitude=0)
+            omega0_sq = float(omega0_squared(ds.attrs["problem"], length=float(ds.length), g=float(ds.attrs["g"])))
+            rows[(int(n), float(damping))] = dict(
                 a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
                 p=float(pc.p), p_low=float(pc.p_low), p_high=float(pc.p_high),
-                fall=undriven_fall(w0, float(gamma), float(ds.attrs["theta0"])))
+                fall=undriven_fall(omega0_sq, float(damping), float(ds.attrs["theta0"])))
     return rows
 
 

@@ -37,8 +37,8 @@ def _runs(quick: bool) -> int:
 
 def _diagram_config(quick: bool, model: str, **params) -> dict:
     """``tp.scan`` keywords of a stability diagram at A = A_c over the paper's frequency grid."""
-    wmin, wmax = _grid(quick)
-    return dict(omega_min=wmin.tolist(), omega_max=wmax.tolist(), **params, amplitude="critical",
+    omega_min, omega_max = _grid(quick)
+    return dict(omega_min=omega_min.tolist(), omega_max=omega_max.tolist(), **params, amplitude="critical",
                 n_runs=_runs(quick), model=model)
 
 

@@ -84,9 +84,9 @@ def figure(ds, out_dir, model):
             _, _, hatched = plot_threshold_map(sub, ax, var=var)  # each its own scale
             note = f"; hatched: > {_top(ds, n):g} $A_c$" if hatched else ""
             ax.set_title(rf"$N = {n}$: {'median' if var == 'A0' else 'largest'} threshold{note}", fontsize=9)
-            wmin = np.linspace(100, 300, 2)
+            omega_min = np.linspace(100, 300, 2)
             for r in (0.3, 0.45):  # the report's bins of omega_min / omega_max
-                ax.plot(wmin, wmin / r, ":", color="0.3", lw=0.8)
+                ax.plot(omega_min, omega_min / r, ":", color="0.3", lw=0.8)
             ax.set_ylim(float(ds.omega_max.min()) - 10, float(ds.omega_max.max()) + 10)
     fig.suptitle(f"Critical amplitudes over the Fig. 1 plane in units of the perturbative $A_c$ ({model} model, "
                  rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$, $l = g$); dotted: $\omega_{{\min}}/\omega_{{\max}}$ = "

@@ -52,10 +52,10 @@ def table_1(ds, model) -> str:
     n_runs = int(ds.attrs["n_runs"])
     lines = ["| l (m) | ω_min | ω_max | p_max (95 % interval) | paper ω_min | paper ω_max | paper p_max |",
              "|---|---|---|---|---|---|---|"]
-    for ell, wmin, wmax, pmax in table1(ds):
+    for ell, omega_min, omega_max, pmax in table1(ds):
         paper = PAPER_TABLE1.get(round(ell, 2), ("–", "–", "–"))
         low, high = wilson_interval(round(pmax * n_runs), n_runs)
-        lines.append(f"| {ell:g} | {wmin:g} | {wmax:g} | {pmax:.2f} ({float(low):.2f}–{float(high):.2f}) | "
+        lines.append(f"| {ell:g} | {omega_min:g} | {omega_max:g} | {pmax:.2f} ({float(low):.2f}–{float(high):.2f}) | "
                      f"{paper[0]} | {paper[1]} | {paper[2]} |")
     return ("Maximum survival probability per length over the (ω_min, ω_max) grid, beside the "
             "paper's Table I (where several cells reach p_max, the one with the smallest ω_min, "

@@ -23,18 +23,18 @@ __all__ = ["ChunkTask", "members_of", "run_chunk", "split_cells"]
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ChunkTask:
-    """Cells to integrate.  ``cells``: (k,) global cell indices; ``wmin, wmax, nsin, w0, amp,
-    a_c, gamma``: (k,) their omega_min, omega_max (rad/s), N, omega0^2, A and perturbative A_c
-    (1/s^2) and damping (1/s)."""
+    """Cells to integrate.  ``cells``: (k,) global cell indices; ``omega_min, omega_max, n_sines,
+    omega0_sq, amp, a_c, damping``: (k,) their omega_min, omega_max (rad/s), N, omega0^2, A and
+    perturbative A_c (1/s^2) and damping gamma (1/s)."""
 
     cells: np.ndarray
-    wmin: np.ndarray
-    wmax: np.ndarray
-    nsin: np.ndarray
-    w0: np.ndarray
+    omega_min: np.ndarray
+    omega_max: np.ndarray
+    n_sines: np.ndarray
+    omega0_sq: np.ndarray
     amp: np.ndarray
     a_c: np.ndarray
-    gamma: np.ndarray
+    damping: np.ndarray
     root: np.random.SeedSequence
     numerics: Numerics
     n_runs: int
@@ -50,7 +50,8 @@ class ChunkTask:
     @classmethod
     def from_plan(cls, plan, cells: np.ndarray, *, arch: str = "auto", threads: int | None = None):
         cells = np.asarray(cells, dtype=np.int64)
-        per_cell = {k: plan.cells[k][cells] for k in ("wmin", "wmax", "nsin", "w0", "amp", "gamma")}
+        per_cell = {k: plan.cells[k][cells]
+                    for k in ("omega_min", "omega_max", "n_sines", "omega0_sq", "amp", "damping")}
         return cls(cells=cells, a_c=plan.a_c.reshape(-1)[cells], root=plan.root, numerics=plan.numerics,
                    n_runs=plan.n_runs, n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau,
                    shared=plan.shares_excitations, frequency_law=plan.grid.frequency_law,
@@ -70,7 +71,7 @@ def members_of(task: ChunkTask) -> Members:
     phi = np.zeros((k * n_runs, task.n_max))
     drawn, first = {}, np.empty(k, dtype=np.int64)  # first: the first cell with the cell's draws
     for j in range(k):
-        key = (float(task.wmin[j]), float(task.wmax[j]), int(task.nsin[j]))
+        key = (float(task.omega_min[j]), float(task.omega_max[j]), int(task.n_sines[j]))
         if key not in drawn:
             drawn[key] = (*draw_cell(task.root, key[0], key[1], key[2], n_runs, task.frequency_law), j)
         om, ph, first[j] = drawn[key]
@@ -82,8 +83,8 @@ def members_of(task: ChunkTask) -> Members:
     excitation = (first[:, None] * n_runs + np.arange(n_runs)[None, :]).reshape(-1)
     weights = term_weights(task, omega)
     amp = rep(task.amp)[:, None] if weights is None else rep(task.amp)[:, None] * weights
-    return Members(omega=omega, phi=phi, amp=amp, omega0_sq=rep(task.w0),
-                   n_sines=rep(task.nsin, np.int32), excitation=excitation, damping=rep(task.gamma))
+    return Members(omega=omega, phi=phi, amp=amp, omega0_sq=rep(task.omega0_sq),
+                   n_sines=rep(task.n_sines, np.int32), excitation=excitation, damping=rep(task.damping))
 
 
 def term_weights(task: ChunkTask, omega: np.ndarray):
@@ -91,9 +92,9 @@ def term_weights(task: ChunkTask, omega: np.ndarray):
     cell-major, padding columns included), or None where alpha = 0 (every a_i = A)."""
     if task.amplitude_exponent == 0.0:
         return None
-    wmin = np.repeat(task.wmin, task.n_runs)[:, None]
-    wmax = np.repeat(task.wmax, task.n_runs)[:, None]
-    return _spectra.term_weights(omega, wmin, wmax, task.amplitude_exponent)
+    omega_min = np.repeat(task.omega_min, task.n_runs)[:, None]
+    omega_max = np.repeat(task.omega_max, task.n_runs)[:, None]
+    return _spectra.term_weights(omega, omega_min, omega_max, task.amplitude_exponent)
 
 
 def run_chunk(task: ChunkTask, progress=None) -> dict:

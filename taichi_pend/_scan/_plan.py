@@ -39,8 +39,8 @@ class ScanPlan:
     """Everything a scan computes, cell by cell, in C order over ``shape``.
 
     params : dict name -> (values (k,), is_dimension);  dims, shape : the result's grid;
-    cells : dict of flat (n_cells,) arrays ``wmin, wmax, nsin, w0, amp, gamma`` (rad/s, rad/s,
-    1, 1/s^2, 1/s^2, 1/s);  a_c, amp : (shape) perturbative A_c and the amplitude used (1/s^2).
+    cells : dict of flat (n_cells,) arrays ``omega_min, omega_max, n_sines, omega0_sq, amp,
+    damping`` (rad/s, rad/s, 1, 1/s^2, 1/s^2, 1/s);  a_c, amp : (shape) perturbative A_c and the amplitude used (1/s^2).
     """
 
     grid: Grid
@@ -71,7 +71,7 @@ class ScanPlan:
 
     @property
     def n_max(self) -> int:
-        return int(self.cells["nsin"].max())
+        return int(self.cells["n_sines"].max())
 
     @property
     def shares_excitations(self) -> bool:
@@ -80,12 +80,13 @@ class ScanPlan:
         amplitudes per term (``amplitude_exponent`` != 0: each pendulum its own excitation)."""
         if self.grid.amplitude_exponent != 0.0:
             return False
-        keys = np.stack([self.cells["wmin"], self.cells["wmax"], self.cells["nsin"].astype(float)], axis=1)
+        keys = np.stack([self.cells["omega_min"], self.cells["omega_max"], self.cells["n_sines"].astype(float)],
+                        axis=1)
         return bool(np.unique(keys, axis=0).shape[0] < self.n_cells)
 
     @property
     def n_values(self) -> tuple:
-        return tuple(sorted(set(int(n) for n in np.unique(self.cells["nsin"]))))
+        return tuple(sorted(set(int(n) for n in np.unique(self.cells["n_sines"]))))
 
     def config(self) -> dict:
         """The scan's inputs as plain JSON types (floats by repr, so exact)."""
@@ -136,17 +137,17 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
         view[dims.index(name)] = values.size
         return np.broadcast_to(values.reshape(view), shape)
 
-    wmin, wmax, nsin, ell = (axis(n) for n in ("omega_min", "omega_max", "n_sines", "length"))
-    bad = wmin >= wmax
+    omega_min, omega_max, n_sines, ell = (axis(n) for n in ("omega_min", "omega_max", "n_sines", "length"))
+    bad = omega_min >= omega_max
     if np.any(bad):
         i = tuple(int(x) for x in np.argwhere(bad)[0])
         raise ValueError(
-            f"omega_min={wmin[i]:g} >= omega_max={wmax[i]:g} in a grid cell; "
+            f"omega_min={omega_min[i]:g} >= omega_max={omega_max[i]:g} in a grid cell; "
             "choose omega_min values all below the omega_max values"
         )
     problem, g = grid.problem, grid.g
-    w0 = np.broadcast_to(omega0_squared(problem, length=ell, g=g), shape)
-    a_c = np.broadcast_to(critical_amplitude(omega_min=wmin, omega_max=wmax, n_sines=nsin, length=ell, g=g,
+    omega0_sq = np.broadcast_to(omega0_squared(problem, length=ell, g=g), shape)
+    a_c = np.broadcast_to(critical_amplitude(omega_min=omega_min, omega_max=omega_max, n_sines=n_sines, length=ell, g=g,
                                              problem=problem, frequency_law=grid.frequency_law,
                                              amplitude_exponent=grid.amplitude_exponent), shape)
     amp = axis("amplitude_ratio") * a_c - axis("epsilon") if grid.critical else axis("amplitude")
@@ -156,12 +157,15 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
             f"the amplitude A={amp[i]:g} is negative in a grid cell (A_c={a_c[i]:g}); "
             "use amplitude >= 0, or epsilon <= amplitude_ratio * A_c"
         )
-    gamma = axis("damping")
+    damping = axis("damping")
     # sum_i |a_i| <= N A max_i c_i, c_i = (omega_i / omega_ref)^alpha largest at a band's edge
-    c_max = np.maximum(wmax / np.sqrt(wmin * wmax), wmin / np.sqrt(wmin * wmax)) ** abs(grid.amplitude_exponent)
-    numerics.check_resolution(float(wmax.max()), float(np.max(np.abs(w0) + nsin * amp * c_max)), float(gamma.max()))
+    centre = np.sqrt(omega_min * omega_max)
+    c_max = np.maximum(omega_max / centre, omega_min / centre) ** abs(grid.amplitude_exponent)
+    numerics.check_resolution(float(omega_max.max()), float(np.max(np.abs(omega0_sq) + n_sines * amp * c_max)),
+                              float(damping.max()))
     cells = {k: np.ascontiguousarray(v).reshape(-1) for k, v in
-             dict(wmin=wmin, wmax=wmax, nsin=nsin, w0=w0, amp=amp, gamma=gamma).items()}
+             dict(omega_min=omega_min, omega_max=omega_max, n_sines=n_sines, omega0_sq=omega0_sq, amp=amp,
+                  damping=damping).items()}
     return ScanPlan(grid=grid, numerics=numerics, root=as_seed_sequence(grid.seed), keep_tau=keep_tau,
                     params=params, dims=dims, shape=shape, cells=cells, a_c=np.array(a_c, dtype=float),
                     amp=np.array(amp, dtype=float))

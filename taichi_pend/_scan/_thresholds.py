@@ -355,12 +355,12 @@ def _member_thresholds(plan) -> np.ndarray:
     cells, out, drawn = plan.cells, np.empty((plan.n_cells, plan.n_runs)), {}
     law, alpha = plan.grid.frequency_law, plan.grid.amplitude_exponent
     for c in range(plan.n_cells):
-        key = (float(cells["wmin"][c]), float(cells["wmax"][c]), int(cells["nsin"][c]))
+        key = (float(cells["omega_min"][c]), float(cells["omega_max"][c]), int(cells["n_sines"][c]))
         if key not in drawn:
             omega, _ = draw_cell(plan.root, *key, plan.n_runs, law)
             c_sq = 1.0 if alpha == 0.0 else _spectra.term_weights(omega, key[0], key[1], alpha) ** 2
             drawn[key] = (c_sq / omega**2).sum(axis=1)
-        out[c] = averaged_threshold(cells["w0"][c], drawn[key])
+        out[c] = averaged_threshold(cells["omega0_sq"][c], drawn[key])
     return out
 
 

@@ -69,21 +69,21 @@ def lane_funcs(lanes: int, real, damped: bool = False):
              theta: ti.template(), dtheta: ti.template(), state: ti.template()):
         # the lanes of pendulum row r: omega0^2, the amplitude A, the damping gamma, theta,
         # theta', and 1 where a pendulum stands
-        w0 = vec(0.0)
+        omega0_sq_m = vec(0.0)
         A = vec(0.0)
-        gamma = vec(0.0)
+        damping_m = vec(0.0)
         th = vec(0.0)
         p = vec(0.0)
         alive = ti.Vector.zero(ti.i32, L)
         for lane in ti.static(range(L)):
-            w0[lane] = ti.cast(omega0_sq[r, lane], real)
+            omega0_sq_m[lane] = ti.cast(omega0_sq[r, lane], real)
             A[lane] = ti.cast(amplitude[r, lane], real)
             if ti.static(damped):
-                gamma[lane] = ti.cast(damping[r, lane], real)
+                damping_m[lane] = ti.cast(damping[r, lane], real)
             th[lane] = theta[r, lane]
             p[lane] = dtheta[r, lane]
             alive[lane] = 1 if state[r, lane] == 0 else 0
-        return w0, A, gamma, th, p, alive
+        return omega0_sq_m, A, damping_m, th, p, alive
 
     @ti.func
     def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):

@@ -123,7 +123,7 @@ def _rows_func(spec, ws, real):
         g = 0
         while g < n_rows:
             r = r0 + g
-            w0, A, gamma, th0, p0, alive = load(r, omega0_sq, amplitude, damping, theta, dtheta, state)
+            omega0_sq_m, A, damping_m, th0, p0, alive = load(r, omega0_sq, amplitude, damping, theta, dtheta, state)
             n_alive = alive.sum()
             th = th0
             p = p0
@@ -135,7 +135,7 @@ def _rows_func(spec, ws, real):
                 while m < J:  # (a while loop: see _member._kernels on a serial for before a nested while)
                     f1 = A * Fb[b, 2 * m + 1]
                     f2 = A * Fb[b, 2 * m + 2]
-                    th, p = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
+                    th, p = rk4(th, p, omega0_sq_m, f0, f1, f2, dtr, damping_m)
                     f0 = f2
                     Th[b, m] = th
                     Dth[b, m] = p

@@ -197,14 +197,14 @@ class LanesRun(LayoutRun):
         resync = get_resync_kernel(ws, members.amp.shape[1] > 1, spec.libm)
         t_u, t_v = self._resync_times(packing.member, k_start, bool(spec.points))
         R = packing.total_rows
-        w0, amp, gamma = np.zeros((R, LANES)), np.zeros((R, LANES)), np.zeros((R, LANES))
+        omega0_sq, amp, damping = np.zeros((R, LANES)), np.zeros((R, LANES)), np.zeros((R, LANES))
         th = np.zeros((R, LANES), dtype=self.theta.dtype)
         pv = np.zeros((R, LANES), dtype=self.theta.dtype)
         state = np.full((R, LANES), -1, dtype=np.int32)
-        w0[row, lane] = members.omega0_sq[order]
+        omega0_sq[row, lane] = members.omega0_sq[order]
         amp[row, lane] = self.scale[order]
         if spec.damped:  # else the kernel does not read it
-            gamma[row, lane] = members.damping[order]
+            damping[row, lane] = members.damping[order]
         th[row, lane] = self.theta[order]
         pv[row, lane] = self.dtheta[order]
         state[row, lane] = 0
@@ -215,8 +215,8 @@ class LanesRun(LayoutRun):
             resync(*self.device, packing.member[lanes], t_u[lanes], t_v[lanes], b1 - b0, n_max)
             # the rows are addressed from row_start, so every turn takes the whole row arrays
             kernel(b1 - b0, lanes_grain(self.arch, b1 - b0), packing.n_terms[b0:b1], packing.n_coarse[b0:b1],
-                   packing.row_start[b0:b1], packing.n_rows[b0:b1], w0, amp, gamma, th, pv, state, k_start, n_seg,
-                   self.numerics.dt)
+                   packing.row_start[b0:b1], packing.n_rows[b0:b1], omega0_sq, amp, damping, th, pv, state, k_start,
+                   n_seg, self.numerics.dt)
         self.theta[order] = th[row, lane]
         self.dtheta[order] = pv[row, lane]
         self.fallen[order] = state[row, lane]

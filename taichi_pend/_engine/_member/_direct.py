@@ -32,7 +32,7 @@ def _direct_body(spec):
         return ti.cast(s, real)
 
     @ti.func
-    def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), w0, gamma, n,
+    def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), omega0_sq, damping, n,
              theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_run, dt):
         h = dt * 0.5
         th = theta[m]
@@ -45,7 +45,7 @@ def _direct_body(spec):
         while j < n_run and fell == 0:
             f1 = direct_f(m, n, ti.cast(k + 1, ti.f64) * h, omega, phi, amp)
             f2 = direct_f(m, n, ti.cast(k + 2, ti.f64) * h, omega, phi, amp)
-            th, p = rk4(th, p, w0, f0, f1, f2, dtr, gamma)
+            th, p = rk4(th, p, omega0_sq, f0, f1, f2, dtr, damping)
             f0 = f2
             k += 2
             j += 1
@@ -90,10 +90,10 @@ def build_direct(spec):
         for t in range(n_rows):
             m = rows[row0 + t]
             if fallen[m] == 0:
-                gamma = ti.cast(0.0, real)
+                damping_m = ti.cast(0.0, real)
                 if ti.static(spec.damped):
-                    gamma = ti.cast(damping[m], real)
-                body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), gamma, n_sines[m], theta, dtheta, fallen,
+                    damping_m = ti.cast(damping[m], real)
+                body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), damping_m, n_sines[m], theta, dtheta, fallen,
                      k_start, n_run, dt)
 
     return advance_direct

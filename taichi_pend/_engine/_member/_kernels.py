@@ -124,8 +124,8 @@ def _row_funcs(spec, real):
     def load(row, rows: ti.template(), amp: ti.template(), omega0_sq: ti.template(), damping: ti.template(),
              theta: ti.template(), dtheta: ti.template(), fallen: ti.template()):
         A = ti.Vector.zero(real, G)
-        w0 = ti.Vector.zero(real, G)
-        gamma = ti.Vector.zero(real, G)
+        omega0_sq_m = ti.Vector.zero(real, G)
+        damping_m = ti.Vector.zero(real, G)
         th = ti.Vector.zero(real, G)
         p = ti.Vector.zero(real, G)
         fell = ti.Vector([-1] * G, dt=ti.i32)
@@ -139,22 +139,22 @@ def _row_funcs(spec, real):
                         A[g] = ti.cast(amp[m, 0], real)
                     else:
                         A[g] = ti.cast(1.0, real)
-                    w0[g] = ti.cast(omega0_sq[m], real)
+                    omega0_sq_m[g] = ti.cast(omega0_sq[m], real)
                     if ti.static(spec.damped):
-                        gamma[g] = ti.cast(damping[m], real)
+                        damping_m[g] = ti.cast(damping[m], real)
                     th[g] = theta[m]
                     p[g] = dtheta[m]
                     fell[g] = 0
                     standing += 1
-        return A, w0, gamma, th, p, fell, standing
+        return A, omega0_sq_m, damping_m, th, p, fell, standing
 
     @ti.func
-    def step(w0, gamma, th, p, fell, f0, f1, f2, dtr, j):
+    def step(omega0_sq, damping, th, p, fell, f0, f1, f2, dtr, j):
         # step j (1-based) of the launch for every standing pendulum; f0, f1, f2: each one's
         # f = A s at the step's half steps
         standing = 0
         if ti.static(G == 1):  # a row of one runs only while it stands: no test before the step
-            th_new, p_new = rk4(th[0], p[0], w0[0], f0[0], f1[0], f2[0], dtr, gamma[0])
+            th_new, p_new = rk4(th[0], p[0], omega0_sq[0], f0[0], f1[0], f2[0], dtr, damping[0])
             th[0] = th_new
             p[0] = p_new
             if has_fallen(th_new):
@@ -164,7 +164,7 @@ def _row_funcs(spec, real):
         else:
             for g in ti.static(range(G)):
                 if fell[g] == 0:
-                    th_new, p_new = rk4(th[g], p[g], w0[g], f0[g], f1[g], f2[g], dtr, gamma[g])
+                    th_new, p_new = rk4(th[g], p[g], omega0_sq[g], f0[g], f1[g], f2[g], dtr, damping[g])
                     th[g] = th_new
                     p[g] = p_new
                     if has_fallen(th_new):
@@ -203,7 +203,8 @@ def _summed_body(spec, N):
              damping: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start,
              n_run, resync_every, dt):
         # m: the member whose terms are the row's excitation
-        A, w0, gamma, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta, fallen)
+        A, omega0_sq_m, damping_m, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta,
+                                                                fallen)
         u = ti.Vector.zero(real, N)  # sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i dt / 2)
@@ -228,7 +229,7 @@ def _summed_body(spec, N):
                 u = c2 * v - u  # now the half step 2k+2
                 f2 = A * u.sum()
                 j += 1
-                th, p, fell, standing = step(w0, gamma, th, p, fell, f0, f1, f2, dtr, j)
+                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j)
                 f0 = f2
         store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
 
@@ -263,7 +264,8 @@ def _interpolated_body(spec, N):
              c2a: ti.template(), wts: ti.template(), u0: ti.template(), v0: ti.template(),
              omega0_sq: ti.template(), damping: ti.template(), theta: ti.template(), dtheta: ti.template(),
              fallen: ti.template(), k_start, n_run, resync_every, dt):
-        A, w0, gamma, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta, fallen)
+        A, omega0_sq_m, damping_m, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta,
+                                                                fallen)
         u = ti.Vector.zero(real, N)  # sin(omega_i T_j + phi_i) at the latest coarse point
         v = ti.Vector.zero(real, N)  # ... at the one before
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i K dt)
@@ -303,7 +305,7 @@ def _interpolated_body(spec, N):
                 f2 = A * interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
                 r += 1
                 j += 1
-                th, p, fell, standing = step(w0, gamma, th, p, fell, f0, f1, f2, dtr, j)
+                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j)
                 f0 = f2
         store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
 
