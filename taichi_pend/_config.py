@@ -31,7 +31,7 @@ from ._physics import PROBLEMS
 from ._spectra import FREQUENCY_LAWS
 from ._validation import check_choice, check_positive, check_positive_int, check_seed, shown
 
-__all__ = ["Grid", "Numerics", "RunOptions", "Search", "BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "MODELS",
+__all__ = ["Grid", "Numerics", "RunOptions", "Search", "MODELS",
            "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT", "MAX_EXCITATION_TOL", "MAX_STEPS",
            "MAX_THETA_STEP", "GRID_AXES", "UNITS", "keyword_signature", "parse_shard", "route_keywords",
            "unknown_keyword"]
@@ -482,12 +482,6 @@ def parse_shard(spec) -> tuple[int, int]:
 
 # --- the search of a member's critical amplitude ---------------------------------------------
 
-#: ``bracket_status`` of a member in a :func:`taichi_pend.thresholds` result: its threshold lies
-#: below the search bracket (it stands at the bracket's bottom), inside it (``A_star`` is its
-#: value), or above it (it falls at the bracket's top).
-BELOW, INSIDE, ABOVE = -1, 0, 1
-#: ``bracket_status`` of the members of a cell that another shard computes.
-NOT_COMPUTED = -2
 
 
 @_keywords_checked

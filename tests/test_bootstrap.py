@@ -7,8 +7,7 @@ import xarray as xr
 from scipy import stats
 
 import taichi_pend as tp
-
-BELOW, INSIDE, ABOVE = -1, 0, 1
+from taichi_pend._analysis._bracket import ABOVE, BELOW, INSIDE
 
 
 def synthetic(values, status=None, a_c=160.0, bracket=(0.0, 3.0)):

@@ -176,3 +176,30 @@ def test_one_spelling_per_quantity():
     # the check sees names in code and in f-strings, and not in prose
     probe = ast.parse('def f(gamma):\n    """gamma in 1/s"""\n    return f"{w0}"')
     assert {name for name, _ in _names(probe)} & set(OLD_SPELLINGS) == {"gamma", "w0"}
+
+
+#: Names that one module defines for the whole package (the threshold result's status codes and
+#: its resampling block in ``_analysis/_bracket.py``).
+DEFINED_ONCE = {"BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "RESAMPLE_BLOCK", "_BLOCK"}
+#: Rules written out once, as code that spells them: a member's censored threshold and whether it
+#: stands at A (every other module calls ``censored`` and ``stands``).
+RULES = {"the censored threshold": re.compile(r"BELOW,\s*-np\.inf"),
+         "stands at A": re.compile(r"==\s*BELOW\)\s*\|\s*\(")}
+
+
+def test_each_rule_and_constant_is_defined_once():
+    where = {}
+    for module, path in MODULES.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target] if isinstance(
+                node, ast.AnnAssign) else []
+            for target in targets:
+                for name in ast.walk(target):
+                    if isinstance(name, ast.Name) and name.id in DEFINED_ONCE:
+                        where.setdefault(name.id, set()).add(module)
+    twice = {name: sorted(mods) for name, mods in where.items() if len(mods) > 1}
+    assert not twice, f"defined in more than one module: {twice}"
+    for rule, pattern in RULES.items():
+        spelled = [m for m, p in MODULES.items() if pattern.search(p.read_text(encoding="utf-8"))]
+        assert len(spelled) == 1, f"{rule} is written out in {spelled}; call the one in _analysis/_bracket.py"

@@ -9,12 +9,12 @@ import json
 
 import numpy as np
 
-from .._config import BELOW, INSIDE
 from .._validation import as_finite_array
+from ._bracket import INSIDE, stands
 from ._stats import require_members, require_variables, wilson_interval
 
 __all__ = ["bracket_text", "combined_fingerprint", "join_searches", "p_of_amplitude", "require_thresholds",
-           "search_bracket", "stands", "verified_fraction"]
+           "search_bracket", "verified_fraction"]
 
 
 def combined_fingerprint(fingerprints) -> str:
@@ -100,12 +100,6 @@ def bracket_text(ds) -> str:
         return f"[{low:g}, {high:g}] A_c"
     return ", ".join(f"[{float(low.sel(n_sines=n)):g}, {float(high.sel(n_sines=n)):g}] A_c at N = {int(n)}"
                      for n in low.n_sines.values)
-
-
-def stands(status, a_star, A):
-    """Whether a member stands at amplitude A (1/s^2; NumPy arrays or DataArrays, broadcast
-    together): its threshold lies below the bracket, or inside it and at most A."""
-    return (status == BELOW) | ((status == INSIDE) & (a_star <= A))
 
 
 def require_thresholds(ds, names, function: str, *, whole: bool = True) -> None:

@@ -19,16 +19,14 @@ import warnings
 
 import numpy as np
 
-from .._config import ABOVE, BELOW
 from .._validation import as_finite_array, shown
-from ._amplitudes import bracket_text, require_thresholds, search_bracket, stands
+from ._amplitudes import bracket_text, require_thresholds, search_bracket
+from ._bracket import censored, cells_per_block, stands
 from ._fits import fit_boltzmann
 from ._stats import check_confidence
 
 __all__ = ["boltzmann_intervals", "resampled_runs", "threshold_intervals"]
 
-#: Elements of one resampled block (cells x n_boot x n_runs) for the quantiles: 32 MB of float64.
-_BLOCK = 1 << 22
 #: Most bootstrap replicates accepted (far beyond what intervals need: their error shrinks as
 #: 1/sqrt(n_boot))
 MAX_BOOT = 1_000_000
@@ -53,12 +51,6 @@ def _members(ds):
     template = a_star.isel(run=0, drop=True).rename(None)
     template.attrs = {}  # not A_star's units and name on every variable made from it
     return a_star, status.values, template
-
-
-def _censored(values, status):
-    """Thresholds with members below the bracket at -inf and above it at +inf (their order is
-    known, their value not), as ``tp.thresholds`` counts them for A0 and A_numerical."""
-    return np.where(status == BELOW, -np.inf, np.where(status == ABOVE, np.inf, values))
 
 
 def _summary(replicates: np.ndarray, confidence: float):
@@ -131,10 +123,10 @@ def threshold_intervals(ds, *, n_boot: int = 1000, confidence: float = 0.95, see
     a_star, status, template = _members(ds)
     n_runs = a_star.shape[-1]
     idx = resampled_runs(n_boot, n_runs, seed)
-    x = _censored(a_star.values, status).reshape(-1, n_runs)  # (cells, run)
+    x = censored(a_star.values, status).reshape(-1, n_runs)  # (cells, run)
     n_cells = x.shape[0]
     stats = {name: np.empty((n_cells, 4)) for name in ("A0", "A_numerical")}
-    per_block = max(1, _BLOCK // idx.size)
+    per_block = cells_per_block(idx)
     for start in range(0, n_cells, per_block):
         block = x[start:start + per_block]
         resampled = block[:, idx]  # (cells, n_boot, run)

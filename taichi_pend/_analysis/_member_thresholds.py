@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._config import INSIDE
 from ._amplitudes import require_thresholds
 from ._bootstrap import resampled_runs
+from ._bracket import INSIDE, cells_per_block
 from ._plotting import axes_or_new, labelling_dim, per_value, value_label
 from ._stats import check_confidence
 
@@ -39,9 +39,6 @@ MEMBER_STATISTICS = {
     "sd_log_A_star": "standard deviation of log A_star",
     "sd_log_ratio": "standard deviation of log(A_star / A_c_member)",
 }
-#: Elements of one resampled block (cells x n_boot x n_runs): 32 MB of float64 per array.
-_BLOCK = 1 << 22
-
 
 def _statistics(x, y, used):
     """The statistics of MEMBER_STATISTICS over the last axis, counting the members where
@@ -107,7 +104,7 @@ def compare_member_thresholds(ds, *, n_boot: int = 1000, confidence: float = 0.9
     point = _statistics(x, y, used)
     alpha = 1.0 - confidence
     bounds = {k: np.empty((x.shape[0], 2)) for k in MEMBER_STATISTICS}
-    per_block = max(1, _BLOCK // idx.size)
+    per_block = cells_per_block(idx)
     for start in range(0, x.shape[0], per_block):
         rows = slice(start, start + per_block)
         replicates = _statistics(x[rows][:, idx], y[rows][:, idx], used[rows][:, idx])  # (cells, n_boot)

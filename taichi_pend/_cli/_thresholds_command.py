@@ -14,7 +14,7 @@ import itertools
 
 import numpy as np
 
-from .._config import ABOVE, BELOW, INSIDE
+from .._analysis._bracket import ABOVE, BELOW, INSIDE
 from .._scan._scanfile import load_scan_file
 from .._scan._thresholds import thresholds
 from ._jobs import add_job_options, run_job

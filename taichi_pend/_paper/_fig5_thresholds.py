@@ -14,9 +14,9 @@ import numpy as np
 
 from .._analysis._amplitudes import bracket_text, p_of_amplitude, search_bracket, verified_fraction
 from .._analysis._bootstrap import boltzmann_intervals, threshold_intervals
+from .._analysis._bracket import ABOVE
 from .._analysis._fits import boltzmann
 from .._analysis._plotting import LABELS, a_c_formula, plot_collapse, plot_p_vs_amplitude
-from .._config import ABOVE
 from .._scan._thresholds import thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
 from ._figures import save_figure

@@ -19,9 +19,9 @@ import numpy as np
 
 from .._analysis._amplitudes import bracket_text, combined_fingerprint, join_searches, verified_fraction
 from .._analysis._bootstrap import threshold_intervals
+from .._analysis._bracket import ABOVE, stands
 from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
-from .._config import ABOVE, BELOW, INSIDE
 from .._scan._thresholds import thresholds, thresholds_fingerprint
 from ._figures import save_figure
 
@@ -181,8 +181,7 @@ def agreement(scan, maps) -> str:
     status = maps.bracket_status.transpose("omega_min", "omega_max", "n_sines", "run").values
     a_star = maps.A_star.transpose("omega_min", "omega_max", "n_sines", "run").values
     a_c = maps.A_c.transpose("omega_min", "omega_max", "n_sines").values[..., None]
-    stands = (status == BELOW) | ((status == INSIDE) & (a_star <= a_c))
-    n_thr = stands.sum(-1)
+    n_thr = stands(status, a_star, a_c).sum(-1)
     diff = np.abs(n_thr - n_scan)
     members = status.size
     return (f"Check: the maps' members are Fig. 1's. At A = A_c the Fig. 1 scan counts {int(n_scan.sum())} of "

@@ -40,11 +40,8 @@ import functools
 import numpy as np
 
 from .. import _spectra
+from .._analysis._bracket import ABOVE, BELOW, INSIDE, NOT_COMPUTED, censored_quantile
 from .._config import (
-    ABOVE,
-    BELOW,
-    INSIDE,
-    NOT_COMPUTED,
     Grid,
     Numerics,
     RunOptions,
@@ -255,14 +252,6 @@ def _kind(search: Search) -> ChunkedRun:
                       unit="launch")
 
 
-def _censored_quantile(values: np.ndarray, status: np.ndarray, q: float) -> np.ndarray:
-    """Quantile q of each row of ``values`` where BELOW counts as -inf and ABOVE as +inf: NaN
-    where the quantile falls among the censored members (its value is not known)."""
-    x = np.where(status == BELOW, -np.inf, np.where(status == ABOVE, np.inf, values))
-    out = np.quantile(x, q, axis=-1, method="inverted_cdf")
-    return np.where(np.isfinite(out), out, np.nan)
-
-
 def _plan(grid: Grid, numerics: Numerics, search: Search):
     """The scan plan of a thresholds run, at the top amplitude searched (so that it checks that
     dt resolves the largest amplitude); refuses a grid that sets the amplitude."""
@@ -372,7 +361,7 @@ def _dataset(outcome, search: Search):
     a_c = plan.a_c.reshape(-1)
     a_star, status = arrays["ratio"] * a_c[:, None], arrays["status"]
     cell = lambda a: a.reshape(shape + a.shape[1:])  # noqa: E731
-    quantiles = np.stack([_censored_quantile(a_star, status, q) for q in QUANTILES], axis=-1)
+    quantiles = np.stack([censored_quantile(a_star, status, q) for q in QUANTILES], axis=-1)
     data = {
         "A_star": (dims + ["run"], cell(a_star), {"long_name": "critical amplitude of the member (upper edge)",
                                                    "units": "1/s^2"}),
@@ -381,7 +370,7 @@ def _dataset(outcome, search: Search):
                      {"long_name": "stands at A_star (1 + 2 rtol) and falls at A_star (1 - 2 rtol)"}),
         "A0": (dims, cell(quantiles[:, QUANTILES.index(0.5)]), {"long_name": "median A_star: p = 1/2",
                                                                  "units": "1/s^2"}),
-        "A_numerical": (dims, cell(_censored_quantile(a_star, status, 1.0)),
+        "A_numerical": (dims, cell(censored_quantile(a_star, status, 1.0)),
                         {"long_name": "largest A_star: the smallest A with p = 1", "units": "1/s^2"}),
         "A_quantile": (dims + ["quantile"], cell(quantiles), {"long_name": "quantiles of A_star", "units": "1/s^2"}),
         "A_c": (dims, cell(a_c), {"long_name": "perturbative critical amplitude", "units": "1/s^2"}),
