@@ -15,6 +15,7 @@ from taichi_pend._engine._kernels import KernelSpec
 from taichi_pend._engine._lanes._funcs import lane_funcs
 from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._member._kernels import loop_iterations
+from taichi_pend._engine._policy import current as current_policy
 from taichi_pend._engine._tifuncs import HALF_PI, step_funcs
 
 SOFTWARE = _devices.Device(arch="vulkan", name="llvmpipe (LLVM 15.0.6, 256 bits)", kind="CPU", software=True,
@@ -183,7 +184,7 @@ def test_a_loop_limit_splits_launches_and_changes_no_result(monkeypatch, method)
     np.testing.assert_array_equal(capped.theta, free.theta)
     spec = max((c[0][0] for c in calls), key=lambda sp: (sp.n_sines or (20,))[0] + sp.points)
     assert loop_iterations(spec, 3000, 70, 20, 64) > limit, "the case needs a run beyond the limit"
-    assert len(launches) > member_run.MEMBER_LAUNCHES if method == "direct" else len(launches) > 1
+    assert len(launches) > current_policy().member_launches if method == "direct" else len(launches) > 1
     for n_rows, _, k_start, n_run in launches:
         need = loop_iterations(spec, n_run, 70, 20, n_rows)
         assert need <= _layout.LOOP_BUDGET * limit, f"launch at step {k_start}: {need} loop iterations"

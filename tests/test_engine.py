@@ -345,3 +345,19 @@ def test_after_a_failed_init_the_runtime_starts_again_as_the_last_good_one():
             f"restarted as {info['arch']} with {cfg.cpu_max_num_threads} threads; runtime_info says {info['threads']}")
     finally:
         tp.init("cpu")
+
+
+def test_a_work_policy_change_holds_for_its_block_only():
+    from taichi_pend._engine import _policy
+
+    before = _policy.current()
+    with pytest.raises(RuntimeError, match="inside"):
+        with _policy.using(member_group=1, coarse_amplitudes=3) as inside:
+            assert _policy.current() is inside and inside.member_group == 1 and inside.coarse_amplitudes == 3
+            assert inside.member_launches == before.member_launches
+            raise RuntimeError("inside")
+    assert _policy.current() == before, "the previous policy must return, even after an error"
+    for bad in (dict(member_group=0), dict(member_launches=True), dict(coarse_amplitudes=0),
+                dict(bisection_levels=1.5)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            _policy.WorkPolicy(**bad)

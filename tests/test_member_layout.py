@@ -17,6 +17,7 @@ from taichi_pend._engine import _runtime, integrate, prepare_members
 from taichi_pend._engine._lanes import _run as lanes_run
 from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._interp import K_MAX, member_steps
+from taichi_pend._engine._policy import current as current_policy, using as using_policy
 from taichi_pend._engine._reference import simulate_reference
 from taichi_pend._engine._tifuncs import HALF_PI, fall_threshold, propagator
 
@@ -110,7 +111,7 @@ def test_standing_members_are_repacked_between_launches(monkeypatch, method):
     assert 0.3 < res.fell.mean() < 0.95, f"uninformative: fell {res.fell.mean()}"
     k = member_steps(omega, n_sines, numerics)
     key = n_sines.astype(np.int64) * (K_MAX + 1) + k
-    assert 2 < len(launches) <= member_run.MEMBER_LAUNCHES
+    assert 2 < len(launches) <= current_policy().member_launches
     if method == "recurrence":  # each kernel: the members of its N and scheme, only those, in one
         schemes = set()         # launch per round
         per_round = {}
@@ -143,9 +144,9 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
     out, counts = {}, {}
     launches = record_member_launches(monkeypatch)
     for wanted in (1, 16, 10**6):
-        monkeypatch.setattr(member_run, "MEMBER_LAUNCHES", wanted)
         launches.clear()
-        out[wanted] = integrate(members, numerics, layout="member")
+        with using_policy(member_launches=wanted):
+            out[wanted] = integrate(members, numerics, layout="member")
         counts[wanted] = len(launches)
     assert counts[1] == 1 and 2 < counts[16] <= 16 and counts[10**6] > counts[16], f"launches {counts}"
     assert 0.2 < out[1].fell.mean() < 0.95
@@ -157,7 +158,7 @@ def test_results_do_not_depend_on_the_launches(monkeypatch, model):
 
 def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatch):
     # 1e5 float32 steps resynchronise 2000 times (every 50 steps): in the kernel, so the host
-    # makes at most MEMBER_LAUNCHES launch rounds and computes no sines (not 2000 launches,
+    # makes at most member_launches launch rounds and computes no sines (not 2000 launches,
     # each after NumPy sines of every term and an upload)
     force_interpolation(monkeypatch, False)
     rng = np.random.default_rng(8)
@@ -176,9 +177,9 @@ def test_a_long_float32_run_launches_few_kernels_and_uploads_no_sines(monkeypatc
 
     monkeypatch.setattr(np, "sin", counting_sin)
     res = integrate(members, numerics, layout="member")
-    assert len(launches) <= member_run.MEMBER_LAUNCHES, f"{len(launches)} launches for 2000 resync segments"
+    assert len(launches) <= current_policy().member_launches, f"{len(launches)} launches for 2000 resync segments"
     assert not calls, f"the host computed sines {len(calls)} times"
-    assert res.tau.min() > 10 * numerics.resync_every * member_run.MEMBER_LAUNCHES, "the run must span the launches"
+    assert res.tau.min() > 10 * numerics.resync_every * current_policy().member_launches, "the run must span the launches"
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])

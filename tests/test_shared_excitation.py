@@ -3,7 +3,7 @@
 Cells of a scan that differ only in amplitude, epsilon or length have the same members' terms
 (common random numbers), so both layouts integrate their pendulums from one computation of
 s(t) = sum_i sin(omega_i t + phi_i), f = A s: the lanes layout in rows under a SIMD lane, the
-member layout in rows of ``MEMBER_GROUP`` pendulums a thread.  Every kernel forms f = A s,
+member layout in rows of the work policy's ``member_group`` pendulums a thread.  Every kernel forms f = A s,
 grouped or not, so grouping changes the work and never a result: these tests compare grouped
 with ungrouped runs, the two layouts and the float64 reference member by member, bit for bit.
 """
@@ -19,6 +19,7 @@ import taichi_pend as tp
 from taichi_pend._engine import _members, integrate, prepare_members
 from taichi_pend._engine._lanes import _run as lanes_run
 from taichi_pend._engine._member import _run as member_run
+from taichi_pend._engine._policy import current as current_policy, using as using_policy
 from taichi_pend._engine._reference import simulate_reference
 from taichi_pend._scan import _chunks, _thresholds
 
@@ -30,8 +31,8 @@ GRID = dict(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=[
 
 
 def _scan(monkeypatch, share, **kw):
-    monkeypatch.setattr(_members, "SHARE_EXCITATIONS", share)
-    return tp.scan(**{**GRID, **kw})
+    with using_policy(share_excitations=share):
+        return tp.scan(**{**GRID, **kw})
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
@@ -132,10 +133,9 @@ def test_the_search_gives_the_same_thresholds_whatever_it_integrates_together(mo
     # plain search: one coarse amplitude and one bisection step a launch, as (1, 1)
     kw = dict(omega_min=300.0, omega_max=600.0, n_sines=[10, 40], length=[0.02, 0.05], n_runs=12, seed=2,
               theta0=0.3, n_steps=3000, bracket=(0.0, 2.0), coarse=6, rtol=1e-2)
-    together = tp.thresholds(**kw)  # the defaults: COARSE_AMPLITUDES and BISECTION_LEVELS
-    monkeypatch.setattr(_thresholds, "COARSE_AMPLITUDES", width)
-    monkeypatch.setattr(_thresholds, "BISECTION_LEVELS", levels)
-    apart = tp.thresholds(**kw)
+    together = tp.thresholds(**kw)  # the default policy's coarse_amplitudes and bisection_levels
+    with using_policy(coarse_amplitudes=width, bisection_levels=levels):
+        apart = tp.thresholds(**kw)
     for name in ("A_star", "bracket_status", "verified"):
         np.testing.assert_array_equal(together[name].values, apart[name].values, err_msg=name)
     assert 0.3 < float((together.bracket_status == 0).mean()), "most thresholds must lie inside the bracket"
@@ -152,10 +152,10 @@ def test_a_threshold_search_launch_shares_each_members_excitation(monkeypatch):
     monkeypatch.setattr(lanes_run, "pack", pack)
     tp.thresholds(omega_min=300.0, omega_max=600.0, n_sines=10, length=0.02, n_runs=4, seed=2, theta0=0.3,
                   n_steps=3000, bracket=(0.0, 2.0), coarse=6, rtol=1e-2)
-    together = min(_thresholds.COARSE_AMPLITUDES or 7, 7)  # coarse = 6: 7 amplitudes
+    together = min(current_policy().coarse_amplitudes or 7, 7)  # coarse = 6: 7 amplitudes
     assert max(seen) == pytest.approx(together), (
         f"the coarse pass must integrate {together} amplitudes of a member together")
-    assert 2 ** _thresholds.BISECTION_LEVELS - 1 in seen, "a bisection launch must share the member's midpoints"
+    assert 2 ** current_policy().bisection_levels - 1 in seen, "a bisection launch must share the member's midpoints"
 
 
 def test_sharing_is_off_with_amplitudes_per_term():
@@ -180,7 +180,7 @@ def _member_layout(monkeypatch):
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 @pytest.mark.parametrize("interpolate", [True, "N20"])
 def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypatch, model, interpolate):
-    # rows of up to MEMBER_GROUP pendulums of one excitation against rows of one pendulum (the
+    # rows of up to member_group pendulums of one excitation against rows of one pendulum (the
     # sharing off, the same kernel), and against the lanes layout; 2 x 2 x 3 cells share each
     # run's terms: 12 pendulums, rows of 4
     force_interpolation(monkeypatch, (lambda n: n == 20) if interpolate == "N20" else interpolate)
@@ -197,8 +197,8 @@ def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypa
 
     monkeypatch.setattr(member_run, "member_rows", rows)
     grouped = _scan(monkeypatch, True, model=model)
-    assert calls and all(spec.group == member_run.MEMBER_GROUP for (spec, _), _k in calls)
-    assert widths[0] == member_run.MEMBER_GROUP, f"the first launch's rows hold at most {widths[0]} pendulums"
+    assert calls and all(spec.group == current_policy().member_group for (spec, _), _k in calls)
+    assert widths[0] == current_policy().member_group, f"the first launch's rows hold at most {widths[0]} pendulums"
     alone = _scan(monkeypatch, False, model=model)
     tau = grouped.tau.values
     fell = tau < GRID["n_steps"]
@@ -237,8 +237,8 @@ def test_the_member_layouts_rows_do_not_depend_on_their_width(monkeypatch, model
     _member_layout(monkeypatch)
     runs = {}
     for width in (1, 3, 4):
-        monkeypatch.setattr(member_run, "MEMBER_GROUP", width)
-        runs[width] = _scan(monkeypatch, True, model=model)
+        with using_policy(member_group=width):
+            runs[width] = _scan(monkeypatch, True, model=model)
     for width in (1, 3):
         np.testing.assert_array_equal(runs[width].tau.values, runs[4].tau.values, err_msg=f"rows of {width}")
 
@@ -254,14 +254,14 @@ def test_a_threshold_search_in_the_member_layout_is_the_lanes_layouts(monkeypatc
 
 
 def test_the_member_layouts_rows_are_decided_by_the_grid_not_the_chunk(monkeypatch):
-    # a grid whose cells share draws: rows of MEMBER_GROUP in every chunk, even a chunk of one
+    # a grid whose cells share draws: rows of member_group in every chunk, even a chunk of one
     # cell; a grid that shares nothing: rows of one (the kernel that pays there)
     _member_layout(monkeypatch)
     calls = []
     record_member_launches(monkeypatch, calls)
     whole = _scan(monkeypatch, True)
     one_cell = _scan(monkeypatch, True, chunk_members=GRID["n_runs"])
-    assert {spec.group for (spec, _), _k in calls} == {member_run.MEMBER_GROUP}
+    assert {spec.group for (spec, _), _k in calls} == {current_policy().member_group}
     np.testing.assert_array_equal(whole.tau.values, one_cell.tau.values)
     calls.clear()
     alone = tp.scan(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=0.05, amplitude_ratio=0.8,

@@ -74,10 +74,10 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     progress : tqdm-like, optional
         Receives ``update(member_steps)`` after every launch of the lanes layout (a resync
         segment) and every launch round of the member layout (whole segments, up to
-        1/``_member.MEMBER_LAUNCHES`` of the horizon).
+        1/``member_launches`` of the horizon, ``_policy``).
     shared : bool, optional
         Whether pendulums share excitations, which decides the member layout's rows (up to
-        ``_member.MEMBER_GROUP`` pendulums a thread, or one: a kernel that pays only where they
+        the policy's ``member_group`` pendulums a thread, or one: a kernel that pays only where they
         share); default: whether any of ``members`` do (so ``simulate``'s final angles may move
         in their last bits with the other members of its call).  A scan passes whether its
         grid's cells share any, and a threshold search whether its amplitudes are one per

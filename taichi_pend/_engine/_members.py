@@ -7,8 +7,9 @@ import dataclasses
 import numpy as np
 
 from .._validation import as_finite_array
+from . import _policy
 
-__all__ = ["Members", "MemberResult", "SHARE_EXCITATIONS", "excitations", "prepare_members"]
+__all__ = ["Members", "MemberResult", "excitations", "prepare_members"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,14 +113,6 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
     )
 
 
-#: Whether the kernels integrate every pendulum that shares an excitation from one computation
-#: of it (see :func:`excitations`; the lanes layout in rows under a lane, the member layout in
-#: rows of ``_member.MEMBER_GROUP`` a thread); fall steps do not depend on it (f = A s either way),
-#: only the work does (and in the member layout of ``simulate`` the row width, see
-#: ``_member.MEMBER_GROUP``).  Off, every pendulum has an excitation of its own (for benchmarks).
-SHARE_EXCITATIONS = True
-
-
 def _row_hashes(key: np.ndarray) -> np.ndarray:
     """A 64-bit hash of each row of the uint64 array ``key`` (a weighted sum modulo 2^64)."""
     weights = np.random.default_rng(0).integers(1, 2**63, key.shape[1], dtype=np.uint64) | np.uint64(1)
@@ -137,7 +130,7 @@ def excitations(members: Members) -> np.ndarray:
     where its maker gives it (a scan's chunk: run r of every cell with the same draws), is
     taken as it is."""
     M = members.size
-    if members.amp.shape[1] > 1 or not SHARE_EXCITATIONS or M == 1:
+    if members.amp.shape[1] > 1 or not _policy.current().share_excitations or M == 1:
         return np.arange(M, dtype=np.int64)
     if members.excitation is not None:
         return members.excitation

@@ -12,13 +12,15 @@ the smallest A from which the member stands at every larger amplitude of the bra
 as follows.
 
 1. A coarse pass over ``coarse + 1`` evenly spaced ratios A/A_c of the bracket, from the top
-   down: each member is integrated at successive grid amplitudes until it first falls
-   (:data:`COARSE_AMPLITUDES` of them in one launch, which share the member's excitation).  The
-   highest grid amplitude where it falls, a_k, and the next one up, a_{k+1} (where it stands,
-   as at every grid amplitude above), bracket its upper edge.
+   down: each member is integrated at successive grid amplitudes until it first falls (the
+   work policy's ``coarse_amplitudes`` of them in one launch, which share the member's
+   excitation; ``_engine._policy``).  The highest grid amplitude where it falls, a_k, and the
+   next one up, a_{k+1} (where it stands, as at every grid amplitude above), bracket its upper
+   edge.
 2. Bisection of [a_k, a_{k+1}] until the bracket is narrower than ``rtol`` times its top; A*_r
-   is the top (an amplitude at which the member was seen to stand).  :data:`BISECTION_LEVELS`
-   steps a launch, from the midpoints of every bracket they may reach, integrated together.
+   is the top (an amplitude at which the member was seen to stand).  The policy's
+   ``bisection_levels`` steps a launch, from the midpoints of every bracket they may reach,
+   integrated together.
 
 All members of all cells of a chunk advance together: one ensemble launch per coarse pass and
 per bisection step, each with only the members still undecided.  A fall window narrower than the
@@ -50,6 +52,7 @@ from .._config import (
     route_keywords,
 )
 from .._engine import _runtime, integrate
+from .._engine._policy import current as current_policy
 from .._physics import averaged_threshold
 from . import _chunked_run
 from ._chunked_run import ChunkedRun, Field
@@ -67,35 +70,16 @@ FIELDS = {"ratio": Field(np.float64, np.nan, per_run=True), "status": Field(np.i
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
-#: Coarse amplitudes integrated together, per member, in one launch of the coarse pass (None:
-#: all of them).  Integrated together, the pendulums of a member share one computation of its
-#: excitation (``_engine._members.excitations``); the results are those of one amplitude at a
-#: time, from the top down, whatever this is (a member's fate at one amplitude does not depend on
-#: what else is integrated beside it).  All of them: a pendulum that shares its member's
-#: excitation costs little beside it, so the pendulums below the first fall, integrated for
-#: nothing, cost less than the launches one amplitude at a time would repeat the excitation in
-#: (measured on the ``thresholds`` experiment with 200 runs per N, bisection 2 levels a launch:
-#: all 5.7-6.2 s, 5 at a time 5.9 s, 3 at a time 6.1 s).
-COARSE_AMPLITUDES = None
-
-
-#: Bisection steps taken per launch: the midpoints of the next BISECTION_LEVELS steps, whichever
-#: way each goes (2^levels - 1 amplitudes a member), are integrated together and share the
-#: member's excitation; the steps then follow, one by one, from the fates known.  The results
-#: are those of one step a launch whatever this is: each step tests the amplitude that plain
-#: bisection would, 0.5 (low + high) of the same bracket.
-BISECTION_LEVELS = 2
-
-
 def _bisect(state: "_Bisection", active: np.ndarray, rtol: float, survives) -> np.ndarray:
-    """BISECTION_LEVELS bisection steps of the members ``active`` from one call of
+    """The policy's ``bisection_levels`` bisection steps of the members ``active`` from one call of
     ``survives(ratios, rows)``; returns the members whose bracket is still wider than ``rtol``
     times its top."""
+    levels = current_policy().bisection_levels
     low, high = state.low[active].copy(), state.high[active].copy()
     # the midpoints of every bracket the next steps may reach, in heap order: node i's bracket
     # [a, b] has midpoint m; its children are [a, m] (2i + 1: the member stands at m) and [m, b]
     points, brackets = [], [(low, high)]
-    for _ in range(BISECTION_LEVELS):
+    for _ in range(levels):
         following = []
         for a, b in brackets:
             m = 0.5 * (a + b)
@@ -107,7 +91,7 @@ def _bisect(state: "_Bisection", active: np.ndarray, rtol: float, survives) -> n
     members = np.arange(active.size)
     node = np.zeros(active.size, dtype=np.int64)
     going = np.ones(active.size, dtype=bool)
-    for _ in range(BISECTION_LEVELS):
+    for _ in range(levels):
         mid, up = points[node, members], stands[node, members]
         high = np.where(going & up, mid, high)
         low = np.where(going & ~up, mid, low)
@@ -170,8 +154,9 @@ def _search_members(task, search: Search, bar) -> dict:
     undecided = np.arange(M)
     top = coarse
     notices = _Notices(bar)
-    while top >= 0 and undecided.size:  # coarse pass, from the top down, COARSE_AMPLITUDES at a time
-        js = np.arange(top, max(top - (COARSE_AMPLITUDES or coarse + 1), -1), -1)
+    together = current_policy().coarse_amplitudes or coarse + 1
+    while top >= 0 and undecided.size:  # coarse pass, from the top down, ``together`` at a time
+        js = np.arange(top, max(top - together, -1), -1)
         rows = np.tile(undecided, js.size)
         stands = _survives(members, a_c, np.repeat(grid[js], undecided.size), rows, task.numerics,
                            task.n_values, weights, notices).reshape(js.size, undecided.size)
@@ -186,10 +171,10 @@ def _search_members(task, search: Search, bar) -> dict:
         bar.add(int(js.size))
         top -= js.size
     active = np.flatnonzero(state.status == INSIDE)
-    while active.size:  # bisection, every member of the chunk in one launch per BISECTION_LEVELS steps
+    while active.size:  # bisection, every member of the chunk in one launch per bisection_levels steps
         active = _bisect(state, active, rtol, lambda ratios, rows: _survives(
             members, a_c, ratios, rows, task.numerics, task.n_values, weights, notices))
-        bar.add(BISECTION_LEVELS)
+        bar.add(current_policy().bisection_levels)
     inside = np.flatnonzero(state.status == INSIDE)
     verified = np.zeros(M, bool)
     if inside.size:  # both amplitudes in one launch: they share the member's excitation

@@ -2,6 +2,6 @@
 an excitation, or per member (``_run``); the recurrence's kernels (``_kernels``) and the direct
 method's (``_direct``)."""
 
-from ._run import MEMBER_GROUP, MEMBER_LAUNCHES, make_run
+from ._run import make_run
 
-__all__ = ["MEMBER_GROUP", "MEMBER_LAUNCHES", "make_run"]
+__all__ = ["make_run"]

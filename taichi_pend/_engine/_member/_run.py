@@ -1,5 +1,5 @@
 """The member layout (a GPU's, and the direct method's everywhere): one thread per row of up to
-:data:`MEMBER_GROUP` pendulums that share an excitation (the recurrence; s(t) computed once a
+``member_group`` pendulums (``_policy``) that share an excitation (the recurrence; s(t) computed once a
 row) or per member (the direct method), the per-term state in kernel-local vectors.
 
 :func:`make_run` builds a call's :class:`MemberRun`: a kernel per body (N, scheme and damping;
@@ -16,7 +16,7 @@ import functools
 import numpy as np
 
 from ..._config import Numerics
-from .. import _interp, _layout, _runtime
+from .. import _interp, _layout, _policy, _runtime
 from .._kernels import KernelSpec, block_dim, built, describe
 from .._layout import LayoutRun, fit_in_loop_limit, loop_limit_error, to_device
 from .._members import Members, excitations
@@ -24,30 +24,8 @@ from .._tifuncs import GRID_THREADS, numpy_real, real_type
 from ._direct import build_direct
 from ._kernels import build_recurrence, loop_iterations
 
-__all__ = ["MEMBER_GROUP", "MEMBER_LAUNCHES", "MemberRun", "get_advance_kernel", "launch_steps", "make_run",
+__all__ = ["MemberRun", "get_advance_kernel", "launch_steps", "make_run",
            "member_rows", "member_spec", "member_stride"]
-
-#: Launch rounds of the member layout per integration (at most; fewer when the horizon holds
-#: fewer resync segments; a round launches one kernel per (N, scheme) present, on its own range
-#: of the packed members): between two, the driver reads which members fell and re-packs the
-#: standing ones, so that a warp does not keep running for one standing member among 31 fallen
-#: ones.  More rounds re-pack more often but wait on the host more (each round ends with a
-#: device-to-host copy of the fall steps); 16 keep the idle part of a warp below ~1/16 of the
-#: run for falls spread over the horizon, at 16 host round trips (one round per segment would
-#: make 2000 of them in a 1e5-step float32 run, whose segments are 50 steps).  On a device that
-#: ends loops early (llvmpipe) the rounds are shorter (:func:`member_stride`).  Results do not
-#: depend on it.
-MEMBER_LAUNCHES = 16
-
-#: Pendulums a thread of the member layout's recurrence steps through one computation of their
-#: shared excitation s(t) (a row; see :func:`member_rows`), where members share one: the cells
-#: of a scan that differ in amplitude, epsilon or length, a threshold search's amplitudes.  Each
-#: row costs one s and G pendulum steps, so the excitation's work falls G-fold while the
-#: threads stay many (51 amplitudes make 13 rows, not one thread).  Fall steps do not depend on
-#: the width; final angles move in their last bits with it (fast math sums the terms in another
-#: order), which is why a scan and a search fix it per grid (see :func:`_integrate`'s ``shared``).
-MEMBER_GROUP = 4
-
 
 
 def make_run(members: Members, numerics: Numerics, arch: str, *, n_values=None, shared: bool | None = None):
@@ -76,14 +54,12 @@ def _build_member(spec: KernelSpec, epoch: int):  # epoch: a re-init invalidates
     return build_recurrence(spec)
 
 
-
 def launch_steps(n_steps: int, resync_every: int, launches: int | None = None) -> int:
     """Steps per launch of the member layout: whole resync segments, enough of them that
-    ``n_steps`` take at most ``launches`` (default :data:`MEMBER_LAUNCHES`) launches."""
-    launches = MEMBER_LAUNCHES if launches is None else launches
+    ``n_steps`` take at most ``launches`` (default: the policy's ``member_launches``) launches."""
+    launches = _policy.current().member_launches if launches is None else launches
     segments = -(-n_steps // resync_every)
     return resync_every * max(1, -(-segments // launches))
-
 
 
 def member_stride(spec: KernelSpec, numerics: Numerics, members: Members, limit: int | None) -> int:
@@ -111,13 +87,12 @@ def member_stride(spec: KernelSpec, numerics: Numerics, members: Members, limit:
     return fit
 
 
-
 def member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of: np.ndarray,
                  excitation: np.ndarray, shared: bool = True) -> KernelSpec:
     """The spec of the one-thread-per-member kernels of a call (the driver builds one kernel
     per (N, scheme) from it, :func:`group_spec`); refuses members whose N is not among the
     call's ``n_values``.  Where the call is ``shared``, a thread of the recurrence steps up to
-    :data:`MEMBER_GROUP` pendulums of one ``excitation`` (:func:`excitations`), else one.
+    the policy's ``member_group`` pendulums of one ``excitation`` (:func:`excitations`), else one.
 
     With a nonzero ``excitation_tol`` the N that may interpolate f (any K <= K_MAX cheaper than
     summing, :func:`._interp.uses_interpolation`) get an interpolated kernel too: that depends
@@ -147,9 +122,8 @@ def member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of:
                       layout="member", block_dim=block_dim(arch, "member"),
                       n_sines=n_values if recurrence else (), n_interpolated=interpolated,
                       points=points if interpolated else 0, amp_per_term=members.amp.shape[1] > 1,
-                      group=MEMBER_GROUP if recurrence and shared else 1,
+                      group=_policy.current().member_group if recurrence and shared else 1,
                       libm=_layout.libm_sines(arch))
-
 
 
 def body_spec(spec: KernelSpec, body: int) -> KernelSpec:
@@ -160,13 +134,11 @@ def body_spec(spec: KernelSpec, body: int) -> KernelSpec:
     return dataclasses.replace(group_spec(spec, body // 4, bool(body % 2)), damped=bool(body // 2 % 2))
 
 
-
 def group_spec(spec: KernelSpec, n: int, interpolated: bool) -> KernelSpec:
     """The recurrence kernel of the members with N = ``n`` and f ``interpolated`` (K > 0) or
     summed (K = 0), from the spec of the whole call (which checked that every N is compiled)."""
     return dataclasses.replace(spec, n_sines=(n,), n_interpolated=(n,) if interpolated else (),
                                points=spec.points if interpolated else 0)
-
 
 
 def member_rows(key: np.ndarray, excitation: np.ndarray, live: np.ndarray, group: int) -> np.ndarray:
@@ -184,7 +156,6 @@ def member_rows(key: np.ndarray, excitation: np.ndarray, live: np.ndarray, group
     rows = np.full((int(per.sum()), group), -1, dtype=np.int32)
     rows[row, rank % group] = order
     return rows
-
 
 
 class MemberRun(LayoutRun):
