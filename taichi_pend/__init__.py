@@ -10,15 +10,8 @@ from ._analysis._amplitudes import p_of_amplitude, verified_fraction
 from ._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from ._analysis._fits import BoltzmannFit, boltzmann, fit_boltzmann, numerical_critical_amplitude
 from ._analysis._member_thresholds import compare_member_thresholds, plot_member_thresholds
-from ._analysis._plotting import (
-    plot_collapse,
-    plot_critical_amplitude,
-    plot_diagram,
-    plot_diagrams,
-    plot_p_vs_amplitude,
-    plot_threshold_map,
-    plot_vs_ratio,
-)
+from ._analysis._curves import plot_collapse, plot_critical_amplitude, plot_p_vs_amplitude, plot_vs_ratio
+from ._analysis._plotting import plot_diagram, plot_diagrams, plot_threshold_map
 from ._analysis._stats import wilson_interval
 from ._analysis._survival_curves import plot_survival, survival_curve
 from ._config import Grid, Numerics, RunOptions, Search

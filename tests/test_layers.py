@@ -138,10 +138,10 @@ def test_no_private_name_is_imported_from_another_module():
 
 def test_the_readme_names_every_configuration_dataclass():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    line = next(line for line in text.split("## Architecture", 1)[1].splitlines() if "_config.py" in line)
+    line = next(line for line in text.split("## Architecture", 1)[1].splitlines() if "_config/" in line)
     classes = [name for name, obj in vars(config).items()
-               if isinstance(obj, type) and dataclasses.is_dataclass(obj) and obj.__module__ == config.__name__]
-    assert classes and all(name in line for name in classes), f"README.md's _config.py line: {line!r}; {classes}"
+               if isinstance(obj, type) and dataclasses.is_dataclass(obj) and obj.__module__.startswith(config.__name__)]
+    assert classes and all(name in line for name in classes), f"README.md's _config/ line: {line!r}; {classes}"
 
 
 #: Spellings the package does not use as names, and the name it uses for each quantity instead
@@ -203,3 +203,16 @@ def test_each_rule_and_constant_is_defined_once():
     for rule, pattern in RULES.items():
         spelled = [m for m, p in MODULES.items() if pattern.search(p.read_text(encoding="utf-8"))]
         assert len(spelled) == 1, f"{rule} is written out in {spelled}; call the one in _analysis/_bracket.py"
+
+
+#: Most lines of a module of the package, and of the engine's dispatcher (which picks a layout
+#: and drives it: what a layout does lives in its own subpackage).
+MAX_LINES = 400
+MAX_DISPATCHER_LINES = 150
+
+
+def test_modules_stay_small():
+    long = {m: n for m, p in MODULES.items() if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
+    assert not long, f"modules above {MAX_LINES} lines (split them by what they do): {long}"
+    dispatcher = len(MODULES["taichi_pend._engine._driver"].read_text(encoding="utf-8").splitlines())
+    assert dispatcher < MAX_DISPATCHER_LINES, f"_engine/_driver.py has {dispatcher} lines"

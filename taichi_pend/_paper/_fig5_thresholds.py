@@ -16,7 +16,8 @@ from .._analysis._amplitudes import bracket_text, p_of_amplitude, search_bracket
 from .._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from .._analysis._bracket import ABOVE
 from .._analysis._fits import boltzmann
-from .._analysis._plotting import LABELS, a_c_formula, plot_collapse, plot_p_vs_amplitude
+from .._analysis._curves import plot_collapse, plot_p_vs_amplitude
+from .._analysis._plotting import LABELS, a_c_formula
 from .._scan._thresholds import thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
 from ._figures import save_figure

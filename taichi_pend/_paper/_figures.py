@@ -8,13 +8,8 @@ from __future__ import annotations
 
 import os
 
-from .._analysis._plotting import (
-    plot_collapse,
-    plot_critical_amplitude,
-    plot_diagrams,
-    plot_p_vs_amplitude,
-    plot_vs_ratio,
-)
+from .._analysis._curves import plot_collapse, plot_critical_amplitude, plot_p_vs_amplitude, plot_vs_ratio
+from .._analysis._plotting import plot_diagrams
 from ._data import boltzmann_fits
 
 __all__ = ["fig1", "fig2", "fig3", "fig4", "fig5a", "fig5b", "fig6", "no_figure", "save_figure"]
