@@ -16,9 +16,17 @@ from taichi_pend._cli._main import main  # noqa: E402
 from taichi_pend._paper import _beyond, _reproduce  # noqa: E402
 
 
-def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path):
+def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path, monkeypatch):
     out = tmp_path / "res"
+    calls = {}
+    for name in ("threshold_intervals", "compare_member_thresholds", "survival_curve"):
+        real = getattr(_beyond, name)
+        monkeypatch.setattr(_beyond, name, lambda *a, _real=real, _name=name, **k: (
+            calls.__setitem__(_name, calls.get(_name, 0) + 1), _real(*a, **k))[1])
     assert main(["reproduce", "--quick", "--only", "beyond", "--out", str(out), "--arch", "cpu"]) == 0
+    # each experiment analyses once, for its figure and its report: the bootstrap of damping and
+    # spectra, the members' comparison, and survival's two curves (S(t), and at tau_max / 2)
+    assert calls == {"threshold_intervals": 2, "compare_member_thresholds": 1, "survival_curve": 2}, calls
     for stem in ("beyond-damping-linear", "beyond-own-thresholds-linear", "beyond-survival-linear",
                  "beyond-spectra-linear"):
         assert (out / f"{stem}.png").stat().st_size > 1000, stem

@@ -103,8 +103,15 @@ def test_cache_key_sees_config_version_and_numerics_defaults(monkeypatch):
 
 def test_model_both_states_the_verdict(tmp_path, monkeypatch):
     _shrunk(monkeypatch, n_runs=8, n_steps=5000)
+    calls = {}
+    for name in ("threshold_intervals", "boltzmann_intervals"):
+        real = getattr(_fig5_thresholds, name)
+        monkeypatch.setattr(_fig5_thresholds, name, lambda *a, _real=real, _name=name, **k: (
+            calls.__setitem__(_name, calls.get(_name, 0) + 1), _real(*a, **k))[1])
     report = Path(_reproduce.reproduce(only=["thresholds"], out_dir=str(tmp_path), quick=True, model="both",
                                        log=lambda s: None)).read_text()
+    # one analysis per model, read by the figures, the report and the verdict across models
+    assert calls == {"threshold_intervals": 2, "boltzmann_intervals": 4}, calls
     assert (tmp_path / "fig5a-thresholds-nonlinear.png").exists()
     assert tp.load(tmp_path / "data" / "thresholds-nonlinear-quick.nc").attrs["model"] == "nonlinear"
     assert "## Which equation? Fig. 5a from thresholds, on bootstrap intervals" in report
@@ -135,9 +142,7 @@ def _fits(a0, low, high):
 ])
 def test_which_model_decides_on_the_intervals(monkeypatch, linear, nonlinear, expected):
     fake = {"linear": _fits(*linear), "nonlinear": _fits(*nonlinear)}
-    monkeypatch.setattr(_fig5_thresholds, "_analysis", lambda ds: {"unweighted": fake[ds],
-                                                               "binomially weighted": fake[ds]})
-    text = _fig5_thresholds.which_model(lambda m: m)
+    text = _fig5_thresholds.which_model(lambda m: {"unweighted": fake[m], "binomially weighted": fake[m]})
     assert f"unweighted: {expected}" in text, text
     assert f"binomially weighted: {expected}" in text, text
 

@@ -86,8 +86,9 @@ def undriven_fall(omega0_sq: float, damping: float, theta0: float, bound: float 
     return float(brentq(theta, 0.0, hi, xtol=1e-9))
 
 
-def _damping_table(ds):
-    """Per (N, gamma): A0 / A_c with its bootstrap interval, p(A_c) with its Wilson interval."""
+def damping_analysis(ds):
+    """The damping experiment's analysis, which its figure and report read: per (N, gamma), A0 / A_c
+    with its bootstrap interval, p(A_c) with its Wilson interval, the undriven fall time."""
     n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
     a0 = threshold_intervals(ds, n_boot=n_boot)
     a_c = ds.A_c  # the same for every gamma of one N
@@ -106,11 +107,11 @@ def _damping_table(ds):
     return rows
 
 
-def damping_figure(ds, out_dir, model):
+def damping_figure(ds, out_dir, model, analysis=None):
     """A0 / A_c and p(A_c) against gamma (symmetric-log axis: gamma = 0 included)."""
     import matplotlib.pyplot as plt
 
-    rows = _damping_table(ds)
+    rows = damping_analysis(ds) if analysis is None else analysis
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
     gammas = [float(g) for g in ds.damping.values]
     for n in ds.n_sines.values:
@@ -134,8 +135,8 @@ def damping_figure(ds, out_dir, model):
     return save_figure(fig, out_dir, f"beyond-damping-{model}")
 
 
-def damping_report(ds, model) -> str:
-    rows = _damping_table(ds)
+def damping_report(ds, model, analysis=None) -> str:
+    rows = damping_analysis(ds) if analysis is None else analysis
     lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | p at A_c | 95 % interval | undriven fall (s) |",
              "|---|---|---|---|---|---|---|"]
     for (n, g), r in rows.items():
@@ -163,15 +164,16 @@ def own_config(quick: bool, model: str) -> dict:
     return _search(quick, model, 40 if quick else 1000)
 
 
-def _own_statistics(ds):
+def own_analysis(ds):
+    """The own-threshold experiment's analysis: :func:`taichi_pend.compare_member_thresholds`."""
     return compare_member_thresholds(ds, n_boot=N_BOOT[int(ds.attrs["n_runs"]) < 1000])
 
 
-def own_figure(ds, out_dir, model):
+def own_figure(ds, out_dir, model, analysis=None):
     """A*_r / A_c against A_c,r / A_c, one panel per N."""
     import matplotlib.pyplot as plt
 
-    stats = _own_statistics(ds)
+    stats = own_analysis(ds) if analysis is None else analysis
     n_values = [int(n) for n in ds.n_sines.values]
     fig, axes = plt.subplots(1, len(n_values), figsize=(5 * len(n_values), 4.5), constrained_layout=True,
                              squeeze=False)
@@ -184,8 +186,8 @@ def own_figure(ds, out_dir, model):
     return save_figure(fig, out_dir, f"beyond-own-thresholds-{model}")
 
 
-def own_report(ds, model) -> str:
-    s = _own_statistics(ds)
+def own_report(ds, model, analysis=None) -> str:
+    s = own_analysis(ds) if analysis is None else analysis
     lines = ["| N | members | r | r² | slope | explained | sd log A* | sd log(A*/A_c,r) |",
              "|---|---|---|---|---|---|---|---|"]
 
@@ -211,22 +213,25 @@ def survival_config(quick: bool, model: str) -> dict:
     return {**fig5_config(quick, model), "keep_tau": True}
 
 
-def _late_falls(ds):
-    """Per cell: members standing at tau_max / 2, and how many of them fall before tau_max."""
+def survival_analysis(ds) -> dict:
+    """The survival experiment's analysis, which its figure and report read: ``"curves"``, S(t)
+    of the cells at A / A_c in SURVIVAL_RATIOS; per cell, ``"standing"`` (members standing at
+    tau_max / 2) and ``"late"`` (how many of them fall before tau_max)."""
     t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
     half = survival_curve(ds, times=[0.5 * t_max, t_max])
     at_half = half.n_standing.isel(time=0)
-    return at_half, at_half - half.n_standing.isel(time=1)
+    ratios = [r for r in SURVIVAL_RATIOS if np.any(np.isclose(ds.amplitude_ratio.values, r))]
+    return {"curves": survival_curve(ds.sel(amplitude_ratio=ratios, method="nearest")), "standing": at_half,
+            "late": at_half - half.n_standing.isel(time=1)}
 
 
-def survival_figure(ds, out_dir, model):
+def survival_figure(ds, out_dir, model, analysis=None):
     """S(t) of the cells at A / A_c in SURVIVAL_RATIOS, a panel per N (three of them)."""
     import matplotlib.pyplot as plt
 
     n_values = [int(n) for n in ds.n_sines.values]
     shown_n = sorted({n_values[0], n_values[len(n_values) // 2], n_values[-1]})
-    ratios = [r for r in SURVIVAL_RATIOS if np.any(np.isclose(ds.amplitude_ratio.values, r))]
-    curves = survival_curve(ds.sel(amplitude_ratio=ratios, method="nearest"))
+    curves = (survival_analysis(ds) if analysis is None else analysis)["curves"]
     fig, axes = plt.subplots(1, len(shown_n), figsize=(4.6 * len(shown_n), 4.2), constrained_layout=True,
                              squeeze=False, sharey=True)
     for ax, n in zip(axes[0], shown_n, strict=True):
@@ -237,8 +242,9 @@ def survival_figure(ds, out_dir, model):
     return save_figure(fig, out_dir, f"beyond-survival-{model}")
 
 
-def survival_report(ds, model) -> str:
-    standing, late = _late_falls(ds)
+def survival_report(ds, model, analysis=None) -> str:
+    analysis = survival_analysis(ds) if analysis is None else analysis
+    standing, late = analysis["standing"], analysis["late"]
     t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
     lines = [f"| N | A / A_c | p({t_max / 2:g} s) | p({t_max:g} s) | of those standing at {t_max / 2:g} s, fall by "
              f"{t_max:g} s | 95 % interval |", "|---|---|---|---|---|---|"]
@@ -298,9 +304,10 @@ def spectra_run(parts, progress=None):
     return out
 
 
-def _spectra_table(ds):
-    """Per (spectrum, N): A0 / A_c (the law's own A_c) with its bootstrap interval, and the
-    paper's uniform-law A_c over the law's."""
+def spectra_analysis(ds):
+    """The spectra experiment's analysis, which its figure and report read: per (spectrum, N),
+    A0 / A_c (the law's own A_c) with its bootstrap interval, and the paper's uniform-law A_c
+    over the law's."""
     a0 = threshold_intervals(ds, n_boot=N_BOOT[int(ds.attrs["n_runs"]) < 1000])
     rows = {}
     for spectrum in ds.spectrum.values:
@@ -314,11 +321,11 @@ def _spectra_table(ds):
     return rows
 
 
-def spectra_figure(ds, out_dir, model):
+def spectra_figure(ds, out_dir, model, analysis=None):
     """A0 / A_c of each spectrum and N with its interval; open markers: the paper's A_c / the law's."""
     import matplotlib.pyplot as plt
 
-    rows = _spectra_table(ds)
+    rows = spectra_analysis(ds) if analysis is None else analysis
     labels = [str(s) for s in ds.spectrum.values]
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
     x = np.arange(len(labels))
@@ -339,8 +346,8 @@ def spectra_figure(ds, out_dir, model):
     return save_figure(fig, out_dir, f"beyond-spectra-{model}")
 
 
-def spectra_report(ds, model) -> str:
-    rows = _spectra_table(ds)
+def spectra_report(ds, model, analysis=None) -> str:
+    rows = spectra_analysis(ds) if analysis is None else analysis
     lines = ["| spectrum | N | A0 / A_c (the law's) | 95 % interval | paper's A_c / the law's |",
              "|---|---|---|---|---|"]
     for (spectrum, n), r in rows.items():

@@ -15,15 +15,15 @@ import numpy as np
 from .._analysis._amplitudes import bracket_text, p_of_amplitude, search_bracket, verified_fraction
 from .._analysis._bootstrap import boltzmann_intervals, threshold_intervals
 from .._analysis._bracket import ABOVE
-from .._analysis._fits import boltzmann
 from .._analysis._curves import plot_collapse, plot_p_vs_amplitude
+from .._analysis._fits import boltzmann
 from .._analysis._plotting import LABELS, a_c_formula
 from .._scan._thresholds import thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
 from ._figures import save_figure
 
-__all__ = ["BRACKET", "COARSE", "FIT_RATIOS", "N_BOOT", "THRESHOLDS_N_QUICK", "fig5_thresholds", "fingerprint",
-           "report", "thresholds_config", "which_model"]
+__all__ = ["BRACKET", "COARSE", "FIT_RATIOS", "N_BOOT", "THRESHOLDS_N_QUICK", "analyse", "fig5_thresholds",
+           "fingerprint", "report", "thresholds_config", "which_model"]
 
 THRESHOLDS_N_QUICK = (10, 40)
 #: The paper's amplitude grid of Fig. 5a (A / A_c), on which p(A) is fitted.
@@ -58,25 +58,17 @@ def fingerprint(cfg: dict) -> str:
     return thresholds_fingerprint(**cfg)
 
 
-_ANALYSES: dict = {}
-
-
-def _analysis(ds) -> dict:
-    """Bootstrap intervals of ``ds`` (computed once per dataset: the figures and report share
-    them): ``"members"`` (threshold_intervals, every N), and per weighting the Boltzmann fits of
-    the paper's N."""
-    key = id(ds)
-    if key not in _ANALYSES or _ANALYSES[key][0] is not ds:
-        n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
-        paper_n = [n for n in PAPER_FIG5A if n in ds.n_sines.values]
-        out = {"members": threshold_intervals(ds, n_boot=n_boot), "n_boot": n_boot}
-        for label, weighted in _WEIGHTINGS:
-            out[label] = boltzmann_intervals(ds.sel(n_sines=paper_n), amplitude_ratio=FIT_RATIOS,
-                                             weighted=weighted, n_boot=n_boot)
-        while len(_ANALYSES) >= 4:  # a few (both models of a run), not every dataset ever analysed
-            _ANALYSES.pop(next(iter(_ANALYSES)))
-        _ANALYSES[key] = (ds, out)
-    return _ANALYSES[key][1]
+def analyse(ds) -> dict:
+    """The thresholds experiment's analysis, which its figures, its report and the model verdict
+    read: ``"members"`` (threshold_intervals, every N), and per weighting the Boltzmann fits of
+    the paper's N, with their bootstrap intervals."""
+    n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
+    paper_n = [n for n in PAPER_FIG5A if n in ds.n_sines.values]
+    out = {"members": threshold_intervals(ds, n_boot=n_boot), "n_boot": n_boot}
+    for label, weighted in _WEIGHTINGS:
+        out[label] = boltzmann_intervals(ds.sel(n_sines=paper_n), amplitude_ratio=FIT_RATIOS,
+                                         weighted=weighted, n_boot=n_boot)
+    return out
 
 
 def _sweep(ds, ratios):
@@ -104,11 +96,11 @@ def _fit_curve(fits, n):
     return lambda A: boltzmann(A, *params)
 
 
-def fig5_thresholds(ds, out_dir, model):
+def fig5_thresholds(ds, out_dir, model, analysis=None):
     """Figs. 5a, 5b and 6 from the thresholds, ``fig5a-thresholds-MODEL`` etc. (PNG and PDF)."""
     import matplotlib.pyplot as plt
 
-    analysis = _analysis(ds)
+    analysis = analyse(ds) if analysis is None else analysis
     fits = analysis["unweighted"]
     runs = int(ds.attrs["n_runs"])
     files = []
@@ -165,9 +157,9 @@ def _distance(value, point, low, high) -> float:
     return abs(value - point) / half if half > 0 else float("inf")
 
 
-def report(ds, model) -> str:
+def report(ds, model, analysis=None) -> str:
     """A0 and Delta with bootstrap intervals beside the paper's, both weightings; A0 per N."""
-    analysis = _analysis(ds)
+    analysis = analyse(ds) if analysis is None else analysis
     runs, n_boot = int(ds.attrs["n_runs"]), analysis["n_boot"]
     lines = [f"Every member's threshold A*_r from one bisection (`tp.thresholds`, {runs} runs per N, bracket "
              f"{bracket_text(ds)}, "
@@ -225,20 +217,20 @@ def report(ds, model) -> str:
             "the bootstrap of a maximum gives no upper bound):\n\n" + "\n".join(rows))
 
 
-def which_model(data) -> str:
+def which_model(analysis_of) -> str:
     """The "which equation" verdict of Fig. 5a re-decided on the bootstrap intervals of A0.
 
     Parameters
     ----------
-    data : callable
-        ``data(model) -> xarray.Dataset``: the thresholds of either model.
+    analysis_of : callable
+        ``analysis_of(model) -> dict``: :func:`analyse` of either model's thresholds.
     """
     lines = ["## Which equation? Fig. 5a from thresholds, on bootstrap intervals\n",
              "| fit | N | paper A0 | linear A0 [95%] | nonlinear A0 [95%] | distance linear | "
              "distance nonlinear |", "|---|---|---|---|---|---|---|"]
     verdicts = []
     for label, _ in _WEIGHTINGS:
-        fits = {m: _analysis(data(m))[label] for m in ("linear", "nonlinear")}
+        fits = {m: analysis_of(m)[label] for m in ("linear", "nonlinear")}
         inside, dist = {"linear": 0, "nonlinear": 0}, {"linear": [], "nonlinear": []}
         n_values = [int(n) for n in fits["linear"].n_sines.values]
         for n in n_values:

@@ -38,6 +38,8 @@ class Experiment:
     config(quick, model) -> dict (JSON-serialisable) of ``tp.scan`` keyword arguments, or of
     the experiment's own ``run`` (``tp.thresholds``' for ``thresholds``, ``{"parts": [...]}`` for
     ``maps``); plot(ds, out_dir, model) -> list of written files; report(ds, model) -> markdown text.
+    With an ``analyse(ds)``, the experiment's analysis is computed once per model and both plot
+    and report take it as ``analysis=``.
     """
 
     name: str
@@ -53,6 +55,9 @@ class Experiment:
     #: (another experiment, ``check(its_ds, ds) -> markdown``): a cross-check added to this
     #: experiment's section when both are run
     check: tuple | None = None
+    #: ``analyse(ds) -> analysis``, which plot and report (and a verdict across models) read; None:
+    #: they read the data alone
+    analyse: Callable | None = None
 
     @property
     def source(self) -> str:
@@ -85,7 +90,8 @@ EXPERIMENTS = {
 THRESHOLD_EXPERIMENTS = {
     "thresholds": Experiment("thresholds", "Figs. 5a, 5b, 6 from every member's critical amplitude",
                              _fig5_thresholds.thresholds_config, _fig5_thresholds.fig5_thresholds,
-                             _fig5_thresholds.report, run=thresholds, fingerprint=_fig5_thresholds.fingerprint),
+                             _fig5_thresholds.report, run=thresholds, fingerprint=_fig5_thresholds.fingerprint,
+                             analyse=_fig5_thresholds.analyse),
     "maps": Experiment("maps", "Beyond the paper — A0 / A_c and A_numerical / A_c over the Fig. 1 plane",
                        _maps.maps_config, _maps.figure, _maps.report, run=_maps.run,
                        fingerprint=_maps.fingerprint, check=("fig1", _maps.agreement)),
@@ -97,15 +103,17 @@ THRESHOLD_EXPERIMENTS = {
 BEYOND_EXPERIMENTS = {
     "damping": Experiment("damping", "Beyond the paper — friction: A0 and p(A_c) against the damping γ",
                           _beyond.damping_config, _beyond.damping_figure, _beyond.damping_report,
-                          run=thresholds, fingerprint=_beyond.fingerprint),
+                          run=thresholds, fingerprint=_beyond.fingerprint, analyse=_beyond.damping_analysis),
     "own_thresholds": Experiment("own_thresholds", "Beyond the paper — each member's threshold against its own A_c,r",
                                  _beyond.own_config, _beyond.own_figure, _beyond.own_report, run=thresholds,
-                                 fingerprint=_beyond.fingerprint),
+                                 fingerprint=_beyond.fingerprint, analyse=_beyond.own_analysis),
     "survival": Experiment("survival", "Beyond the paper — survival over time, S(t), of the Fig. 5a cells",
-                           _beyond.survival_config, _beyond.survival_figure, _beyond.survival_report),
+                           _beyond.survival_config, _beyond.survival_figure, _beyond.survival_report,
+                           analyse=_beyond.survival_analysis),
     "spectra": Experiment("spectra", "Beyond the paper — other frequency spectra against the general A_c",
                           _beyond.spectra_config, _beyond.spectra_figure, _beyond.spectra_report,
-                          run=_beyond.spectra_run, fingerprint=_beyond.spectra_fingerprint),
+                          run=_beyond.spectra_run, fingerprint=_beyond.spectra_fingerprint,
+                          analyse=_beyond.spectra_analysis),
 }
 
 
@@ -287,22 +295,30 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
                                     progress=progress, log=log)
         return datasets[key]
 
+    analyses = {}
+
+    def analysis(name, m):  # each experiment's analysis once per model, whoever reads it
+        if (name, m) not in analyses:
+            analyses[name, m] = known[name].analyse(data(name, m))
+        return analyses[name, m]
+
     sections = [f"# Reproduction report ({'quick' if quick else 'full'} size)\n"]
     for name in names:
         exp = known[name]
         for m in models:
             t0 = time.perf_counter()
             ds = data(name, m)
-            files = exp.plot(ds, out_dir, m)
+            extra = {} if exp.analyse is None else {"analysis": analysis(name, m)}
+            files = exp.plot(ds, out_dir, m, **extra)
             log(f"{name} ({m}): {time.perf_counter() - t0:.1f} s -> {', '.join(files) or 'report.md only'}")
             image = f"![{name}]({os.path.basename(files[0])})\n\n" if files else ""
-            sections.append(f"## {exp.title} ({m} model)\n\n{image}{exp.report(ds, m)}\n")
+            sections.append(f"## {exp.title} ({m} model)\n\n{image}{exp.report(ds, m, **extra)}\n")
             if exp.check is not None and exp.check[0] in names:
                 sections.append(exp.check[1](data(exp.check[0], m), ds) + "\n")
     if len(models) == 2 and ({"table1", "fig5a"} & set(names)):
         sections.append(_reports.which_model(names, data))
     if len(models) == 2 and "thresholds" in names:
-        sections.append(_fig5_thresholds.which_model(lambda m: data("thresholds", m)))
+        sections.append(_fig5_thresholds.which_model(lambda m: analysis("thresholds", m)))
     path = os.path.join(out_dir, "report.md")
     with open(path, "w") as fh:
         fh.write("\n".join(sections))
