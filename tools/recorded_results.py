@@ -20,7 +20,7 @@ Two comparisons (``docs/physics.rst``, "What is and is not bit-reproducible", sa
 
 * ``--exact``: every array bit for bit.  The check for a refactor, on the machine and
   installation the record was made with (``compare`` prints both machines).
-* the default, for any x86-64 CPU (``tests/test_recorded.py``): Taichi's CPU back end compiles
+* the default, for any x86-64 CPU (``tests/tools/test_recorded.py``): Taichi's CPU back end compiles
   for the CPU it runs on, so vector widths, and with them the order of float additions, differ
   between machines.  Float64 calls keep every survival time, count, p and <tau> bit for bit;
   final angles agree within :func:`angle_tolerance`.  Float32 calls may see a member fall a

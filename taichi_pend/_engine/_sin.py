@@ -10,7 +10,7 @@ integer bit operations, which LLVM's SLP vectoriser packs across the lanes of a 
 vector beyond the polynomial's range to libm (BENCHMARKS.md, "The nonlinear model's sine").
 
 Accuracy, with k = round(theta / pi) (``restoring_func`` has the formula; tested in
-``tests/test_sin.py`` with hypothesis against long-double ``numpy.sin`` and ``math.sin``):
+``tests/engine/test_sin.py`` with hypothesis against long-double ``numpy.sin`` and ``math.sin``):
 
 * float64, |theta| <= 2^20 rad:  |g - sin theta| <= 2 ulp(sin theta) + 3e-26 |k|
   (1.9 ulp the largest seen; the second term, the rounding of pi's low part k B, matters only
@@ -29,7 +29,7 @@ sine, and CUDA runs the same code so that what the Vulkan tests check is what a 
 * |x| <= PHASE_RANGE = 2^28 rad:  |s - sin x| <= 2 ulp(sin x) + 2^-75
 
 (a reduction by the nearest multiple of pi in three parts, exact for |k| < 2^27, and the float64
-polynomial above; tested in ``tests/test_sin.py`` on every arch the tests have).
+polynomial above; tested in ``tests/engine/test_sin.py`` on every arch the tests have).
 
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
@@ -205,7 +205,7 @@ def restoring_func(linear: bool, real=None, *, libm: bool = True):
     P = |theta'| and A the largest |omega0^2 - f| of the step, the four stage points of
     ``_tifuncs.step_funcs`` lie within (T + dt P)(1 + dt^2 A / 2) of 0 (by |sin x| <= |x|).  A
     member that fell keeps the state of its fall (its lanes are masked).  Even the member
-    spinning at 3000 rad/s of tests/test_kernel_vs_reference.py stays within a few tenths of a
+    spinning at 3000 rad/s of tests/engine/test_kernel_vs_reference.py stays within a few tenths of a
     radian of pi/2, and the user's theta0 is the only other way to start far out (libm's sine
     takes over beyond the polynomial's range).
     """

@@ -64,7 +64,7 @@ def fall_threshold(real) -> float:
     float64 between them, so |theta| > fl(pi/2) is |theta| > pi/2), and in float32 the largest
     float32 below pi/2 (float32(pi/2) lies above pi/2), for which the same holds.  It decides as
     the sign of libm's cos(theta) does, for every theta of either type in [0, 3pi/2)
-    (``tests/test_archs.py``).  No cosine: Vulkan has no 64-bit one and its 32-bit one is
+    (``tests/engine/test_archs.py``).  No cosine: Vulkan has no 64-bit one and its 32-bit one is
     accurate to 2^-11 only."""
     ti = _runtime.taichi()
     return _HALF_PI_BELOW_F32 if real == ti.f32 else HALF_PI

@@ -91,7 +91,7 @@ def _term_funcs(spec, real, N):
         # of _reference and of the lanes resync kernel); a loop, not
         # unrolled: one sine call site.  A while loop: Taichi 1.7 miscompiles a serial
         # ``for`` placed directly in a while loop's body ahead of a nested while loop (the
-        # nested loop's updates were lost: tests/test_member_layout.py, every member wrong)
+        # nested loop's updates were lost: tests/engine/test_member_layout.py, every member wrong)
         i = 0
         while i < N:
             a = 1.0

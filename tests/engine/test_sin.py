@@ -2,7 +2,7 @@
 bound over the range the RK4 stages reach and far beyond, the real type it computes in, and
 survival times equal to those of NumPy's libm sine (the float64 reference) over 1e5 steps; and
 the float64 phase sine of the kernels off the CPU within its bound over every phase a kernel
-forms (here compiled for the CPU; ``tests/test_vulkan.py`` runs the same check on Vulkan)."""
+forms (here compiled for the CPU; ``tests/engine/test_vulkan.py`` runs the same check on Vulkan)."""
 
 import math
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from helpers import load_script
 
-RECORD = Path(__file__).resolve().parent / "data" / "recorded_results.npz"
+RECORD = Path(__file__).resolve().parents[1] / "data" / "recorded_results.npz"
 
 
 @pytest.fixture(scope="module")

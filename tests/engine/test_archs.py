@@ -2,7 +2,7 @@
 tested on the CPU: the arch choice ("auto" never takes a Vulkan device, "gpu" no software one),
 clear errors for what cannot run, the cos-free fall test, the GPU kernels' own sine run on the
 CPU against the reference, and launches kept within a device's loop limit.  (On a real Vulkan
-device: ``tests/test_vulkan.py``.)"""
+device: ``tests/engine/test_vulkan.py``.)"""
 
 import numpy as np
 import pytest

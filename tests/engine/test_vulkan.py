@@ -13,8 +13,8 @@ import os
 
 import numpy as np
 import pytest
-import test_member_layout as tml
 from helpers import KERNEL_PATHS, band, compare_with_reference, no_kernel, random_ensemble, record_member_launches
+from member_checks import check_float32_bands, check_per_term_amplitudes, check_repacking, check_resync_periods
 
 import taichi_pend as tp
 from taichi_pend._engine import _layout, _runtime, integrate, prepare_members
@@ -66,24 +66,24 @@ def test_every_kernel_equals_the_reference(vulkan, monkeypatch, model, path):
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 def test_per_term_amplitudes_equal_the_reference(vulkan, monkeypatch, model):
-    tml.test_per_term_amplitudes_equal_reference(monkeypatch, model)
+    check_per_term_amplitudes(monkeypatch, model)
 
 
 @pytest.mark.parametrize("resync_every, n_steps", [(3, 3000), (703, 2110), (1, 400)],
                          ids=["segment-shorter-than-K", "resync-not-a-multiple-of-K", "resync-every-step"])
 def test_resync_periods_that_divide_nothing(vulkan, monkeypatch, resync_every, n_steps):
-    tml.test_resync_periods_that_divide_nothing(monkeypatch, "mixed", resync_every, n_steps)
+    check_resync_periods(monkeypatch, "mixed", resync_every, n_steps)
 
 
 @pytest.mark.parametrize("method", ["recurrence", "direct"])
 def test_standing_members_are_repacked_between_launches(vulkan, monkeypatch, method):
-    tml.test_standing_members_are_repacked_between_launches(monkeypatch, method)
+    check_repacking(monkeypatch, method)
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 @pytest.mark.parametrize("scheme", ["summed", "interpolated"])
 def test_float32_agrees_with_the_reference_in_bands(vulkan, monkeypatch, model, scheme):
-    tml.test_float32_agrees_with_the_reference_in_bands(monkeypatch, model, scheme)
+    check_float32_bands(monkeypatch, model, scheme)
 
 
 def test_launches_stay_within_the_loop_limit(vulkan, monkeypatch):

@@ -1,5 +1,5 @@
 """The full-size reproduction (about ten minutes here): every script at the paper's resolution,
-and what the paper says of each result.  Marked slow: ``pytest -m slow tests/test_reproduce_full.py``."""
+and what the paper says of each result.  Marked slow: ``pytest -m slow tests/paper/test_reproduce_full.py``."""
 
 from pathlib import Path
 
