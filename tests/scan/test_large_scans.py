@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -158,18 +157,39 @@ def kill_case(tmp_path_factory):
     return path, tp.scan(**load_scan_file(path))
 
 
+#: The chunk after whose checkpoint the killed scan signals itself (of 24)
+KILLED_AFTER = 3
+#: ``python -c`` of the killed scan: ``taichi-pend ARGS`` whose process sends itself the signal
+#: argv[1] right after the checkpoint of its KILLED_AFTER-th chunk is on disk (a kill at a known
+#: point of the run, not on a timer)
+KILLED_SCAN = f"""
+import os, sys
+from taichi_pend._cli import main
+from taichi_pend._scan import _checkpoint
+written, write = [], _checkpoint.Checkpoint.write
+def write_then_signal(self, arrays):
+    path = write(self, arrays)
+    written.append(path)
+    if len(written) == {KILLED_AFTER}:
+        os.kill(os.getpid(), int(sys.argv[1]))
+    return path
+_checkpoint.Checkpoint.write = write_then_signal
+sys.exit(main(sys.argv[2:]))
+"""
+
+
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_killed_cli_scan_resumes_bit_identical(tmp_path, kill_case, sig):
     config, expected = kill_case
     out, ck = tmp_path / "scan.nc", tmp_path / "ck"
-    proc = cli("scan", config, "--out", out, "--checkpoint", ck, "--arch", "cpu")
-    deadline = time.monotonic() + 120
-    while not list(ck.glob("chunk-*.npz")) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    env = {**os.environ, "TI_LOG_LEVEL": "error"}
+    env.pop("SLURM_ARRAY_TASK_ID", None)
+    proc = subprocess.Popen([sys.executable, "-c", KILLED_SCAN, str(int(sig)), "scan", str(config), "--out",
+                             str(out), "--checkpoint", str(ck), "--arch", "cpu"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    _, err = proc.communicate(timeout=300)
     n_before = len(list(ck.glob("chunk-*.npz")))
-    assert not out.exists() and 1 <= n_before < 24, f"not killed mid-run ({n_before} of 24 chunks)"
+    assert not out.exists() and n_before == KILLED_AFTER, f"killed after {n_before} of 24 chunks, not {KILLED_AFTER}"
     if sig == signal.SIGTERM:
         assert proc.returncode == 128 + signal.SIGTERM and "resume" in err, err
     resumed = cli("scan", config, "--out", out, "--checkpoint", ck, "--arch", "cpu")
