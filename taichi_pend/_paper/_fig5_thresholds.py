@@ -30,13 +30,9 @@ THRESHOLDS_N_QUICK = (10, 40)
 FIT_RATIOS = np.round(np.arange(0.5, 1.5001, 0.02), 4)
 #: The search: the paper's Fig. 5a range tops out at 1.5 A_c, and so does the bracket, with the
 #: coarse spacing of tp.thresholds' default (0.1875 A_c: the same coarse amplitudes below 1.5 A_c
-#: as its default bracket [0, 3] with 16 intervals).  Every threshold of this setting lies below
-#: 1.24 A_c (20,000 members per model at full size, searched over [0, 3]); a member still
-#: falling at 1.5 A_c is counted as above the bracket, never guessed.  The thresholds are those
-#: of the [0, 3] search, bit for bit, except for a member that falls somewhere above 1.5 A_c
-#: (full size: one nonlinear member at N = 10, falling at 3 A_c and standing from 0.89 to 1.5
-#: A_c).  A member whose threshold lies near 0.9 A_c is integrated at 4 coarse amplitudes above
-#: it instead of 12: the search costs about a third less.
+#: as its default bracket [0, 3] with 16 intervals).  A member still falling at 1.5 A_c is
+#: counted as above the bracket, never guessed.  Why this bracket holds every threshold of the
+#: experiment, and what it saves: the reproducing page.
 BRACKET = (0.0, 1.5)
 COARSE = 8
 #: Bootstrap replicates: (quick, full).

@@ -36,8 +36,7 @@ def term_sums(ws, real):
     def two_sums(b, n):
         # every term of batch b two recurrence steps on; the sums of the terms at both.  Two terms per
         # iteration with their own accumulators: four independent add chains, so consecutive
-        # terms do not wait on each other.  (Four terms per iteration ran no faster and took
-        # ~1.3 s longer to compile.)
+        # terms do not wait on each other (four terms per iteration: see the performance page).
         a1 = vec(0.0)
         a2 = vec(0.0)
         b1 = vec(0.0)

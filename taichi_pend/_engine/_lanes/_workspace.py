@@ -27,15 +27,13 @@ __all__ = ["Workspace", "get_workspace", "BLOCK_STEPS", "BATCHES", "MIN_TERMS", 
 
 #: Batches of every workspace: enough for the chunks of typical scans in one launch, and the same
 #: for every call, so that no call after the first compiles the kernels again for another size
-#: (measured: the first 11 x 11 x 40 cell scan of 100 runs after a small call, with an empty
-#: offline cache, 7.7 s with a workspace sized to the small call, 0.14 s with this one).  Costs
+#: (the performance page gives what that saves).  Costs
 #: :func:`floor_bytes` (about 70 MB in float64, 35 MB in float32, at N <= 128) once per process.
 #: How many members fit one launch, given the padding of the driver's batches:
 #: ``_lanes._run.members_that_fit``.
 BATCHES = 1024
 #: Smallest term count of a workspace: N <= 128 (the paper's scans go up to N = 100) after a
-#: small call at any N reuses its compiled kernels (measured: a 21 x 21 cell scan of 100 runs at
-#: N = 100 after a simulate at N = 10, empty offline cache: 6.9 s with a workspace of 16 terms).
+#: small call at any N reuses its compiled kernels (the performance page gives what that saves).
 MIN_TERMS = 128
 
 
