@@ -7,7 +7,8 @@ import numpy as np
 from ._spectra import FREQUENCY_LAWS, mean_inverse_square
 from ._validation import as_finite_array, check_choice
 
-__all__ = ["PROBLEMS", "averaged_threshold", "critical_amplitude", "member_critical_amplitude", "omega0_squared"]
+__all__ = ["PROBLEMS", "averaged_threshold", "critical_amplitude", "inverse_square_sum", "member_critical_amplitude",
+           "omega0_squared"]
 
 PROBLEMS = ("pendulum", "cosmological")
 
@@ -139,12 +140,19 @@ def member_critical_amplitude(omega, *, n_sines=None, length=9.8, g=9.8, problem
         if not fits:
             raise ValueError(f"member_critical_amplitude: {name} of shape {np.shape(value)} does not broadcast "
                              f"over the members, shape {members}; give one value or one per member")
-    inverse_sq = np.where(used, c_sq / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
-    out = averaged_threshold(omega0_squared(problem, length=length, g=g), inverse_sq)
+    out = averaged_threshold(omega0_squared(problem, length=length, g=g), inverse_square_sum(omega, c_sq, used))
     if not np.all(np.isfinite(out)):
         raise ValueError("member_critical_amplitude: omega (or length, g) so large or small that A_c,r overflows; "
                          "give frequencies in rad/s")
     return out
+
+
+def inverse_square_sum(omega, c_sq=1.0, used=None):
+    """sum_i c_i^2 omega_i^-2 over the last axis of ``omega`` (rad/s; the terms ``used``, a mask
+    of its shape, or all of them): what the averaged potential of a member's drive sees."""
+    if used is None:
+        return (c_sq / omega**2).sum(axis=-1)
+    return np.where(used, c_sq / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
 
 
 def averaged_threshold(omega0_sq, inverse_sq_sum):

@@ -182,9 +182,12 @@ def test_one_spelling_per_quantity():
 #: its resampling block in ``_analysis/_bracket.py``).
 DEFINED_ONCE = {"BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "RESAMPLE_BLOCK", "_BLOCK"}
 #: Rules written out once, as code that spells them: a member's censored threshold and whether it
-#: stands at A (every other module calls ``censored`` and ``stands``).
+#: stands at A (every other module calls ``censored`` and ``stands``), a cell's draws
+#: (``draw_cells``) and a member's inverse-square sum (``inverse_square_sum``).
 RULES = {"the censored threshold": re.compile(r"BELOW,\s*-np\.inf"),
-         "stands at A": re.compile(r"==\s*BELOW\)\s*\|\s*\(")}
+         "stands at A": re.compile(r"==\s*BELOW\)\s*\|\s*\("),
+         "a cell's draws (redrawn once per distinct cell)": re.compile(r"\bdraw_cell\("),
+         "a member's sum of c_i^2 / omega_i^2 (its own A_c,r)": re.compile(r"/\s*(np\.where\([^)]*\)|omega)\s*\*\*\s*2")}
 
 
 def test_each_rule_and_constant_is_defined_once():
@@ -202,7 +205,7 @@ def test_each_rule_and_constant_is_defined_once():
     assert not twice, f"defined in more than one module: {twice}"
     for rule, pattern in RULES.items():
         spelled = [m for m, p in MODULES.items() if pattern.search(p.read_text(encoding="utf-8"))]
-        assert len(spelled) == 1, f"{rule} is written out in {spelled}; call the one in _analysis/_bracket.py"
+        assert len(spelled) == 1, f"{rule} is written out in {spelled}; call the one function that does it"
 
 
 #: Most lines of a module of the package, and of the engine's dispatcher (which picks a layout

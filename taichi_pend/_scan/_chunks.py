@@ -16,7 +16,7 @@ import numpy as np
 from .. import _spectra
 from .._config import Numerics
 from .._engine import Members, _runtime, integrate
-from ._sampling import draw_cell
+from ._sampling import draw_cells
 
 __all__ = ["ChunkTask", "members_of", "run_chunk", "split_cells"]
 
@@ -69,15 +69,12 @@ def members_of(task: ChunkTask) -> Members:
     k, n_runs = task.cells.size, task.n_runs
     omega = np.ones((k * n_runs, task.n_max))
     phi = np.zeros((k * n_runs, task.n_max))
-    drawn, first = {}, np.empty(k, dtype=np.int64)  # first: the first cell with the cell's draws
-    for j in range(k):
-        key = (float(task.omega_min[j]), float(task.omega_max[j]), int(task.n_sines[j]))
-        if key not in drawn:
-            drawn[key] = (*draw_cell(task.root, key[0], key[1], key[2], n_runs, task.frequency_law), j)
-        om, ph, first[j] = drawn[key]
-        rows = slice(j * n_runs, (j + 1) * n_runs)
-        omega[rows, : key[2]] = om
-        phi[rows, : key[2]] = ph
+    first = np.empty(k, dtype=np.int64)  # the first cell with the cell's draws
+    draws = draw_cells(task.root, task.omega_min, task.omega_max, task.n_sines, n_runs, task.frequency_law)
+    for j, (om, ph, first[j]) in enumerate(draws):
+        rows, n = slice(j * n_runs, (j + 1) * n_runs), int(task.n_sines[j])
+        omega[rows, :n] = om
+        phi[rows, :n] = ph
     rep = lambda a, dtype=np.float64: np.repeat(a, n_runs).astype(dtype)  # noqa: E731
     # run r of every cell with the same draws has the same terms (common random numbers)
     excitation = (first[:, None] * n_runs + np.arange(n_runs)[None, :]).reshape(-1)

@@ -16,7 +16,7 @@ import numpy as np
 from .._spectra import frequencies
 from .._validation import as_seed_sequence
 
-__all__ = ["DRAWS", "as_seed_sequence", "cell_seed", "draw_cell"]
+__all__ = ["DRAWS", "as_seed_sequence", "cell_seed", "draw_cell", "draw_cells"]
 
 #: How a cell's members are drawn, in the words of the ``draws`` attribute of every result.
 DRAWS = ("SeedSequence(entropy, spawn_key + (bits(omega_min), bits(omega_max), N)); "
@@ -46,3 +46,23 @@ def draw_cell(root, omega_min, omega_max, n_sines, n_runs, frequency_law="unifor
     omega = frequencies(frequency_law, omega_min, omega_max, u[:, 0, :])
     phi = np.pi * (2.0 * u[:, 1, :] - 1.0)
     return omega, phi
+
+
+def draw_cells(root, omega_min, omega_max, n_sines, n_runs, frequency_law="uniform"):
+    """The draws of each of k cells (``omega_min``, ``omega_max``, ``n_sines``: shape (k,)), drawn
+    once per distinct (omega_min, omega_max, N): the cells that differ only in amplitude, epsilon,
+    length or damping have the same members (common random numbers).
+
+    Returns
+    -------
+    list of (omega, phi, first)
+        Per cell, :func:`draw_cell`'s arrays and ``first``, the index of the first cell with the
+        same draws (the arrays are that cell's, not copies).
+    """
+    drawn, out = {}, []
+    for j in range(len(n_sines)):
+        key = (float(omega_min[j]), float(omega_max[j]), int(n_sines[j]))
+        if key not in drawn:
+            drawn[key] = (*draw_cell(root, key[0], key[1], key[2], n_runs, frequency_law), j)
+        out.append(drawn[key])
+    return out

@@ -53,12 +53,12 @@ from .._config import (
 )
 from .._engine import _runtime, integrate
 from .._engine._policy import current as current_policy
-from .._physics import averaged_threshold
+from .._physics import averaged_threshold, inverse_square_sum
 from . import _chunked_run
 from ._chunked_run import ChunkedRun, Field
 from ._chunks import ChunkTask, members_of, term_weights
 from ._plan import plain, plan_scan
-from ._sampling import draw_cell
+from ._sampling import draw_cells
 
 __all__ = ["QUANTILES", "search_chunk", "thresholds", "thresholds_fingerprint"]
 
@@ -326,15 +326,16 @@ def _member_thresholds(plan) -> np.ndarray:
     potential's threshold sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2) for the member's own frequencies,
     drawn again on the host as the chunks drew them (the draws depend on the cell's
     (omega_min, omega_max, N) alone; every cell, computed or not)."""
-    cells, out, drawn = plan.cells, np.empty((plan.n_cells, plan.n_runs)), {}
-    law, alpha = plan.grid.frequency_law, plan.grid.amplitude_exponent
-    for c in range(plan.n_cells):
-        key = (float(cells["omega_min"][c]), float(cells["omega_max"][c]), int(cells["n_sines"][c]))
-        if key not in drawn:
-            omega, _ = draw_cell(plan.root, *key, plan.n_runs, law)
-            c_sq = 1.0 if alpha == 0.0 else _spectra.term_weights(omega, key[0], key[1], alpha) ** 2
-            drawn[key] = (c_sq / omega**2).sum(axis=1)
-        out[c] = averaged_threshold(cells["omega0_sq"][c], drawn[key])
+    cells, out, sums = plan.cells, np.empty((plan.n_cells, plan.n_runs)), {}
+    alpha = plan.grid.amplitude_exponent
+    draws = draw_cells(plan.root, cells["omega_min"], cells["omega_max"], cells["n_sines"], plan.n_runs,
+                       plan.grid.frequency_law)
+    for c, (omega, _, first) in enumerate(draws):
+        if first not in sums:  # once per distinct draws
+            c_sq = 1.0 if alpha == 0.0 else _spectra.term_weights(
+                omega, float(cells["omega_min"][c]), float(cells["omega_max"][c]), alpha) ** 2
+            sums[first] = inverse_square_sum(omega, c_sq)
+        out[c] = averaged_threshold(cells["omega0_sq"][c], sums[first])
     return out
 
 
