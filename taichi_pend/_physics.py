@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._spectra import FREQUENCY_LAWS, mean_inverse_square
-from ._validation import as_finite_array, check_choice
+from ._validation import as_finite_array, check_amplitude_exponent, check_band, check_choice
 
 __all__ = ["PROBLEMS", "averaged_threshold", "critical_amplitude", "inverse_square_sum", "member_critical_amplitude",
            "omega0_squared"]
@@ -62,16 +62,15 @@ def critical_amplitude(*, omega_min, omega_max, n_sines, length=9.8, g=9.8, prob
     if np.any(as_finite_array("length", length) <= 0) or np.any(as_finite_array("g", g) <= 0):
         raise ValueError("critical_amplitude needs length > 0 and g > 0")
     omega0_sq = omega0_squared(problem, length=length, g=g)
-    if np.any(omega_min <= 0) or np.any(omega_max <= omega_min):
+    if np.any(omega_min <= 0):
         raise ValueError("critical_amplitude needs 0 < omega_min < omega_max")
+    check_band(omega_min, omega_max, " in critical_amplitude")
     if np.any(n < 1):
         raise ValueError("critical_amplitude needs n_sines >= 1")
     if np.any(omega0_sq <= 0):
         raise ValueError("critical_amplitude needs length > 0 and g > 0")
     check_choice("frequency_law", frequency_law, FREQUENCY_LAWS)
-    alpha = float(as_finite_array("amplitude_exponent", amplitude_exponent, ndim=(0,)))
-    if abs(alpha) > 10:
-        raise ValueError(f"amplitude_exponent={alpha:g} must lie in [-10, 10]")
+    alpha = check_amplitude_exponent(float(as_finite_array("amplitude_exponent", amplitude_exponent, ndim=(0,))))
     if frequency_law == "uniform" and alpha == 0.0:
         out = np.sqrt(2.0 * omega0_sq * omega_max * omega_min / n)  # the paper's formula, operation for operation
     else:

@@ -6,6 +6,7 @@ what to do instead, so that no Taichi traceback ever reaches a user for bad inpu
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -19,6 +20,10 @@ __all__ = [
     "check_positive_int",
     "check_seed",
     "as_seed_sequence",
+    "MAX_AMPLITUDE_EXPONENT",
+    "check_amplitude_exponent",
+    "check_band",
+    "check_damping",
 ]
 
 
@@ -110,3 +115,35 @@ def as_seed_sequence(seed) -> np.random.SeedSequence:
     if isinstance(seed, np.random.SeedSequence):
         return seed
     return np.random.SeedSequence() if seed is None else np.random.SeedSequence(int(seed))
+
+
+# --- rules of the physics' parameters, one function each, for every entry point ------------------
+
+#: Largest |alpha| of the amplitude law a_i = A (omega_i / omega_ref)^alpha.
+MAX_AMPLITUDE_EXPONENT = 10
+
+
+def check_amplitude_exponent(value) -> float:
+    """``value`` as a float if it is a real number in [-MAX_AMPLITUDE_EXPONENT, MAX_AMPLITUDE_EXPONENT]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
+            or abs(value) > MAX_AMPLITUDE_EXPONENT:
+        raise ValueError(f"amplitude_exponent={shown(value)} must be a real number in [-{MAX_AMPLITUDE_EXPONENT}, "
+                         f"{MAX_AMPLITUDE_EXPONENT}] (alpha in a_i = A (omega_i / omega_ref)^alpha; 0: every a_i = A)")
+    return float(value)
+
+
+def check_damping(value) -> None:
+    """Refuse a friction rate gamma below 0 (``value``: a number or an array of them, 1/s)."""
+    if np.any(np.asarray(value) < 0):
+        raise ValueError(f"damping must be >= 0 (the friction rate gamma in 1/s; 0: none), got {shown(value)}")
+
+
+def check_band(omega_min, omega_max, where: str = "") -> None:
+    """Refuse a frequency band with omega_min >= omega_max (arrays broadcast together, rad/s);
+    ``where`` says where the band is ("in a grid cell")."""
+    low, high = np.broadcast_arrays(np.asarray(omega_min, dtype=float), np.asarray(omega_max, dtype=float))
+    bad = low >= high
+    if np.any(bad):
+        i = tuple(int(x) for x in np.argwhere(bad)[0])
+        raise ValueError(f"omega_min={low[i]:g} >= omega_max={high[i]:g}{where}; every band needs "
+                         "0 < omega_min < omega_max (choose omega_min values all below the omega_max values)")

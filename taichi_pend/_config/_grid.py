@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import dataclasses
-import math
-import numbers
 from typing import Any
 
 import numpy as np
 
 from .._physics import PROBLEMS
 from .._spectra import FREQUENCY_LAWS
-from .._validation import check_choice, check_positive, check_positive_int, check_seed, shown
+from .._validation import (
+    check_amplitude_exponent,
+    check_choice,
+    check_damping,
+    check_positive,
+    check_positive_int,
+    check_seed,
+    shown,
+)
 from ._keywords import keywords_checked, toml_key
 
 __all__ = ["GRID_AXES", "Grid", "UNITS"]
@@ -119,12 +125,7 @@ class Grid:
         put = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         check_choice("problem", self.problem, PROBLEMS)
         check_choice("frequency_law", self.frequency_law, FREQUENCY_LAWS)
-        exponent = self.amplitude_exponent
-        if isinstance(exponent, bool) or not isinstance(exponent, numbers.Real) or not math.isfinite(exponent) \
-                or abs(exponent) > 10:
-            raise ValueError(f"amplitude_exponent={shown(exponent)} must be a real number in [-10, 10] (alpha in "
-                             "a_i = A (omega_i / omega_ref)^alpha; 0: every a_i = A)")
-        put("amplitude_exponent", float(exponent))
+        put("amplitude_exponent", check_amplitude_exponent(self.amplitude_exponent))
         put("g", check_positive("g", self.g))
         put("n_runs", check_positive_int("n_runs", self.n_runs))
         check_seed(self.seed)
@@ -134,8 +135,7 @@ class Grid:
             if np.any(values <= 0):
                 raise ValueError(f"{name} must be > 0, got {values.tolist()}")
         put("damping", _axis("damping", self.damping))
-        if np.any(np.atleast_1d(self.damping) < 0):
-            raise ValueError(f"damping must be >= 0 (the friction rate gamma in 1/s), got {shown(self.damping)}")
+        check_damping(self.damping)
         put("n_sines", _axis("n_sines", self.n_sines, integer=True))
         if isinstance(self.amplitude, str):
             if self.amplitude != "critical":

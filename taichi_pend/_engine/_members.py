@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from .._validation import as_finite_array
+from .._validation import as_finite_array, check_damping
 from . import _policy
 
 __all__ = ["Members", "MemberResult", "excitations", "prepare_members"]
@@ -92,8 +92,7 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
     damping = np.broadcast_to(damping, (M,)) if damping.ndim == 0 else damping
     if damping.shape != (M,):
         raise ValueError(f"damping has shape {damping.shape}; use a float or shape (M,)=({M},)")
-    if np.any(damping < 0):
-        raise ValueError("damping must be >= 0 (the friction rate gamma in 1/s; 0: none)")
+    check_damping(damping)
     if n_sines is None:
         ns = np.full(M, N, dtype=np.int32)
     else:

@@ -14,6 +14,7 @@ import numpy as np
 
 from .._config import GRID_AXES, Grid, Numerics
 from .._physics import critical_amplitude, omega0_squared
+from .._validation import check_band
 from .._version import __version__
 from ._sampling import as_seed_sequence
 
@@ -138,13 +139,7 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
         return np.broadcast_to(values.reshape(view), shape)
 
     omega_min, omega_max, n_sines, ell = (axis(n) for n in ("omega_min", "omega_max", "n_sines", "length"))
-    bad = omega_min >= omega_max
-    if np.any(bad):
-        i = tuple(int(x) for x in np.argwhere(bad)[0])
-        raise ValueError(
-            f"omega_min={omega_min[i]:g} >= omega_max={omega_max[i]:g} in a grid cell; "
-            "choose omega_min values all below the omega_max values"
-        )
+    check_band(omega_min, omega_max, " in a grid cell")
     problem, g = grid.problem, grid.g
     omega0_sq = np.broadcast_to(omega0_squared(problem, length=ell, g=g), shape)
     a_c = np.broadcast_to(critical_amplitude(omega_min=omega_min, omega_max=omega_max, n_sines=n_sines, length=ell, g=g,
