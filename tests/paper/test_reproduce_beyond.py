@@ -19,9 +19,10 @@ from taichi_pend._paper import _beyond, _reproduce  # noqa: E402
 def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path, monkeypatch):
     out = tmp_path / "res"
     calls = {}
-    for name in ("threshold_intervals", "compare_member_thresholds", "survival_curve"):
-        real = getattr(_beyond, name)
-        monkeypatch.setattr(_beyond, name, lambda *a, _real=real, _name=name, **k: (
+    for module, name in ((_beyond._damping, "threshold_intervals"), (_beyond._spectra, "threshold_intervals"),
+                         (_beyond._own, "compare_member_thresholds"), (_beyond._survival, "survival_curve")):
+        real = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda *a, _real=real, _name=name, **k: (
             calls.__setitem__(_name, calls.get(_name, 0) + 1), _real(*a, **k))[1])
     assert main(["reproduce", "--quick", "--only", "beyond", "--out", str(out), "--arch", "cpu"]) == 0
     # each experiment analyses once, for its figure and its report: the bootstrap of damping and

@@ -1,0 +1,114 @@
+"""Friction: every member's threshold with damping gamma, A0 / A_c and p(A_c) against gamma,
+beside the undriven fall time (``taichi-pend reproduce --only damping``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..._analysis._amplitudes import p_of_amplitude
+from ..._analysis._bootstrap import threshold_intervals
+from ..._analysis._plotting import VALUE_LABELS
+from ..._physics import omega0_squared
+from .._fig5_thresholds import N_BOOT
+from .._figures import save_figure
+from ._common import search
+
+__all__ = ["DAMPING", "damping_analysis", "damping_config", "damping_figure", "damping_report", "undriven_fall"]
+
+#: Friction rates of the ``damping`` experiment, 1/s: (quick, full); the undriven pendulum falls
+#: within tau_max = 10 s up to about 1.7 1/s (l = g, theta0 = 1 degree).
+DAMPING = {True: (0.0, 0.5, 1.5), False: (0.0, 0.1, 0.2, 0.5, 1.0, 1.5)}
+
+
+def damping_config(quick: bool, model: str) -> dict:
+    """``tp.thresholds`` keywords: N = 10 and 40, l = g, the friction rates of :data:`DAMPING`."""
+    return {**search(quick, model, 20 if quick else 200), "damping": list(DAMPING[quick])}
+
+
+def undriven_fall(omega0_sq: float, damping: float, theta0: float, bound: float = np.pi / 2) -> float:
+    """Time (s) at which theta'' + gamma theta' = omega0^2 theta from (theta0, 0) reaches
+    ``bound``: the exact linear solution theta0 (l+ e^{l- t} - l- e^{l+ t}) / (l+ - l-)."""
+    from scipy.optimize import brentq
+
+    disc = np.sqrt(damping**2 + 4 * omega0_sq)
+    lp, lm = (-damping + disc) / 2, (-damping - disc) / 2
+
+    def theta(t):
+        return theta0 * (lp * np.exp(lm * t) - lm * np.exp(lp * t)) / (lp - lm) - bound
+
+    hi = 1.0
+    while theta(hi) < 0:
+        hi *= 2
+    return float(brentq(theta, 0.0, hi, xtol=1e-9))
+
+
+def damping_analysis(ds):
+    """The damping experiment's analysis, which its figure and report read: per (N, gamma), A0 / A_c
+    with its bootstrap interval, p(A_c) with its Wilson interval, the undriven fall time."""
+    n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
+    a0 = threshold_intervals(ds, n_boot=n_boot)
+    a_c = ds.A_c  # the same for every gamma of one N
+    rows = {}
+    for n in ds.n_sines.values:
+        sub_p = p_of_amplitude(ds.sel(n_sines=[n]), [float(a_c.sel(n_sines=n).values.reshape(-1)[0])])
+        for damping in ds.damping.values:
+            ac = float(a_c.sel(n_sines=n, damping=damping))
+            cell = a0.sel(n_sines=n, damping=damping)
+            pc = sub_p.sel(n_sines=n, damping=damping).isel(amplitude=0)
+            omega0_sq = float(omega0_squared(ds.attrs["problem"], length=float(ds.length), g=float(ds.attrs["g"])))
+            rows[(int(n), float(damping))] = dict(
+                a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
+                p=float(pc.p), p_low=float(pc.p_low), p_high=float(pc.p_high),
+                fall=undriven_fall(omega0_sq, float(damping), float(ds.attrs["theta0"])))
+    return rows
+
+
+def damping_figure(ds, out_dir, model, analysis=None):
+    """A0 / A_c and p(A_c) against gamma (symmetric-log axis: gamma = 0 included)."""
+    import matplotlib.pyplot as plt
+
+    rows = damping_analysis(ds) if analysis is None else analysis
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
+    gammas = [float(g) for g in ds.damping.values]
+    for n in ds.n_sines.values:
+        r = [rows[(int(n), g)] for g in gammas]
+        label = VALUE_LABELS["n_sines"].format(int(n))
+        left.errorbar(gammas, [x["a0"] for x in r], yerr=[[x["a0"] - x["low"] for x in r],
+                                                          [x["high"] - x["a0"] for x in r]],
+                      marker="o", capsize=3, label=label)
+        right.errorbar(gammas, [x["p"] for x in r], yerr=[[x["p"] - x["p_low"] for x in r],
+                                                          [x["p_high"] - x["p"] for x in r]],
+                       marker="o", capsize=3, label=label)
+    for ax in (left, right):
+        ax.set_xscale("symlog", linthresh=0.3)
+        ax.set_xlabel(r"damping $\gamma$ (1/s)")
+        ax.legend(fontsize="small")
+    left.set_ylabel(r"$A_0 / A_c$ (median threshold)")
+    right.set_ylabel(r"$p$ at $A = A_c$")
+    right.set_ylim(-0.02, 1.02)
+    fig.suptitle(rf"Friction: $\ddot\theta + \gamma\dot\theta = (\omega_0^2 - f)\,g(\theta)$ ({model} model, "
+                 rf"$N_{{run}} = {int(ds.attrs['n_runs'])}$)")
+    return save_figure(fig, out_dir, f"beyond-damping-{model}")
+
+
+def damping_report(ds, model, analysis=None) -> str:
+    rows = damping_analysis(ds) if analysis is None else analysis
+    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | p at A_c | 95 % interval | undriven fall (s) |",
+             "|---|---|---|---|---|---|---|"]
+    for (n, g), r in rows.items():
+        lines.append(f"| {n} | {g:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['p']:.2f} | "
+                     f"{r['p_low']:.2f}–{r['p_high']:.2f} | {r['fall']:.2f} |")
+    gammas = sorted({g for _, g in rows})
+    text = []
+    for n in sorted({n for n, _ in rows}):
+        a, b = rows[(n, gammas[0])], rows[(n, gammas[-1])]
+        text.append(f"at N = {n} A0 / A_c goes from {a['a0']:.3f} ({a['low']:.3f}–{a['high']:.3f}) at γ = "
+                    f"{gammas[0]:g} to {b['a0']:.3f} ({b['low']:.3f}–{b['high']:.3f}) at γ = {gammas[-1]:g} 1/s")
+    first, last = rows[(min(n for n, _ in rows), gammas[0])], rows[(min(n for n, _ in rows), gammas[-1])]
+    t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
+    return (f"Every member's threshold with friction γ at l = {float(ds.length):g} m; the averaged potential "
+            "(Kapitza) does not see γ, so A_c is the same for all. Measured: " + "; ".join(text) + ". Undriven, "
+            f"the pendulum falls after {first['fall']:.2f} s at γ = {gammas[0]:g} and {last['fall']:.2f} s at γ = "
+            f"{gammas[-1]:g} 1/s (exact linear solution; τ_max = {t_max:g} s): friction slows every fall, so within "
+            "the horizon members stand at lower amplitudes.\n\n" + "\n".join(lines))
+
