@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import importlib.util
+import math
 import sys
 from pathlib import Path
 
@@ -217,3 +218,24 @@ def record_member_launches(monkeypatch, calls=None):
 def no_kernel(*args, **kwargs):
     """A kernel factory that fails: for tests that bad input is refused before any kernel."""
     raise AssertionError("a kernel was built before the input was checked")
+
+
+def averaged_fall_time(r, omega0_sq, theta0, damping, model, t_max):
+    """When the averaged equation's slow part, from (theta0, 0), reaches pi/2 (DOP853; inf if not
+    by t_max): Theta'' + gamma Theta' = omega0^2 g(Theta) (1 - r^2 h(Theta)), with g, h = Theta, 1
+    (linear) or sin, cos (nonlinear); r = A / A_c,r."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(_, y):
+        if model == "linear":
+            force = omega0_sq * (1.0 - r * r) * y[0]
+        else:
+            force = omega0_sq * math.sin(y[0]) * (1.0 - r * r * math.cos(y[0]))
+        return [y[1], force - damping * y[1]]
+
+    def falls(_, y):
+        return y[0] - 0.5 * math.pi
+
+    falls.terminal, falls.direction = True, 1
+    sol = solve_ivp(rhs, (0.0, t_max), [theta0, 0.0], method="DOP853", rtol=1e-12, atol=1e-15, events=falls)
+    return float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf

@@ -18,7 +18,7 @@ import matplotlib
 import numpy as np
 import pytest
 import xarray as xr
-from helpers import forbid_kernels
+from helpers import averaged_fall_time, forbid_kernels
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -291,6 +291,8 @@ def probes(results):
     a_c = dict(omega_min=300.0, omega_max=600.0, n_sines=10, length=9.8, g=9.8, problem="pendulum",
                frequency_law="log-uniform", amplitude_exponent=0.5)
     out["critical_amplitude"] = field_probes(tp.critical_amplitude, a_c, list(a_c))
+    hf = dict(omega0_sq=1.0, horizon=10.0, theta0=0.02, damping=0.0, model="linear")
+    out["horizon_factor"] = field_probes(tp.horizon_factor, hf, list(hf))
     wil = dict(n_success=3, n_trials=10, confidence=0.95)
     out["wilson_interval"] = field_probes(tp.wilson_interval, wil, list(wil))
     bz = dict(A=150.0, p_min=0.0, p_max=1.0, A0=150.0, delta=10.0)
@@ -366,6 +368,13 @@ def _check_call(name, param, call, value):
         pytest.fail(f"{name}({param}={value!r}) raised {type(exc).__name__}: {exc}")
     finally:
         plt.close("all")
+    if name == "horizon_factor" and np.any(np.isnan(result)):
+        kw = {"omega0_sq": 1.0, "horizon": 10.0, "theta0": 0.02, "damping": 0.0, "model": "linear", param: value}
+        w, t, d = (float(np.max(kw[k])) for k in ("omega0_sq", "horizon", "damping"))
+        if math.sqrt(w) * t <= 1e4 and d <= 1e3 * math.sqrt(w):  # where integrating is cheap, check it
+            undriven = averaged_fall_time(0.0, w, float(np.min(kw["theta0"])), d, kw["model"], t)
+            assert undriven == math.inf, f"horizon_factor({param}={value!r}) is NaN; undriven it falls at {undriven}"
+        return  # NaN: the documented answer where even the undriven pendulum stands to the horizon
     if name == "verified_fraction" and not bool((value.bracket_status == 0).any()):
         assert math.isnan(result), f"verified_fraction of a search with no member inside: {result!r}, not NaN"
         return  # NaN: the documented answer where no member lies inside the bracket
@@ -406,3 +415,12 @@ def test_odd_values_are_refused_by_name_or_accepted(results, name, data):
         _check_call(name, param, call, value)
     finally:
         os.chdir(cwd)
+
+
+@pytest.mark.parametrize("rtol", [5e-324, 1e-300, 1e-13])
+def test_a_search_refuses_an_rtol_below_what_bisection_can_reach(rtol):
+    # found by the property below: 5e-324 overflowed the launch count, and a bisection to below
+    # float64's rounding would never end
+    with pytest.raises(ValueError, match=r"rtol=.* must lie in \[1e-12, 0.1\)"):
+        with forbid_kernels_ctx():
+            tp.thresholds(omega_min=300.0, omega_max=600.0, n_sines=10, n_runs=4, n_steps=200, rtol=rtol)

@@ -12,9 +12,11 @@ import numpy as np
 from .._validation import check_positive_int, shown
 from ._keywords import keywords_checked, toml_key
 
-__all__ = ["PROGRESS", "RunOptions", "Search", "parse_shard"]
+__all__ = ["MIN_RTOL", "PROGRESS", "RunOptions", "Search", "parse_shard"]
 
 PROGRESS = (True, False, None, "bar", "log", "off")
+#: Smallest ``Search.rtol``: a few hundred float64 ulps, where bisection still narrows a bracket.
+MIN_RTOL = 1e-12
 
 
 @keywords_checked
@@ -110,7 +112,7 @@ class Search:
     bracket : (float, float)
         Smallest and largest A / A_c searched, 0 <= low < high (dimensionless; default (0, 3)).
     rtol : float
-        Relative width to which each threshold is bisected, 0 < rtol < 0.1 (default 1e-3).
+        Relative width to which each threshold is bisected, 1e-12 <= rtol < 0.1 (default 1e-3).
     coarse : int
         Intervals of the coarse pass, >= 2 (default 16): fall windows narrower than
         (high - low) / coarse above a member's threshold are not seen.
@@ -135,8 +137,9 @@ class Search:
             raise ValueError(f"bracket={shown(bracket)}: give (low, high) with 0 <= low < high, in units of A_c")
         object.__setattr__(self, "bracket", (low, high))
         if isinstance(self.rtol, bool) or not isinstance(self.rtol, (int, float, np.floating)) \
-                or not 0.0 < self.rtol < 0.1:
-            raise ValueError(f"rtol={shown(self.rtol)} must lie in (0, 0.1); e.g. 1e-3")
+                or not MIN_RTOL <= self.rtol < 0.1:
+            raise ValueError(f"rtol={shown(self.rtol)} must lie in [{MIN_RTOL:g}, 0.1) (a bisection cannot narrow a "
+                             "bracket below float64's rounding); e.g. 1e-3")
         object.__setattr__(self, "rtol", float(self.rtol))
         coarse = self.coarse
         if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or not 2 <= coarse <= 10_000:

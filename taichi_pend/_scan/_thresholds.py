@@ -287,7 +287,7 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
     bracket : (float, float)
         Smallest and largest A / A_c searched, 0 <= low < high (default (0, 3)).
     rtol : float
-        Relative width to which each threshold is bisected (0 < rtol < 0.1; default 1e-3).
+        Relative width to which each threshold is bisected (1e-12 <= rtol < 0.1; default 1e-3).
     coarse : int
         Intervals of the coarse pass (>= 2; default 16): fall windows narrower than the
         bracket / coarse above a member's threshold are not seen.

@@ -93,7 +93,7 @@ def test_bad_keys_exit_2_naming_the_file_and_line(tmp_path, capsys, monkeypatch,
 @pytest.mark.parametrize("old, new, message", [
     ("bracket = [0.2, 2.2]", "bracket = [2.2, 0.2]", "line 9: bracket=(2.2, 0.2): give (low, high) with 0 <= low"),
     ("bracket = [0.2, 2.2]", "bracket = [0.2]", "line 9: bracket must be a list of two numbers"),
-    ("rtol = 1e-2", "rtol = 0.5", "line 10: rtol=0.5 must lie in (0, 0.1)"),
+    ("rtol = 1e-2", "rtol = 0.5", "line 10: rtol=0.5 must lie in [1e-12, 0.1)"),
     ("coarse = 8", "coarse = 1", "line 11: coarse=1 must be an integer in [2, 10000]"),
 ])
 def test_bad_search_values_name_the_file_and_line(tmp_path, old, new, message):
