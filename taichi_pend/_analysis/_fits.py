@@ -69,8 +69,12 @@ def fit_boltzmann(A, p, n_runs=None) -> BoltzmannFit:
     Returns
     -------
     BoltzmannFit
+        Its ``stderr`` is inf for a parameter the points do not determine (a p that never
+        leaves 0 or 1 over A, say), where SciPy cannot estimate the covariance.
     """
-    from scipy.optimize import curve_fit
+    import warnings
+
+    from scipy.optimize import OptimizeWarning, curve_fit
 
     A = as_finite_array("A", A).ravel()
     p = as_finite_array("p", p).ravel()
@@ -97,8 +101,10 @@ def fit_boltzmann(A, p, n_runs=None) -> BoltzmannFit:
     A0_guess = float(np.interp(mid, np.maximum.accumulate(p[order]), A[order]))
     span = float(A.max() - A.min())
     p0 = [p.min(), p.max(), A0_guess, span / 10.0]
-    popt, pcov = curve_fit(_sigmoid, A, p, p0=p0, sigma=sigma, absolute_sigma=sigma is not None,
-                           method="lm", maxfev=20000)
+    with warnings.catch_warnings():  # an undetermined parameter: inf in stderr says it
+        warnings.simplefilter("ignore", OptimizeWarning)
+        popt, pcov = curve_fit(_sigmoid, A, p, p0=p0, sigma=sigma, absolute_sigma=sigma is not None,
+                               method="lm", maxfev=20000)
     resid = p - _sigmoid(A, *popt)
     ss_tot = float(np.sum((p - p.mean()) ** 2))
     r2 = 1.0 - float(np.sum(resid**2)) / ss_tot if ss_tot > 0 else float("nan")

@@ -43,3 +43,13 @@ def test_numerical_critical_amplitude_is_first_amplitude_with_p_one():
     assert np.isnan(float(ac.sel(n_sines=40)))
     with pytest.raises(ValueError, match="dim=.epsilon.: the dataset has no such dimension"):
         tp.numerical_critical_amplitude(ds, dim="epsilon")
+
+
+def test_a_fit_the_points_do_not_determine_says_so_in_its_errors_without_a_warning():
+    import warnings
+
+    A = np.linspace(50.0, 250.0, 21)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # SciPy's OptimizeWarning reached the user before
+        fit = tp.fit_boltzmann(A, np.ones_like(A))  # p = 1 everywhere: no A0, no width
+    assert np.all(np.isinf(fit.stderr)), fit.stderr
