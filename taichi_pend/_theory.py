@@ -14,7 +14,9 @@ phi_i), averaging theta'' + gamma theta' = (omega0^2 - f(t)) g(theta) over the f
           \ddot\Theta + \gamma\dot\Theta = \omega_0^2 (1 - r^2)\,\Theta \quad\text{(linear)},
 
 with r = A / A_c,r and A_c,r = sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2) (a_i = A c_i): the
-restoring term's fast part F1 = -f g(Theta) gives -<F1 dF1/dTheta> / (2 omega^2) per term.
+fast part -a_i sin(omega_i t + phi_i) g(Theta) of the force moves Theta by
+xi_i = (a_i / omega_i^2) sin(omega_i t + phi_i) g(Theta), and its average over a period adds
+-a_i^2 g g' / (2 omega_i^2) to the slow force.
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ def _linear_log_growth(kappa_sq: float, damping: float, horizon: float) -> float
     lambda_pm = (-gamma pm sqrt(gamma^2 + 4 kappa^2)) / 2, written so that nothing overflows or
     cancels (lambda_+ = 2 kappa^2 / (gamma + sqrt(gamma^2 + 4 kappa^2)))."""
     disc = math.hypot(damping, 2.0 * math.sqrt(kappa_sq))
-    up, down = 2.0 * kappa_sq / (damping + disc), -0.5 * (damping + disc)
+    half = 0.5 * damping + 0.5 * disc  # (gamma + disc) / 2 without overflow
+    up, down = kappa_sq / half, -half
     return up * horizon + math.log(-down + up * math.exp(-disc * horizon)) - math.log(disc)
 
 
@@ -88,7 +91,7 @@ def _nonlinear_damped_angle(r_sq: float, omega0_sq: float, theta0: float, dampin
 
 #: Largest omega0 T and gamma / omega0 of the nonlinear model with friction, whose threshold
 #: comes from integrating the averaged equation (its cost grows with both).
-MAX_NONLINEAR_DAMPED = (1e4, 1e3)
+MAX_NONLINEAR_DAMPED = (1e3, 10.0)
 
 
 def _factor(omega0_sq: float, horizon: float, theta0: float, damping: float, model: str) -> float:
@@ -104,6 +107,8 @@ def _factor(omega0_sq: float, horizon: float, theta0: float, damping: float, mod
             return math.sqrt(1.0 - rate * rate) if rate < 1.0 else math.nan
         if _linear_log_growth(1.0, friction, tau) < bound:
             return math.nan  # even undriven it stands to the horizon
+        if _linear_log_growth(1e-300, friction, tau) >= bound:
+            return 1.0  # a horizon so long that any growth at all reaches pi/2 by it
         kappa_sq = brentq(lambda k: _linear_log_growth(k, friction, tau) - bound, 1e-300, 1.0, xtol=1e-16,
                           rtol=4 * np.finfo(float).eps, maxiter=500)
         return math.sqrt(max(0.0, 1.0 - kappa_sq))
@@ -132,18 +137,19 @@ def horizon_factor(*, omega0_sq, horizon=10.0, theta0=math.pi / 180, damping=0.0
 
     A member stands to the horizon T if its slow part Theta (see the module) has not reached pi/2
     by T.  From (Theta, Theta') = (theta0, 0) that is so for every A above r* A_c,r, where r* < 1
-    is the horizon factor: the averaged dynamics' finite-horizon threshold of every member, its
-    own A_c,r aside.  For the linear model without friction it is in closed form: the slow part
+    is the horizon factor (below 1 for the linear model; the nonlinear one falls beyond A_c,r
+    too, up to 1 / sqrt(cos theta0)): the averaged dynamics' finite-horizon threshold of every
+    member, its own A_c,r aside.  For the linear model without friction it is in closed form: the slow part
     is theta0 cosh(kappa t) with kappa^2 = omega0^2 (1 - r^2), which reaches pi/2 at T when
 
     .. math:: r^* = \sqrt{1 - \left(\frac{\operatorname{acosh}(\pi / 2\theta_0)}{\omega_0 T}\right)^2}.
 
     At the paper's defaults (omega0^2 = g/l = 1/s^2 for l = g, T = 10 s, theta0 = 1 degree) that is
-    0.854: the paper's and the package's A0 lie near 0.87 A_c, and the horizon puts most of that
+    0.855: the paper's and the package's A0 lie near 0.87 A_c, and the horizon puts most of that
     below A_c.  With friction (linear: kappa^2 from the exact solution of
     Theta'' + gamma Theta' = kappa^2 Theta, by root finding) or for the nonlinear model (the
     energy integral by quadrature; with friction, DOP853, for omega0 T <= 1e4 and
-    gamma <= 1e3 omega0), r* is found numerically.
+    gamma <= 10 omega0), r* is found numerically.
 
     Where even the undriven pendulum (A = 0) does not reach pi/2 within T, no amplitude separates
     standing from falling at that horizon: there is no finite-horizon threshold, and the result is
@@ -165,9 +171,9 @@ def horizon_factor(*, omega0_sq, horizon=10.0, theta0=math.pi / 180, damping=0.0
     Returns
     -------
     float or ndarray
-        r* = A / A_c,r in [0, 1) for the linear model (up to 1 / sqrt(cos theta0) for the
-        nonlinear one), broadcast over the inputs; NaN where there is no finite-horizon
-        threshold.
+        r* = A / A_c,r in [0, 1] for the linear model (1 only for horizons so long that any
+        growth reaches pi/2), up to 1 / sqrt(cos theta0) for the nonlinear one, broadcast over
+        the inputs; NaN where there is no finite-horizon threshold.
     """
     check_choice("model", model, _MODELS)
     omega0_sq = as_finite_array("omega0_sq", omega0_sq)

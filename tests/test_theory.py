@@ -61,3 +61,13 @@ def test_the_factor_broadcasts_over_its_inputs():
 def test_bad_input_is_refused_by_name(kw, match):
     with pytest.raises(ValueError, match=match):
         tp.horizon_factor(**kw)
+
+
+def test_extreme_inputs_answer_at_once_and_within_range():
+    # found in review: friction near the float64 maximum overflowed, and a horizon so long that
+    # any growth reaches pi/2 left the root search without a bracket
+    assert np.isnan(tp.horizon_factor(omega0_sq=1.0, theta0=0.02, damping=9e307))
+    assert tp.horizon_factor(omega0_sq=1e300, damping=1.0) == 1.0
+    assert tp.horizon_factor(omega0_sq=1.0, damping=1e-300, horizon=1e300) == 1.0
+    with pytest.raises(ValueError, match="nonlinear model with friction needs omega0 horizon"):
+        tp.horizon_factor(omega0_sq=1.0, damping=0.5, horizon=1e5, model="nonlinear")

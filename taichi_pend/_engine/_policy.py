@@ -61,6 +61,8 @@ class WorkPolicy:
     bisection_levels: int = 2
 
     def __post_init__(self):
+        if not isinstance(self.share_excitations, bool):
+            raise ValueError(f"share_excitations={self.share_excitations!r} must be True or False")
         for name in ("member_group", "member_launches", "bisection_levels"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:

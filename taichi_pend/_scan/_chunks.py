@@ -69,9 +69,10 @@ def members_of(task: ChunkTask) -> Members:
     k, n_runs = task.cells.size, task.n_runs
     omega = np.ones((k * n_runs, task.n_max))
     phi = np.zeros((k * n_runs, task.n_max))
-    first = np.empty(k, dtype=np.int64)  # the first cell with the cell's draws
+    first, kept = np.empty(k, dtype=np.int64), {}  # first: the first cell with the cell's draws
     draws = draw_cells(task.root, task.omega_min, task.omega_max, task.n_sines, n_runs, task.frequency_law)
-    for j, (om, ph, first[j]) in enumerate(draws):
+    for j, (first[j], drawn) in enumerate(draws):
+        om, ph = kept.setdefault(int(first[j]), drawn)
         rows, n = slice(j * n_runs, (j + 1) * n_runs), int(task.n_sines[j])
         omega[rows, :n] = om
         phi[rows, :n] = ph

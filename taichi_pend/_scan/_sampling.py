@@ -49,20 +49,17 @@ def draw_cell(root, omega_min, omega_max, n_sines, n_runs, frequency_law="unifor
 
 
 def draw_cells(root, omega_min, omega_max, n_sines, n_runs, frequency_law="uniform"):
-    """The draws of each of k cells (``omega_min``, ``omega_max``, ``n_sines``: shape (k,)), drawn
-    once per distinct (omega_min, omega_max, N): the cells that differ only in amplitude, epsilon,
-    length or damping have the same members (common random numbers).
-
-    Returns
-    -------
-    list of (omega, phi, first)
-        Per cell, :func:`draw_cell`'s arrays and ``first``, the index of the first cell with the
-        same draws (the arrays are that cell's, not copies).
-    """
-    drawn, out = {}, []
+    """Yield, for each of k cells (``omega_min``, ``omega_max``, ``n_sines``: shape (k,)),
+    ``(first, draws)``: ``first`` the index of the first cell with the same (omega_min,
+    omega_max, N), which has the same members (common random numbers: the cells that differ only
+    in amplitude, epsilon, length or damping), and ``draws`` :func:`draw_cell`'s (omega, phi) of
+    that first cell when this is it, None for the others.  Each distinct cell is drawn once, and
+    nothing is kept: a caller keeps what it needs of the draws."""
+    firsts = {}
     for j in range(len(n_sines)):
         key = (float(omega_min[j]), float(omega_max[j]), int(n_sines[j]))
-        if key not in drawn:
-            drawn[key] = (*draw_cell(root, key[0], key[1], key[2], n_runs, frequency_law), j)
-        out.append(drawn[key])
-    return out
+        if key in firsts:
+            yield firsts[key], None
+        else:
+            firsts[key] = j
+            yield j, draw_cell(root, key[0], key[1], key[2], n_runs, frequency_law)

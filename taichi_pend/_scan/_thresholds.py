@@ -330,8 +330,9 @@ def _member_thresholds(plan) -> np.ndarray:
     alpha = plan.grid.amplitude_exponent
     draws = draw_cells(plan.root, cells["omega_min"], cells["omega_max"], cells["n_sines"], plan.n_runs,
                        plan.grid.frequency_law)
-    for c, (omega, _, first) in enumerate(draws):
-        if first not in sums:  # once per distinct draws
+    for c, (first, drawn) in enumerate(draws):
+        if drawn is not None:  # the first cell of its draws: only the sums are kept
+            omega = drawn[0]
             c_sq = 1.0 if alpha == 0.0 else _spectra.term_weights(
                 omega, float(cells["omega_min"][c]), float(cells["omega_max"][c]), alpha) ** 2
             sums[first] = inverse_square_sum(omega, c_sq)
