@@ -37,7 +37,11 @@ def _linear_log_growth(kappa_sq: float, damping: float, horizon: float) -> float
     Theta = theta0 (lambda_+ e^{lambda_- t} - lambda_- e^{lambda_+ t}) / (lambda_+ - lambda_-),
     lambda_pm = (-gamma pm sqrt(gamma^2 + 4 kappa^2)) / 2, written so that nothing overflows or
     cancels (lambda_+ = 2 kappa^2 / (gamma + sqrt(gamma^2 + 4 kappa^2)))."""
-    disc = math.hypot(damping, 2.0 * math.sqrt(kappa_sq))
+    # sqrt(gamma^2 + 4 kappa^2) scaled by the larger term, not math.hypot: with Taichi's CPU
+    # runtime in the process, subnormals flush to zero and hypot(9e307, 2) is NaN
+    twice_kappa = 2.0 * math.sqrt(kappa_sq)
+    scale = max(damping, twice_kappa)
+    disc = scale * math.sqrt((damping / scale) ** 2 + (twice_kappa / scale) ** 2)
     half = 0.5 * damping + 0.5 * disc  # (gamma + disc) / 2 without overflow
     up, down = kappa_sq / half, -half
     return up * horizon + math.log(-down + up * math.exp(-disc * horizon)) - math.log(disc)
