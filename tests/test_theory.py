@@ -64,7 +64,7 @@ def test_bad_input_is_refused_by_name(kw, match):
 
 
 def test_extreme_inputs_answer_at_once_and_within_range():
-    # found in review: friction near the float64 maximum overflowed, and a horizon so long that
+    # friction near the float64 maximum once overflowed, and a horizon so long that
     # any growth reaches pi/2 left the root search without a bracket
     assert np.isnan(tp.horizon_factor(omega0_sq=1.0, theta0=0.02, damping=9e307))
     assert tp.horizon_factor(omega0_sq=1e300, damping=1.0) == 1.0
