@@ -47,13 +47,13 @@ def _linear_log_growth(kappa_sq: float, damping: float, horizon: float) -> float
     return up * horizon + math.log(-down + up * math.exp(-disc * horizon)) - math.log(disc)
 
 
-def _nonlinear_fall_time(r_sq: float, omega0_sq: float, theta0: float) -> float:
-    r"""Time the undamped nonlinear averaged equation takes from (theta0, 0) to pi/2 (s); inf
-    where it never gets there.  With Theta = theta0 + u^2 the energy integral gives
+def _nonlinear_fall_time(r_sq: float, theta0: float) -> float:
+    r"""Time the undamped nonlinear averaged equation takes from (theta0, 0) to pi/2, in units of
+    1 / omega0; inf where it never gets there.  With Theta = theta0 + u^2 the energy integral gives
 
     .. math:: T = \int_0^{\sqrt{\pi/2 - \theta_0}} \frac{2u\,du}{\sqrt{2E}}, \quad
-              E = \omega_0^2\bigl[2\sin(\theta_0 + u^2/2)\sin(u^2/2)
-                  - \tfrac{r^2}{2}\sin(u^2)\sin(2\theta_0 + u^2)\bigr],
+              E = 2\sin(\theta_0 + u^2/2)\sin(u^2/2)
+                  - \tfrac{r^2}{2}\sin(u^2)\sin(2\theta_0 + u^2),
 
     (cos theta0 - cos Theta and sin^2 Theta - sin^2 theta0 as products, so that nothing cancels
     near theta0), whose integrand is smooth at u = 0.  Close to no fall at all (r^2 cos theta0 near
@@ -68,8 +68,8 @@ def _nonlinear_fall_time(r_sq: float, omega0_sq: float, theta0: float) -> float:
 
     def integrand(u):
         s = u * u
-        energy = omega0_sq * (2.0 * math.sin(theta0 + 0.5 * s) * math.sin(0.5 * s)
-                              - 0.5 * r_sq * math.sin(s) * math.sin(2.0 * theta0 + s))
+        energy = (2.0 * math.sin(theta0 + 0.5 * s) * math.sin(0.5 * s)
+                  - 0.5 * r_sq * math.sin(s) * math.sin(2.0 * theta0 + s))
         return 2.0 * u / math.sqrt(2.0 * energy) if energy > 0.0 else math.inf
 
     with warnings.catch_warnings():
@@ -78,12 +78,13 @@ def _nonlinear_fall_time(r_sq: float, omega0_sq: float, theta0: float) -> float:
     return value
 
 
-def _nonlinear_damped_angle(r_sq: float, omega0_sq: float, theta0: float, damping: float, horizon: float) -> float:
-    """Theta(T) - pi/2 of the damped nonlinear averaged equation from (theta0, 0) (DOP853)."""
+def _nonlinear_damped_angle(r_sq: float, theta0: float, damping: float, horizon: float) -> float:
+    """Theta(T) - pi/2 of the damped nonlinear averaged equation from (theta0, 0) (DOP853), time
+    and ``damping`` in units of 1 / omega0 (omega0 = 1)."""
     from scipy.integrate import solve_ivp
 
     def rhs(_, y):
-        return [y[1], omega0_sq * math.sin(y[0]) * (1.0 - r_sq * math.cos(y[0])) - damping * y[1]]
+        return [y[1], math.sin(y[0]) * (1.0 - r_sq * math.cos(y[0])) - damping * y[1]]
 
     def beyond(_, y):  # far past pi/2 the sign at T is known: stop there
         return y[0] - 3.0
@@ -120,7 +121,7 @@ def _factor(omega0_sq: float, horizon: float, theta0: float, damping: float, mod
     top = r_top_sq * (1 - 1e-15)
     if damping == 0.0:
         def late(q):
-            return _nonlinear_fall_time(q, 1.0, theta0) - tau
+            return _nonlinear_fall_time(q, theta0) - tau
     else:
         if tau > MAX_NONLINEAR_DAMPED[0] or friction > MAX_NONLINEAR_DAMPED[1]:
             raise ValueError(f"horizon_factor of the nonlinear model with friction needs omega0 horizon <= "
@@ -128,7 +129,7 @@ def _factor(omega0_sq: float, horizon: float, theta0: float, damping: float, mod
                              f"{tau:.3g} and {friction:.3g}; use model='linear' there (the two agree for small theta)")
 
         def late(q):
-            return -_nonlinear_damped_angle(q, 1.0, theta0, friction, tau)
+            return -_nonlinear_damped_angle(q, theta0, friction, tau)
     if late(0.0) > 0.0:
         return math.nan  # even undriven it stands to the horizon
     if late(top) < 0.0:
