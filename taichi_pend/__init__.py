@@ -22,6 +22,7 @@ from ._physics import critical_amplitude, member_critical_amplitude
 from ._scan._io import load, save
 from ._scan._shards import merge_shards
 from ._scan._survival import scan
+from ._scan._predicted import predict_thresholds
 from ._scan._thresholds import thresholds
 from ._theory import horizon_factor
 from ._version import __version__
@@ -56,6 +57,7 @@ __all__ = [
     "plot_survival",
     "plot_threshold_map",
     "plot_vs_ratio",
+    "predict_thresholds",
     "runtime_info",
     "save",
     "scan",

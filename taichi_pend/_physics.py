@@ -8,7 +8,7 @@ from ._spectra import FREQUENCY_LAWS, mean_inverse_square
 from ._validation import as_finite_array, check_amplitude_exponent, check_band, check_choice
 
 __all__ = ["PROBLEMS", "averaged_threshold", "critical_amplitude", "inverse_square_sum", "member_critical_amplitude",
-           "omega0_squared"]
+           "micromotion_sums", "omega0_squared"]
 
 PROBLEMS = ("pendulum", "cosmological")
 
@@ -152,6 +152,13 @@ def inverse_square_sum(omega, c_sq=1.0, used=None):
     if used is None:
         return (c_sq / omega**2).sum(axis=-1)
     return np.where(used, c_sq / np.where(used, omega, 1.0) ** 2, 0.0).sum(axis=-1)
+
+
+def micromotion_sums(omega, phi, weights=1.0):
+    """S = sum_i c_i sin(phi_i) / omega_i^2 (s^2) and U = sum_i c_i cos(phi_i) / omega_i (s) over
+    the last axis (omega in rad/s, phi in rad, c_i = a_i / A the ``weights``): with a_i = A c_i the
+    micromotion xi = sum_i (a_i / omega_i^2) sin(omega_i t + phi_i) starts at A S with rate A U."""
+    return (weights * np.sin(phi) / omega**2).sum(axis=-1), (weights * np.cos(phi) / omega).sum(axis=-1)
 
 
 def averaged_threshold(omega0_sq, inverse_sq_sum):

@@ -27,7 +27,7 @@ import numpy as np
 
 from ._validation import as_finite_array, check_choice, check_damping
 
-__all__ = ["horizon_factor"]
+__all__ = ["averaged_stands", "horizon_factor", "slow_start"]
 
 _MODELS = ("linear", "nonlinear")  # as Numerics' (``_config`` is above this module)
 
@@ -196,3 +196,153 @@ def horizon_factor(*, omega0_sq, horizon=10.0, theta0=math.pi / 180, damping=0.0
     out = np.array([_factor(float(w), float(t), float(a), float(d), model) for w, t, a, d in cells],
                    dtype=float).reshape(cells.shape)
     return float(out) if out.ndim == 0 else out
+
+
+def slow_start(theta0, dtheta0, amplitude, sin_sum, cos_sum, model="linear"):
+    r"""The slow part's start (Theta(0), Theta'(0)) that theta0 and theta0' imply through a member's
+    micromotion.
+
+    With a_i = A c_i, theta = Theta + g(Theta) xi and xi(t) = sum_i (a_i / omega_i^2) sin(omega_i t
+    + phi_i) (see the module), at t = 0
+
+    .. math:: \theta_0 = \Theta_0 + g(\Theta_0)\,A S, \qquad
+              \theta_0' = \Theta_0' (1 + g'(\Theta_0)\,A S) + g(\Theta_0)\,A U,
+
+    with S = sum_i c_i sin(phi_i) / omega_i^2 (s^2) and U = sum_i c_i cos(phi_i) / omega_i (s):
+    the drive's velocity at the start, A U g(Theta_0), is what tells one member's slow motion from
+    another's (A U is of order one for the paper's members, A S a few 1e-3).  Theta_0 comes from
+    Newton steps (exact for the linear model, g = Theta).
+
+    Parameters
+    ----------
+    theta0, dtheta0 : array_like
+        The initial angle (rad) and angular velocity (rad/s), as ``Numerics``.
+    amplitude : array_like
+        A, 1/s^2.
+    sin_sum, cos_sum : array_like
+        S (s^2) and U (s) of each member.
+    model : {"linear", "nonlinear"}
+
+    Returns
+    -------
+    theta, velocity : ndarray
+        Theta(0) (rad) and Theta'(0) (rad/s), broadcast over the inputs.
+    """
+    check_choice("model", model, _MODELS)
+    xi, rate = np.asarray(amplitude, float) * sin_sum, np.asarray(amplitude, float) * cos_sum
+    theta0 = np.asarray(theta0, float)
+    if model == "linear":
+        theta = theta0 / (1.0 + xi)
+        return theta, (dtheta0 - theta * rate) / (1.0 + xi)
+    theta = theta0 - np.sin(theta0) * xi
+    for _ in range(4):  # Newton on Theta + sin(Theta) xi = theta0, from a start good to xi^2
+        theta = theta - (theta + np.sin(theta) * xi - theta0) / (1.0 + np.cos(theta) * xi)
+    return theta, (dtheta0 - np.sin(theta) * rate) / (1.0 + np.cos(theta) * xi)
+
+
+def averaged_stands(r_sq, theta, velocity, *, omega0_sq, horizon, damping=0.0, model="linear"):
+    r"""Whether the averaged slow part from (Theta, Theta') stays below pi/2 up to the horizon.
+
+    The slow equation of the module, Theta'' + gamma Theta' = omega0^2 G(Theta) with G = (1 - r^2)
+    Theta (linear) or sin Theta (1 - r^2 cos Theta) (nonlinear), from (``theta``, ``velocity``)
+    at t = 0; the member stands if abs(Theta(t)) < pi/2 for 0 <= t <= T.
+
+    Linear model, in closed form: with k = omega0^2 (1 - r^2) and D = gamma^2 + 4k, Theta is
+    C_1 e^{lambda_1 t} + C_2 e^{lambda_2 t}, lambda = (-gamma +- sqrt D)/2, for D > 0, and
+    e^{-gamma t/2} (Theta_0 cos w t + (Theta_0' + gamma Theta_0 / 2) / w sin w t), w = sqrt(-D)/2,
+    for D < 0; its largest abs(Theta) on [0, T] is at t = 0, at T, or at the first zero of Theta'
+    (at most one for D >= 0; for D < 0 the later extrema are smaller, e^{-gamma pi / 2w} each).
+    Nonlinear model: classic RK4 in steps of at most 0.02 / (omega0 sqrt(1 + r^2) + gamma), the
+    test at every step.
+
+    Parameters
+    ----------
+    r_sq : array_like
+        (A / A_c,r)^2 of each member.
+    theta, velocity : array_like
+        Theta(0) (rad) and Theta'(0) (rad/s), as :func:`slow_start` gives them.
+    omega0_sq, horizon, damping, model
+        omega0^2 (1/s^2, > 0), T (s), gamma (1/s) and the model, as :func:`horizon_factor`.
+
+    Returns
+    -------
+    ndarray of bool
+        Broadcast over the inputs.
+    """
+    check_choice("model", model, _MODELS)
+    r_sq, theta, velocity, omega0_sq, horizon, damping = np.broadcast_arrays(
+        *(np.asarray(x, float) for x in (r_sq, theta, velocity, omega0_sq, horizon, damping)))
+    if model == "linear":
+        return _linear_stands(r_sq, theta, velocity, omega0_sq, horizon, damping)
+    return _nonlinear_stands(r_sq, theta, velocity, omega0_sq, horizon, damping)
+
+
+def _linear_stands(r_sq, th0, v0, omega0_sq, horizon, damping):
+    """:func:`averaged_stands` of the linear model, in closed form (arrays of one shape)."""
+    k = omega0_sq * (1.0 - r_sq)
+    disc = damping * damping + 4.0 * k
+    with np.errstate(all="ignore"):
+        # D > 0: two real exponents (exp clipped: beyond e^700 the member is far past pi/2)
+        root = np.sqrt(np.abs(disc))
+        l1, l2 = 0.5 * (-damping + root), 0.5 * (-damping - root)
+        c1, c2 = (v0 - l2 * th0) / root, (l1 * th0 - v0) / root
+
+        def real(t):
+            return c1 * np.exp(np.minimum(l1 * t, 700.0)) + c2 * np.exp(np.minimum(l2 * t, 700.0))
+
+        t_real = np.log(-c2 * l2 / (c1 * l1)) / root  # the zero of Theta', where there is one
+        # D < 0: a damped oscillation; D = 0 by its own formula below
+        w = 0.5 * root
+        d = v0 + 0.5 * damping * th0
+        phase = np.arctan2(d / w, th0)
+
+        def oscillation(t):
+            return np.exp(-0.5 * damping * t) * (th0 * np.cos(w * t) + d / w * np.sin(w * t))
+
+        turn = -np.arctan(0.5 * damping / w)
+        t_osc = (phase + turn + np.pi * np.ceil(-(phase + turn) / np.pi)) / w
+
+        def critical(t):
+            return (th0 + d * t) * np.exp(-0.5 * damping * t)
+
+        t_crit = 2.0 * v0 / (damping * d)
+        kinds = [disc > 0, disc < 0]
+        at_end = np.select(kinds, [real(horizon), oscillation(horizon)], critical(horizon))
+        t_turn = np.select(kinds, [t_real, t_osc], t_crit)
+        inside = np.isfinite(t_turn) & (t_turn > 0.0) & (t_turn < horizon)
+        t_turn = np.where(inside, t_turn, 0.0)
+        at_turn = np.select(kinds, [real(t_turn), oscillation(t_turn)], critical(t_turn))
+    largest = np.maximum(np.abs(th0), np.abs(at_end))
+    largest = np.where(inside, np.maximum(largest, np.abs(at_turn)), largest)
+    return largest < 0.5 * np.pi
+
+
+def _nonlinear_stands(r_sq, th, v, omega0_sq, horizon, damping):
+    """:func:`averaged_stands` of the nonlinear model, by RK4 (arrays of one shape)."""
+    shape = th.shape
+    r_sq, th, v, omega0_sq, horizon, damping = (a.reshape(-1).copy()
+                                                for a in (r_sq, th, v, omega0_sq, horizon, damping))
+    rate = np.sqrt(omega0_sq * (1.0 + r_sq)) + damping
+    n = np.maximum(1, np.ceil(horizon * rate / 0.02)).astype(np.int64)
+    h = horizon / n
+    stands = np.abs(th) < 0.5 * np.pi
+    going = np.flatnonzero(stands)
+
+    def force(x, y, w2, q, g):
+        return w2 * np.sin(x) * (1.0 - q * np.cos(x)) - g * y
+
+    step = 0
+    while going.size:
+        going = going[n[going] > step]
+        x, y, dt, w2, q, g = th[going], v[going], h[going], omega0_sq[going], r_sq[going], damping[going]
+        k1x, k1y = y, force(x, y, w2, q, g)
+        k2x, k2y = y + 0.5 * dt * k1y, force(x + 0.5 * dt * k1x, y + 0.5 * dt * k1y, w2, q, g)
+        k3x, k3y = y + 0.5 * dt * k2y, force(x + 0.5 * dt * k2x, y + 0.5 * dt * k2y, w2, q, g)
+        k4x, k4y = y + dt * k3y, force(x + dt * k3x, y + dt * k3y, w2, q, g)
+        th[going] = x + dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+        v[going] = y + dt / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+        fell = np.abs(th[going]) >= 0.5 * np.pi
+        stands[going[fell]] = False
+        going = going[~fell]
+        step += 1
+    return stands.reshape(shape)

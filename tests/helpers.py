@@ -220,10 +220,10 @@ def no_kernel(*args, **kwargs):
     raise AssertionError("a kernel was built before the input was checked")
 
 
-def averaged_fall_time(r, omega0_sq, theta0, damping, model, t_max):
-    """When the averaged equation's slow part, from (theta0, 0), reaches pi/2 (DOP853; inf if not
-    by t_max): Theta'' + gamma Theta' = omega0^2 g(Theta) (1 - r^2 h(Theta)), with g, h = Theta, 1
-    (linear) or sin, cos (nonlinear); r = A / A_c,r."""
+def averaged_fall_time(r, omega0_sq, theta0, damping, model, t_max, velocity=0.0):
+    """When the averaged equation's slow part, from (theta0, velocity), reaches +-pi/2 (DOP853; inf
+    if not by t_max): Theta'' + gamma Theta' = omega0^2 g(Theta) (1 - r^2 h(Theta)), with g, h =
+    Theta, 1 (linear) or sin, cos (nonlinear); r = A / A_c,r."""
     from scipy.integrate import solve_ivp
 
     def rhs(_, y):
@@ -234,8 +234,8 @@ def averaged_fall_time(r, omega0_sq, theta0, damping, model, t_max):
         return [y[1], force - damping * y[1]]
 
     def falls(_, y):
-        return y[0] - 0.5 * math.pi
+        return abs(y[0]) - 0.5 * math.pi
 
     falls.terminal, falls.direction = True, 1
-    sol = solve_ivp(rhs, (0.0, t_max), [theta0, 0.0], method="DOP853", rtol=1e-12, atol=1e-15, events=falls)
+    sol = solve_ivp(rhs, (0.0, t_max), [theta0, velocity], method="DOP853", rtol=1e-12, atol=1e-15, events=falls)
     return float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf

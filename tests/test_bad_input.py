@@ -280,6 +280,11 @@ def probes(results):
         ("grid", lambda v: tp.scan(v), None)]
     th_base = dict(omega_min=300.0, omega_max=600.0, n_sines=10, n_runs=4, n_steps=200, seed=1)
     out["thresholds"] = field_probes(tp.thresholds, th_base, ["bracket", "rtol", "coarse", "n_runs", "length"])
+    out["predict_thresholds"] = field_probes(tp.predict_thresholds, {**th_base, "model": "nonlinear"},
+                                             ["bracket", "rtol", "coarse", "n_runs", "length", "damping", "theta0",
+                                              "dtheta0", "model", "n_steps", "seed"]) + [
+        ("grid", lambda v: tp.predict_thresholds(v), None),
+        ("grid", lambda v: tp.predict_thresholds(th.assign_attrs(seed_entropy=v)), None)]
     members = dict(omega=np.full((2, 3), 300.0), phi=np.zeros((2, 3)), amplitude=100.0, omega0_sq=1.0)
     out["simulate"] = [(k, (lambda v, k=k: tp.simulate(**{**members, k: v}, n_steps=50)), None)
                        for k in ("omega", "phi", "amplitude", "omega0_sq", "n_sines")] + field_probes(

@@ -1,14 +1,17 @@
 """The finite-horizon theory (``taichi_pend._theory``): the horizon factor against the averaged
-equation integrated with SciPy, where no threshold exists, and bad input."""
+equation integrated with SciPy, where no threshold exists, and bad input; a member's slow start
+and whether its slow part stands to the horizon, against the same integration."""
 
 import math
 
 import numpy as np
 import pytest
 from helpers import averaged_fall_time
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import taichi_pend as tp
-
+from taichi_pend import _theory
 
 CASES = [(1.0, 10.0, math.pi / 180), (4.0, 3.0, 0.05), (0.5, 25.0, 0.3)]
 
@@ -71,3 +74,46 @@ def test_extreme_inputs_answer_at_once_and_within_range():
     assert tp.horizon_factor(omega0_sq=1.0, damping=1e-300, horizon=1e300) == 1.0
     with pytest.raises(ValueError, match="nonlinear model with friction needs omega0 horizon"):
         tp.horizon_factor(omega0_sq=1.0, damping=0.5, horizon=1e5, model="nonlinear")
+
+
+# --- the averaged slow part of one member: its start and whether it stands to the horizon ---
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+@settings(max_examples=25, deadline=None)
+@given(r=st.floats(0.0, 2.0), theta=st.floats(-1.5, 1.5), velocity=st.floats(-3.0, 3.0),
+       omega0_sq=st.floats(0.2, 5.0), horizon=st.floats(0.5, 20.0), damping=st.sampled_from([0.0, 0.3, 2.5]))
+def test_averaged_stands_as_the_integrated_equation(model, r, theta, velocity, omega0_sq, horizon, damping):
+    # the closed form (linear) and RK4 (nonlinear) against DOP853 at 1e-12; a case whose largest
+    # |Theta| lies within 1e-5 of pi/2 may go either way
+    stands = _theory.averaged_stands(r * r, theta, velocity, omega0_sq=omega0_sq, horizon=horizon,
+                                     damping=damping, model=model)
+    fall = averaged_fall_time(r, omega0_sq, theta, damping, model, horizon, velocity=velocity)
+    near = [averaged_fall_time(r, omega0_sq, theta * (1 + q), damping, model, horizon, velocity=velocity * (1 + q))
+            for q in (-1e-5, 1e-5)]
+    if (near[0] == math.inf) == (near[1] == math.inf):
+        assert bool(stands) == (fall == math.inf), (
+            f"{model}: r={r}, start ({theta}, {velocity}), omega0^2={omega0_sq}, T={horizon}, gamma={damping}: "
+            f"stands {bool(stands)}, DOP853 falls at {fall}")
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+@pytest.mark.parametrize("damping", [0.0, 0.5])
+def test_averaged_stands_changes_at_the_horizon_factor(model, damping):
+    # from (theta0, 0) the slow part stands above r* and falls below it
+    r = tp.horizon_factor(omega0_sq=1.0, damping=damping, model=model)
+    q = np.array([1 - 1e-4, 1 + 1e-4]) * r
+    stands = _theory.averaged_stands(q**2, math.pi / 180, 0.0, omega0_sq=1.0, horizon=10.0, damping=damping,
+                                     model=model)
+    assert stands.tolist() == [False, True], f"{model}, gamma={damping}: r* = {r}, stands at r* (1 -+ 1e-4): {stands}"
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+def test_the_slow_start_gives_back_theta0_and_its_velocity(model):
+    # theta = Theta + g(Theta) A S and theta' = Theta' (1 + g'(Theta) A S) + g(Theta) A U at t = 0
+    rng = np.random.default_rng(3)
+    amplitude, s, u = rng.uniform(50, 200, 40), rng.normal(0, 2e-5, 40), rng.normal(0, 1e-2, 40)
+    theta0, dtheta0 = rng.uniform(0.01, 1.0, 40), rng.normal(0, 0.5, 40)
+    theta, velocity = _theory.slow_start(theta0, dtheta0, amplitude, s, u, model)
+    g, dg = (theta, 1.0) if model == "linear" else (np.sin(theta), np.cos(theta))
+    assert np.allclose(theta + g * amplitude * s, theta0, rtol=0, atol=1e-15)
+    assert np.allclose(velocity * (1 + dg * amplitude * s) + g * amplitude * u, dtheta0, rtol=0, atol=1e-14)

@@ -60,7 +60,8 @@ from ._chunks import ChunkTask, members_of, term_weights
 from ._plan import plain, plan_scan
 from ._sampling import draw_cells
 
-__all__ = ["QUANTILES", "search_chunk", "thresholds", "thresholds_fingerprint"]
+__all__ = ["QUANTILES", "members_critical_amplitudes", "search_chunk", "search_dataset", "search_identity", "search_plan",
+           "search_ratios", "thresholds", "thresholds_fingerprint"]
 
 #: What a chunk of a thresholds run yields, per member (shape (k, n_runs)): the threshold as a
 #: ratio A*/A_c (NaN outside the bracket), the bracket status and the verification.
@@ -141,25 +142,22 @@ class _Notices:
         pass
 
 
-def _search_members(task, search: Search, bar) -> dict:
-    """The thresholds (ratios) of one chunk's members, their status and the verification."""
-    _runtime.ensure_init(task.arch, threads=task.threads)
-    members = members_of(task)
-    weights = term_weights(task, members.omega)
+def search_ratios(n_members: int, search: Search, survives, bar) -> "_Bisection":
+    """The upper edges of ``n_members`` members' thresholds, as ratios A/A_c (the module's coarse
+    pass from the top down, then bisection): ``survives(ratios, rows)`` says whether members
+    ``rows`` stand at ``ratios`` (arrays of one shape; rows may repeat, one call per launch),
+    ``bar.add(n)`` counts the launches.  Returns the final brackets and statuses."""
     (low, high), coarse, rtol = search.bracket, search.coarse, search.rtol
-    a_c = np.repeat(task.a_c, task.n_runs)
-    M = a_c.size
+    M = n_members
     grid = np.linspace(low, high, coarse + 1)
     state = _Bisection(low=np.full(M, grid[0]), high=np.full(M, grid[-1]), status=np.full(M, BELOW, np.int8))
     undecided = np.arange(M)
     top = coarse
-    notices = _Notices(bar)
     together = current_policy().coarse_amplitudes or coarse + 1
     while top >= 0 and undecided.size:  # coarse pass, from the top down, ``together`` at a time
         js = np.arange(top, max(top - together, -1), -1)
-        rows = np.tile(undecided, js.size)
-        stands = _survives(members, a_c, np.repeat(grid[js], undecided.size), rows, task.numerics,
-                           task.n_values, weights, notices).reshape(js.size, undecided.size)
+        stands = survives(np.repeat(grid[js], undecided.size), np.tile(undecided, js.size)).reshape(
+            js.size, undecided.size)
         falls = ~stands
         fell = falls.any(axis=0)
         j = js[np.argmax(falls, axis=0)[fell]]  # the highest grid amplitude where the member falls
@@ -171,10 +169,23 @@ def _search_members(task, search: Search, bar) -> dict:
         bar.add(int(js.size))
         top -= js.size
     active = np.flatnonzero(state.status == INSIDE)
-    while active.size:  # bisection, every member of the chunk in one launch per bisection_levels steps
-        active = _bisect(state, active, rtol, lambda ratios, rows: _survives(
-            members, a_c, ratios, rows, task.numerics, task.n_values, weights, notices))
+    while active.size:  # bisection, every member in one launch per bisection_levels steps
+        active = _bisect(state, active, rtol, survives)
         bar.add(current_policy().bisection_levels)
+    return state
+
+
+def _search_members(task, search: Search, bar) -> dict:
+    """The thresholds (ratios) of one chunk's members, their status and the verification."""
+    _runtime.ensure_init(task.arch, threads=task.threads)
+    members = members_of(task)
+    weights = term_weights(task, members.omega)
+    rtol = search.rtol
+    a_c = np.repeat(task.a_c, task.n_runs)
+    M = a_c.size
+    notices = _Notices(bar)
+    state = search_ratios(M, search, lambda ratios, rows: _survives(
+        members, a_c, ratios, rows, task.numerics, task.n_values, weights, notices), bar)
     inside = np.flatnonzero(state.status == INSIDE)
     verified = np.zeros(M, bool)
     if inside.size:  # both amplitudes in one launch: they share the member's excitation
@@ -223,7 +234,7 @@ def _launches(search: Search) -> int:
     return coarse + 1 + max(1, int(np.ceil(np.log2((high - low) / coarse / rtol)))) + 2
 
 
-def _identity(plan, search: Search) -> dict:
+def search_identity(plan, search: Search) -> dict:
     """The identity of a thresholds run (plain JSON types): the scan plan's config (at the
     bracket's top amplitude) plus the search's fields; its SHA-256 is the ``config_fingerprint``."""
     config = plan.config()
@@ -232,12 +243,12 @@ def _identity(plan, search: Search) -> dict:
 
 
 def _kind(search: Search) -> ChunkedRun:
-    return ChunkedRun(name="thresholds", identity=functools.partial(_identity, search=search), fields=FIELDS,
+    return ChunkedRun(name="thresholds", identity=functools.partial(search_identity, search=search), fields=FIELDS,
                       compute=functools.partial(search_chunk, search=search), units=lambda k: _launches(search),
                       unit="launch")
 
 
-def _plan(grid: Grid, numerics: Numerics, search: Search):
+def search_plan(grid: Grid, numerics: Numerics, search: Search):
     """The scan plan of a thresholds run, at the top amplitude searched (so that it checks that
     dt resolves the largest amplitude); refuses a grid that sets the amplitude."""
     if not grid.critical or grid.amplitude_ratio != 1.0 or grid.epsilon != 0.0:
@@ -253,8 +264,8 @@ def thresholds_fingerprint(grid: Grid | None = None, *, numerics: Numerics | Non
     made = route_keywords("thresholds_fingerprint", parameters, grid=(Grid, grid),
                           numerics=(Numerics, numerics), options=(RunOptions, None), search=(Search, search))
     search = made["search"]
-    return _chunked_run.fingerprint_here(_plan(made["grid"], made["numerics"], search),
-                                         functools.partial(_identity, search=search))
+    return _chunked_run.fingerprint_here(search_plan(made["grid"], made["numerics"], search),
+                                         functools.partial(search_identity, search=search))
 
 
 def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, options: RunOptions | None = None,
@@ -314,14 +325,14 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
     made = route_keywords("thresholds", parameters, grid=(Grid, grid), numerics=(Numerics, numerics),
                           options=(RunOptions, options), search=(Search, search))
     grid, numerics, options, search = made["grid"], made["numerics"], made["options"], made["search"]
-    plan = _plan(grid, numerics, search)
-    return _dataset(_chunked_run.run(_kind(search), plan, options), search)
+    plan = search_plan(grid, numerics, search)
+    return search_dataset(_chunked_run.run(_kind(search), plan, options), search)
 
 
 thresholds.__signature__ = keyword_signature(thresholds, Grid, Numerics, RunOptions, Search, leading=("grid",))
 
 
-def _member_thresholds(plan) -> np.ndarray:
+def members_critical_amplitudes(plan) -> np.ndarray:
     """A_c,r of every member of every cell, shape (n_cells, n_runs), 1/s^2: the averaged
     potential's threshold sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2) for the member's own frequencies,
     drawn again on the host as the chunks drew them (the draws depend on the cell's
@@ -340,7 +351,7 @@ def _member_thresholds(plan) -> np.ndarray:
     return out
 
 
-def _dataset(outcome, search: Search):
+def search_dataset(outcome, search: Search):
     """The labelled result of a thresholds run from its members' ratios (NaN and NOT_COMPUTED
     where a shard left a cell)."""
     plan, arrays = outcome.plan, outcome.arrays
@@ -361,7 +372,7 @@ def _dataset(outcome, search: Search):
                         {"long_name": "largest A_star: the smallest A with p = 1", "units": "1/s^2"}),
         "A_quantile": (dims + ["quantile"], cell(quantiles), {"long_name": "quantiles of A_star", "units": "1/s^2"}),
         "A_c": (dims, cell(a_c), {"long_name": "perturbative critical amplitude", "units": "1/s^2"}),
-        "A_c_member": (dims + ["run"], cell(_member_thresholds(plan)),
+        "A_c_member": (dims + ["run"], cell(members_critical_amplitudes(plan)),
                        {"long_name": "perturbative critical amplitude of the member's own frequencies",
                         "units": "1/s^2"}),
     }
