@@ -252,8 +252,9 @@ def averaged_stands(r_sq, theta, velocity, *, omega0_sq, horizon, damping=0.0, m
     e^{-gamma t/2} (Theta_0 cos w t + (Theta_0' + gamma Theta_0 / 2) / w sin w t), w = sqrt(-D)/2,
     for D < 0; its largest abs(Theta) on [0, T] is at t = 0, at T, or at the first zero of Theta'
     (at most one for D >= 0; for D < 0 the later extrema are smaller, e^{-gamma pi / 2w} each).
-    Nonlinear model: classic RK4 in steps of at most 0.02 / (omega0 sqrt(1 + r^2) + gamma), the
-    test at every step.
+    Nonlinear model: a start inside the well of the slow potential about 0 (r > 1) with less energy
+    than its rim stands for good; the others by classic RK4 in steps of at most 0.05 / (omega0
+    sqrt(1 + r^2) + gamma), the test at every step.
 
     Parameters
     ----------
@@ -317,16 +318,27 @@ def _linear_stands(r_sq, th0, v0, omega0_sq, horizon, damping):
     return largest < 0.5 * np.pi
 
 
+#: The nonlinear averaged equation's RK4 step, times omega0 sqrt(1 + r^2) + gamma.
+_RK4_STEP = 0.05
+
+
 def _nonlinear_stands(r_sq, th, v, omega0_sq, horizon, damping):
     """:func:`averaged_stands` of the nonlinear model, by RK4 (arrays of one shape)."""
     shape = th.shape
     r_sq, th, v, omega0_sq, horizon, damping = (a.reshape(-1).copy()
                                                 for a in (r_sq, th, v, omega0_sq, horizon, damping))
     rate = np.sqrt(omega0_sq * (1.0 + r_sq)) + damping
-    n = np.maximum(1, np.ceil(horizon * rate / 0.02)).astype(np.int64)
+    n = np.maximum(1, np.ceil(horizon * rate / _RK4_STEP)).astype(np.int64)
     h = horizon / n
     stands = np.abs(th) < 0.5 * np.pi
-    going = np.flatnonzero(stands)
+    # r^2 > 1: the slow potential U = omega0^2 (cos Theta + r^2 sin^2 Theta / 2) has a well about 0
+    # whose rim, cos Theta = 1 / r^2, lies inside pi/2; a start inside it below the rim's
+    # U = omega0^2 (r^4 + 1) / (2 r^2) stays in it (friction only lowers the energy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        energy = 0.5 * v * v + omega0_sq * (np.cos(th) + 0.5 * r_sq * np.sin(th) ** 2)
+        held = (r_sq > 1.0) & (np.abs(th) < np.arccos(1.0 / r_sq)) & (
+            energy < omega0_sq * (r_sq * r_sq + 1.0) / (2.0 * r_sq))
+    going = np.flatnonzero(stands & ~held)
 
     def force(x, y, w2, q, g):
         return w2 * np.sin(x) * (1.0 - q * np.cos(x)) - g * y

@@ -18,6 +18,7 @@ from .._analysis._bracket import ABOVE
 from .._analysis._curves import plot_collapse, plot_p_vs_amplitude
 from .._analysis._fits import boltzmann
 from .._analysis._plotting import LABELS, a_c_formula
+from .._scan._predicted import predict_thresholds
 from .._scan._thresholds import thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
 from ._figures import save_figure
@@ -60,7 +61,7 @@ def analyse(ds) -> dict:
     the paper's N, with their bootstrap intervals."""
     n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
     paper_n = [n for n in PAPER_FIG5A if n in ds.n_sines.values]
-    out = {"members": threshold_intervals(ds, n_boot=n_boot), "n_boot": n_boot}
+    out = {"members": threshold_intervals(ds, n_boot=n_boot), "n_boot": n_boot, "predicted": predict_thresholds(ds)}
     for label, weighted in _WEIGHTINGS:
         out[label] = boltzmann_intervals(ds.sel(n_sines=paper_n), amplitude_ratio=FIT_RATIOS,
                                          weighted=weighted, n_boot=n_boot)
@@ -195,8 +196,10 @@ def report(ds, model, analysis=None) -> str:
         verdict = (f"The paper's values inside our intervals: {counts}. Neither weighting makes our fit "
                    f"consistent with all the paper's values{lean}.")
     members = analysis["members"]
-    rows = ["| N | analytic A_c | A0 = median A* [95% interval] | A0 / A_c | A_numerical | its 95% lower bound | "
-            "A_numerical / A_c |", "|---|---|---|---|---|---|---|"]
+    predicted = analysis["predicted"]
+    rows = ["| N | analytic A_c | A0 = median A* [95% interval] | A0 / A_c | predicted A0 / A_c | A_numerical | "
+            "its 95% lower bound | A_numerical / A_c |", "|---|---|---|---|---|---|---|---|"]
+    held = 0
     top = search_bracket(ds)[1]
     for n in ds.n_sines.values:
         a_c = float(ds.A_c.sel(n_sines=n))
@@ -206,11 +209,15 @@ def report(ds, model, analysis=None) -> str:
         shown = (f"{num:.2f} | {float(m.A_numerical_bound):.2f} | {num / a_c:.3f}" if not above else
                  f"> {top:g} A_c ({above} members fall at the bracket's top) | {float(m.A_numerical_bound):.2f} | "
                  f"> {top:g}")
+        guess = float(predicted.A0.sel(n_sines=n))
+        held += int(float(m.A0_low) <= guess <= float(m.A0_high))
         rows.append(f"| {int(n)} | {a_c:.2f} | {a0:.2f} [{float(m.A0_low):.2f}, {float(m.A0_high):.2f}] | "
-                    f"{a0 / a_c:.3f} | {shown} |")
+                    f"{a0 / a_c:.3f} | {guess / a_c:.3f} | {shown} |")
     return ("\n".join(lines) + "\n\n" + verdict + "\n\nThe median threshold and the largest one per N (the "
             "paper's numerical A_c, with a one-sided distribution-free lower bound of the (1 − 1/n) quantile; "
-            "the bootstrap of a maximum gives no upper bound):\n\n" + "\n".join(rows))
+            "the bootstrap of a maximum gives no upper bound), and the median threshold that the averaged "
+            "equation of each member's slow part predicts from its start (`tp.predict_thresholds`, no fit: "
+            f"inside the measured A0's interval for {held} of {ds.n_sines.size} N):\n\n" + "\n".join(rows))
 
 
 def which_model(analysis_of) -> str:

@@ -22,6 +22,7 @@ from .._analysis._bootstrap import threshold_intervals
 from .._analysis._bracket import ABOVE, stands
 from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
+from .._scan._predicted import predict_thresholds
 from .._scan._thresholds import thresholds, thresholds_fingerprint
 from ._figures import save_figure
 
@@ -104,6 +105,17 @@ def _range(values) -> str:
     return "–" if not v.size else f"{v.min():.3f} – {np.median(v):.3f} – {v.max():.3f}"
 
 
+def _predicted_a0(ds, model):
+    """N -> the predicted A0 of every cell (``tp.predict_thresholds`` of the maps' run at the size
+    whose fingerprint ``ds`` records), or None where ``ds`` is no run of :func:`maps_config`."""
+    for quick in (True, False):
+        cfg = maps_config(quick, model)
+        if fingerprint(cfg) == ds.attrs.get("config_fingerprint"):
+            return {int(part["n_sines"][0]): predict_thresholds(**part).A0.sel(n_sines=part["n_sines"][0])
+                    for part in cfg["parts"]}
+    return None
+
+
 def report(ds, model) -> str:
     """Per N: the range of both ratios over the plane, the bootstrap resolution of A0, where A_c
     predicts A_numerical within 10 %, and both ratios by omega_min / omega_max."""
@@ -114,10 +126,14 @@ def report(ds, model) -> str:
              f"{runs} runs per cell, {ds.sizes['omega_min']} × {ds.sizes['omega_max']} cells, "
              f"brackets {bracket_text(ds)}, "
              f"rtol {float(ds.attrs['rtol']):g}; {verified_fraction(ds):.1%} of the members "
-             "verified). Ranges are min – median – max over the cells.\n",
-             "| N | A0 / A_c | A0's 95% interval, median half-width | A_numerical / A_c | cells with "
+             "verified). Ranges are min – median – max over the cells. The predicted A0 is the median of the "
+             "thresholds that the averaged equation of each member's slow part gives from its start "
+             "(`tp.predict_thresholds`, no fit).\n",
+             "| N | A0 / A_c | A0's 95% interval, median half-width | predicted − measured A0 / A_c | cells with "
+             "the predicted A0 in the interval | A_numerical / A_c | cells with "
              f"\\|A_numerical / A_c − 1\\| ≤ {GOOD:g} | cells with members above the bracket |",
-             "|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|"]
+    predicted = _predicted_a0(ds, model)
     bins = ["| N | statistic | " + " | ".join(f"ω_min/ω_max in [{a:g}, {b:g})" for a, b in
                                              zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True)) + " |",
             "|---|---|" + "---|" * (len(RATIO_BINS) - 1)]
@@ -129,7 +145,14 @@ def report(ds, model) -> str:
         half = 0.5 * (iv.A0_high - iv.A0_low).transpose("omega_min", "omega_max").values / a_c
         above = int((sub.bracket_status == ABOVE).any("run").sum())
         good = np.isfinite(num) & (np.abs(num - 1) <= GOOD)
-        lines.append(f"| {int(n)} | {_range(a0)} | {np.nanmedian(half):.3f} A_c | {_range(num)} | "
+        guess, held = "not computed", "–"
+        if predicted is not None:
+            pred = predicted[int(n)].transpose("omega_min", "omega_max").values / a_c
+            low = iv.A0_low.transpose("omega_min", "omega_max").values / a_c
+            high = iv.A0_high.transpose("omega_min", "omega_max").values / a_c
+            guess = _range(pred - a0)
+            held = f"{int(((low <= pred) & (pred <= high)).sum())} of {pred.size}"
+        lines.append(f"| {int(n)} | {_range(a0)} | {np.nanmedian(half):.3f} A_c | {guess} | {held} | {_range(num)} | "
                      f"{int(good.sum())} of {num.size} | {above} |")
         for name, values in (("A0 / A_c", a0), ("A_numerical / A_c", num)):
             cells = []

@@ -9,6 +9,7 @@ from ..._analysis._amplitudes import p_of_amplitude
 from ..._analysis._bootstrap import threshold_intervals
 from ..._analysis._plotting import VALUE_LABELS
 from ..._physics import omega0_squared
+from ..._scan._predicted import predict_thresholds
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
 from ._common import search
@@ -44,9 +45,11 @@ def undriven_fall(omega0_sq: float, damping: float, theta0: float, bound: float 
 
 def damping_analysis(ds):
     """The damping experiment's analysis, which its figure and report read: per (N, gamma), A0 / A_c
-    with its bootstrap interval, p(A_c) with its Wilson interval, the undriven fall time."""
+    with its bootstrap interval and as the averaged equation predicts it (``tp.predict_thresholds``),
+    p(A_c) with its Wilson interval, the undriven fall time."""
     n_boot = N_BOOT[int(ds.attrs["n_runs"]) < 1000]
     a0 = threshold_intervals(ds, n_boot=n_boot)
+    predicted = predict_thresholds(ds).A0
     a_c = ds.A_c  # the same for every gamma of one N
     rows = {}
     for n in ds.n_sines.values:
@@ -58,6 +61,7 @@ def damping_analysis(ds):
             omega0_sq = float(omega0_squared(ds.attrs["problem"], length=float(ds.length), g=float(ds.attrs["g"])))
             rows[(int(n), float(damping))] = dict(
                 a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
+                predicted=float(predicted.sel(n_sines=n, damping=damping)) / ac,
                 p=float(pc.p), p_low=float(pc.p_low), p_high=float(pc.p_high),
                 fall=undriven_fall(omega0_sq, float(damping), float(ds.attrs["theta0"])))
     return rows
@@ -76,6 +80,8 @@ def damping_figure(ds, out_dir, model, analysis=None):
         left.errorbar(gammas, [x["a0"] for x in r], yerr=[[x["a0"] - x["low"] for x in r],
                                                           [x["high"] - x["a0"] for x in r]],
                       marker="o", capsize=3, label=label)
+        left.plot(gammas, [x["predicted"] for x in r], "x", color=left.lines[-1].get_color(),
+                  label=f"predicted, {label}")
         right.errorbar(gammas, [x["p"] for x in r], yerr=[[x["p"] - x["p_low"] for x in r],
                                                           [x["p_high"] - x["p"] for x in r]],
                        marker="o", capsize=3, label=label)
@@ -93,11 +99,12 @@ def damping_figure(ds, out_dir, model, analysis=None):
 
 def damping_report(ds, model, analysis=None) -> str:
     rows = damping_analysis(ds) if analysis is None else analysis
-    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | p at A_c | 95 % interval | undriven fall (s) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | predicted A0 / A_c | p at A_c | 95 % interval | "
+             "undriven fall (s) |", "|---|---|---|---|---|---|---|---|"]
     for (n, g), r in rows.items():
-        lines.append(f"| {n} | {g:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['p']:.2f} | "
-                     f"{r['p_low']:.2f}–{r['p_high']:.2f} | {r['fall']:.2f} |")
+        lines.append(f"| {n} | {g:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['predicted']:.3f} | "
+                     f"{r['p']:.2f} | {r['p_low']:.2f}–{r['p_high']:.2f} | {r['fall']:.2f} |")
+    held = sum(r["low"] <= r["predicted"] <= r["high"] for r in rows.values())
     gammas = sorted({g for _, g in rows})
     text = []
     for n in sorted({n for n, _ in rows}):
@@ -110,5 +117,8 @@ def damping_report(ds, model, analysis=None) -> str:
             "(Kapitza) does not see γ, so A_c is the same for all. Measured: " + "; ".join(text) + ". Undriven, "
             f"the pendulum falls after {first['fall']:.2f} s at γ = {gammas[0]:g} and {last['fall']:.2f} s at γ = "
             f"{gammas[-1]:g} 1/s (exact linear solution; τ_max = {t_max:g} s): friction slows every fall, so within "
-            "the horizon members stand at lower amplitudes.\n\n" + "\n".join(lines))
+            "the horizon members stand at lower amplitudes. The averaged equation of each member's slow part, "
+            "from the start its micromotion gives it (`tp.predict_thresholds`: friction, horizon and phases, no "
+            f"fit), puts A0 inside the measured interval in {held} of {len(rows)} cells: friction moves A0 "
+            "through the horizon, not through the averaged potential.\n\n" + "\n".join(lines))
 
