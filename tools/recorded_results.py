@@ -201,9 +201,9 @@ def results(full: bool = False) -> dict:
             ds = tp.thresholds(**{**SEARCH_BASE, **extra}, model=model)
             for key, value in _numeric_arrays(ds).items():
                 out[f"search_{model}_{name}/{key}"] = value
-    from taichi_pend._paper._reproduce import BEYOND_EXPERIMENTS, EXPERIMENTS, THRESHOLD_EXPERIMENTS, compute
-    every = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
+    from taichi_pend._paper._reproduce import ALL_EXPERIMENTS, compute
 
+    every = ALL_EXPERIMENTS
     with tempfile.TemporaryDirectory() as tmp:
         for model in ("linear", "nonlinear"):
             for name, exp in every.items():

@@ -99,7 +99,7 @@ def _reproduce(args) -> int:
     only = None if args.only is None else [s.strip() for s in args.only.split(",")]
     if only is not None and "" in only:
         raise ValueError(f"--only {args.only!r} has an empty name; give comma-separated experiments, e.g. "
-                         "--only fig1,fig2, or a group: paper, members, beyond")
+                         "--only fig1,fig2, or a group: paper, members, beyond, theory")
     check_folder(args.out, "--out")
     arch = start_runtime(args)
     print(f"taichi-pend {__version__} on {arch}: reproducing "
@@ -156,8 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="the paper's figures, their data and report.md")
     r.add_argument("--quick", action="store_true", help="the same pipeline at a small size")
     r.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig1,fig2, or the groups paper "
-                   "(the figures and Table I), members (thresholds, maps) and beyond (damping, own_thresholds, "
-                   "survival, spectra; not run without --only)")
+                   "(the figures and Table I), members (thresholds, maps), beyond (damping, own_thresholds, "
+                   "survival, spectra) and theory (horizon); the last two not run without --only")
     r.add_argument("--out", default="results", help="output folder (default results/)")
     r.add_argument("--model", choices=(*MODELS, "both"), default=_NUMERICS.model)
     r.add_argument("--recompute", action="store_true", help="ignore cached data")

@@ -27,8 +27,8 @@ from .._validation import shown
 from . import _beyond, _fig5_thresholds, _figures, _maps, _reports
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
-__all__ = ["BEYOND_EXPERIMENTS", "DEFAULT", "EXPERIMENTS", "Experiment", "GROUPS", "THRESHOLD_EXPERIMENTS",
-           "cache_key", "compute", "experiment_config", "reproduce"]
+__all__ = ["ALL_EXPERIMENTS", "BEYOND_EXPERIMENTS", "DEFAULT", "EXPERIMENTS", "Experiment", "GROUPS",
+           "THEORY_EXPERIMENTS", "THRESHOLD_EXPERIMENTS", "cache_key", "compute", "experiment_config", "reproduce"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,12 +115,23 @@ BEYOND_EXPERIMENTS = {
                           run=_beyond.spectra_run, fingerprint=_beyond.spectra_fingerprint,
                           analyse=_beyond.spectra_analysis),
 }
+#: What a threshold measures: the measured A0 beside the averaged dynamics' prediction over the
+#: horizon, theta0, gamma and N (``_beyond._horizon``).  Not in the default run, nor in ``beyond``.
+THEORY_EXPERIMENTS = {
+    "horizon": Experiment("horizon", "What a threshold measures — A0 beside the averaged dynamics' prediction "
+                          "over the horizon", _beyond.horizon_config, _beyond.horizon_figure, _beyond.horizon_report,
+                          run=_beyond.horizon_run, fingerprint=_beyond.horizon_fingerprint,
+                          analyse=_beyond.horizon_analysis),
+}
+#: Every experiment by name.
+ALL_EXPERIMENTS = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS, **THEORY_EXPERIMENTS}
 
 
 #: Names ``only`` also takes for several experiments: the paper's figures and Table I (the scans
 #: of ``EXPERIMENTS``), the experiments built on every member's critical amplitude, and those
 #: beyond the paper.
-GROUPS = {"paper": tuple(EXPERIMENTS), "members": tuple(THRESHOLD_EXPERIMENTS), "beyond": tuple(BEYOND_EXPERIMENTS)}
+GROUPS = {"paper": tuple(EXPERIMENTS), "members": tuple(THRESHOLD_EXPERIMENTS), "beyond": tuple(BEYOND_EXPERIMENTS),
+          "theory": tuple(THEORY_EXPERIMENTS)}
 #: What ``reproduce`` runs without ``only``: the paper and the member-by-member thresholds.
 DEFAULT = GROUPS["paper"] + GROUPS["members"]
 
@@ -140,13 +151,9 @@ def _expand(only) -> list:
 def _experiment(name: str) -> Experiment:
     if not isinstance(name, str):
         raise TypeError(f"name={shown(name)}: an experiment is named by a string, e.g. 'fig1'")
-    if name in EXPERIMENTS:
-        return EXPERIMENTS[name]
-    if name in THRESHOLD_EXPERIMENTS:
-        return THRESHOLD_EXPERIMENTS[name]
-    if name in BEYOND_EXPERIMENTS:
-        return BEYOND_EXPERIMENTS[name]
-    known = ", ".join({**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS})
+    if name in ALL_EXPERIMENTS:
+        return ALL_EXPERIMENTS[name]
+    known = ", ".join(ALL_EXPERIMENTS)
     raise ValueError(f"name={shown(name)}: unknown experiment; choose from {known}")
 
 
@@ -261,7 +268,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
         ``EXPERIMENTS``, ``THRESHOLD_EXPERIMENTS`` and ``BEYOND_EXPERIMENTS``; the group names
         of ``GROUPS`` stand for theirs (``"paper"``: the figures and Table I, ``"members"``:
         ``thresholds`` and ``maps``, ``"beyond"``: ``damping``, ``own_thresholds``, ``survival``
-        and ``spectra``).
+        and ``spectra``, ``"theory"``: ``horizon``).
     out_dir : str
         Folder of the figures and ``report.md``; the data go to ``out_dir/data``.
     quick : bool
@@ -274,7 +281,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     log : callable
         Called with one line per experiment and model (time and files written).
     """
-    known = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS}
+    known = ALL_EXPERIMENTS
     names = list(DEFAULT) if only is None else _expand(only)
     if not names or "" in names:
         raise ValueError(f"only={only!r} names no experiment; leave it out for the default run (the paper and "

@@ -69,3 +69,24 @@ def test_the_undriven_fall_time_is_the_exact_solutions():
                       n_steps=100_000, return_state=True)
     expected = [_beyond.undriven_fall(w0, g, theta0) for g in (0.0, 3.0, 30.0)]
     np.testing.assert_allclose(res.tau * 1e-4, expected, atol=2e-4)
+
+
+def test_theory_puts_the_prediction_beside_every_measured_a0(tmp_path):
+    # the horizon experiment at the quick size: every cell with a finite-horizon threshold has its
+    # measured A0, interval and prediction, the prediction within 0.05 A_c of the measurement, and
+    # the cells where the undriven pendulum stands to the horizon are reported as such
+    out = tmp_path / "res"
+    assert main(["reproduce", "--quick", "--only", "theory", "--out", str(out), "--arch", "cpu"]) == 0
+    assert (out / "theory-horizon-linear.png").stat().st_size > 1000
+    report = (out / "report.md").read_text()
+    held = re.search(r"inside the measured A0's 95 % interval in (\d+) of (\d+) cells", report)
+    assert held and int(held.group(2)) == 6, report[:2000]
+    row = r"^\| (\d+) \| (\d+) \| (\d+) \| ([\d.]+) \| (\d\.\d+) \| \d\.\d+–\d\.\d+ \| (\d\.\d+) \| \d\.\d+ \|$"
+    rows = re.findall(row, report, flags=re.M)
+    assert len(rows) == 6, rows
+    for t, angle, n, damping, measured, predicted in rows:
+        assert abs(float(measured) - float(predicted)) < 0.05, (t, angle, n, damping, measured, predicted)
+    assert report.count("| none: ") == 2 and "no finite-horizon threshold" in report
+    assert not set(_reproduce.GROUPS["theory"]) & (set(_reproduce.DEFAULT) | set(_reproduce.GROUPS["beyond"]))
+    data = tp.load(out / "data" / "horizon-linear-quick.nc")
+    assert {"A_star_predicted", "A0_predicted"} <= set(data) and list(data.horizon.values) == [5.0, 5.0, 10.0, 10.0]

@@ -2,7 +2,7 @@ r"""Beyond the paper: what friction does, how much of the members' spread of thr
 own frequencies explain, whether survival lasts past the paper's horizon, and other spectra.
 Each experiment is one module with its configuration, cache key, analysis, figure and report
 section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_survival``,
-``_spectra``.
+``_spectra``; and ``_horizon`` (``--only theory``).
 
 * ``damping``: every member's threshold A*_r at N = 10 and 40, omega in [300, 600] rad/s,
   l = g, for friction rates gamma from 0 to 1.5 1/s; A0 / A_c (the median threshold, with its
@@ -16,6 +16,8 @@ section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_su
 * ``survival``: the Fig. 5a sweep with every member's fall step; S(t) = P(tau > t) of its cells
   (:func:`taichi_pend.survival_curve`), and the share of the members standing at tau_max / 2
   that fall before tau_max.
+* ``horizon`` (the group ``theory``, not in ``beyond``: several times its cost): the measured A0
+  beside ``tp.predict_thresholds``' and the horizon factor over tau_max, theta0, gamma and N.
 * ``spectra``: every member's threshold at N = 10 and 40 for other frequency laws and
   amplitude exponents (:data:`SPECTRA`), A0 against each law's general A_c and against the
   paper's uniform-law formula.
@@ -23,6 +25,15 @@ section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_su
 
 from ._common import BEYOND_N, fingerprint
 from ._damping import DAMPING, damping_analysis, damping_config, damping_figure, damping_report, undriven_fall
+from ._horizon import (
+    HORIZON,
+    horizon_analysis,
+    horizon_config,
+    horizon_figure,
+    horizon_fingerprint,
+    horizon_report,
+    horizon_run,
+)
 from ._own import own_analysis, own_config, own_figure, own_report
 from ._spectra import (
     SPECTRA,
@@ -35,8 +46,9 @@ from ._spectra import (
 )
 from ._survival import SURVIVAL_RATIOS, survival_analysis, survival_config, survival_figure, survival_report
 
-__all__ = ["BEYOND_N", "DAMPING", "SPECTRA", "SURVIVAL_RATIOS", "damping_analysis", "damping_config",
-           "damping_figure", "damping_report", "fingerprint", "own_analysis", "own_config", "own_figure",
+__all__ = ["BEYOND_N", "DAMPING", "HORIZON", "SPECTRA", "SURVIVAL_RATIOS", "damping_analysis", "damping_config",
+           "damping_figure", "damping_report", "fingerprint", "horizon_analysis", "horizon_config", "horizon_figure",
+           "horizon_fingerprint", "horizon_report", "horizon_run", "own_analysis", "own_config", "own_figure",
            "own_report", "spectra_analysis", "spectra_config", "spectra_figure", "spectra_fingerprint",
            "spectra_report", "spectra_run", "survival_analysis", "survival_config", "survival_figure",
            "survival_report", "undriven_fall"]
