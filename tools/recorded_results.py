@@ -104,8 +104,11 @@ def _scan_arrays(ds) -> dict:
 
 
 def _numeric_arrays(ds) -> dict:
-    """Every numeric data variable of ``ds`` (a search, an experiment's data), by name."""
-    return {name: np.asarray(v.values) for name, v in ds.data_vars.items() if v.dtype.kind in "biuf"}
+    """Every numeric data variable of ``ds`` (a search, an experiment's data), by name, but the
+    averaged dynamics' predictions (``*_predicted``): host NumPy, whose sines and exponentials
+    differ in their last bits between CPUs, and tested on their own (``tests/scan/test_predicted.py``)."""
+    return {name: np.asarray(v.values) for name, v in ds.data_vars.items()
+            if v.dtype.kind in "biuf" and not name.endswith("_predicted")}
 
 
 def _members(seed=3, M=40, N=24):
