@@ -227,3 +227,34 @@ def test_the_script_outside_slurm_says_so_and_does_nothing(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "sbatch" in lines[0], out.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scan.sbatch", "scan.toml"]
+
+
+def test_a_dask_cluster_on_slurm_gives_the_in_process_results(slurm, tmp_path, monkeypatch):
+    # dask-jobqueue's SLURMCluster as the executor: its workers are SLURM jobs of this node; a scan
+    # and a threshold search through it are the in-process ones bit for bit
+    if os.environ.get("TAICHI_PEND_REQUIRE_SLURM"):
+        import dask_jobqueue  # the "dask" extra has it: CI must not skip this test
+    else:
+        dask_jobqueue = pytest.importorskip("dask_jobqueue")
+    from distributed import Client
+
+    monkeypatch.setenv("SLURM_CONF", slurm.env["SLURM_CONF"])
+    scan = dict(omega_min=[200.0, 250.0], omega_max=[450.0, 550.0], n_sines=10, length=0.5, n_runs=40,
+                n_steps=20_000, seed=31, chunk_members=40)
+    search = dict(omega_min=300.0, omega_max=[500.0, 600.0], n_sines=10, length=0.5, n_runs=20, n_steps=20_000,
+                  seed=32, chunk_members=20)
+    cluster = dask_jobqueue.SLURMCluster(cores=1, processes=1, memory="2GB", walltime="00:20:00", queue="test",
+                                         python=sys.executable, log_directory=str(tmp_path / "logs"),
+                                         local_directory=str(tmp_path / "dask"))
+    try:
+        cluster.scale(jobs=2)
+        with Client(cluster) as client:
+            client.wait_for_workers(2, timeout=180)
+            through = tp.scan(**scan, executor=client.get_executor())
+            searched = tp.thresholds(**search, executor=client.get_executor())
+            hosts = {w["host"] for w in client.scheduler_info()["workers"].values()}
+            assert len(client.scheduler_info()["workers"]) == 2 and hosts, "two SLURM jobs, one worker each"
+    finally:
+        cluster.close()
+    same_data(through, tp.scan(**scan))
+    same_data(searched, tp.thresholds(**search))
