@@ -184,14 +184,16 @@ DEFINED_ONCE = {"BELOW", "INSIDE", "ABOVE", "NOT_COMPUTED", "RESAMPLE_BLOCK", "_
 #: Rules written out once, as code that spells them: a member's censored threshold and whether it
 #: stands at A (every other module calls ``censored`` and ``stands``), a cell's draws
 #: (``draw_cells``), a member's inverse-square sum (``inverse_square_sum``), and the checks of
-#: damping, the amplitude exponent and the band (``_validation``).
+#: damping, the amplitude exponent and the band (``_validation``), and a report's table
+#: (``_paper._tables.markdown_table``).
 RULES = {"the censored threshold": re.compile(r"BELOW,\s*-np\.inf"),
          "stands at A": re.compile(r"==\s*BELOW\)\s*\|\s*\("),
          "a cell's draws (redrawn once per distinct cell)": re.compile(r"\bdraw_cell\("),
          "a member's sum of c_i^2 / omega_i^2 (its own A_c,r)": re.compile(r"/\s*(np\.where\([^)]*\)|omega)\s*\*\*\s*2"),
          "damping >= 0": re.compile(r"damping must be >= 0"),
          "the amplitude exponent's bound": re.compile(r"abs\([^)]*\)\s*>\s*(10\b|MAX_AMPLITUDE_EXPONENT)"),
-         "omega_min < omega_max": re.compile(r">=\s*omega_max=")}
+         "omega_min < omega_max": re.compile(r">=\s*omega_max="),
+         "a Markdown table's rule (markdown_table)": re.compile(r"---\|")}
 
 
 def test_each_rule_and_constant_is_defined_once():

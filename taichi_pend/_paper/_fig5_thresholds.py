@@ -22,6 +22,7 @@ from .._scan._predicted import predict_thresholds
 from .._scan._thresholds import thresholds_fingerprint
 from ._data import FIG5_N_FULL, PAPER_FIG5A
 from ._figures import save_figure
+from ._tables import markdown_table
 
 __all__ = ["BRACKET", "COARSE", "FIT_RATIOS", "N_BOOT", "THRESHOLDS_N_QUICK", "analyse", "fig5_thresholds",
            "fingerprint", "report", "thresholds_config", "which_model"]
@@ -165,9 +166,8 @@ def report(ds, model, analysis=None) -> str:
              "of members with A*_r ≤ A; the Boltzmann fit is made on the paper's grid A = 0.5 … 1.5 A_c in "
              f"steps of 0.02, with 95% percentile intervals from {n_boot} bootstrap resamplings of the runs.\n",
              f"![fig5b-thresholds](fig5b-thresholds-{model}.png)\n",
-             f"![fig6-thresholds](fig6-thresholds-{model}.png)\n",
-             "| fit | N | A0 [95% interval] | Δ [95% interval] | paper A0 | paper Δ | paper A0 inside | "
-             "paper Δ inside |", "|---|---|---|---|---|---|---|---|"]
+             f"![fig6-thresholds](fig6-thresholds-{model}.png)\n"]
+    fit_rows = []
     consistent = {}
     for label, _ in _WEIGHTINGS:
         fits = analysis[label]
@@ -178,9 +178,12 @@ def report(ds, model, analysis=None) -> str:
             a0, d = _interval(fits, "A0", n), _interval(fits, "delta", n)
             in_a0, in_d = _inside(pa0, *a0[1:]), _inside(pd, *d[1:])
             ok += [in_a0 == "yes", in_d == "yes"]
-            lines.append(f"| {label} | {n} | {a0[0]:.2f} [{a0[1]:.2f}, {a0[2]:.2f}] | {d[0]:.2f} [{d[1]:.2f}, "
-                         f"{d[2]:.2f}] | {pa0:g}({ea0:g}) | {pd:g}({ed:g}) | {in_a0} | {in_d} |")
+            fit_rows.append((label, n, f"{a0[0]:.2f} [{a0[1]:.2f}, {a0[2]:.2f}]",
+                             f"{d[0]:.2f} [{d[1]:.2f}, {d[2]:.2f}]", f"{pa0:g}({ea0:g})", f"{pd:g}({ed:g})", in_a0,
+                             in_d))
         consistent[label] = (sum(ok), len(ok))
+    lines.append(markdown_table(("fit", "N", "A0 [95% interval]", "Δ [95% interval]", "paper A0", "paper Δ",
+                                 "paper A0 inside", "paper Δ inside"), fit_rows))
     counts = ", ".join(f"{label} {k} of {total}" for label, (k, total) in consistent.items())
     good = [label for label, (k, total) in consistent.items() if total and k == total]
     if len(good) == 1:
@@ -197,8 +200,7 @@ def report(ds, model, analysis=None) -> str:
                    f"consistent with all the paper's values{lean}.")
     members = analysis["members"]
     predicted = analysis["predicted"]
-    rows = ["| N | analytic A_c | A0 = median A* [95% interval] | A0 / A_c | predicted A0 / A_c | A_numerical | "
-            "its 95% lower bound | A_numerical / A_c |", "|---|---|---|---|---|---|---|---|"]
+    rows = []
     held = 0
     top = search_bracket(ds)[1]
     for n in ds.n_sines.values:
@@ -206,18 +208,20 @@ def report(ds, model, analysis=None) -> str:
         m = members.sel(n_sines=n)
         a0, num = float(m.A0), float(m.A_numerical)
         above = int((ds.bracket_status.sel(n_sines=n) == ABOVE).sum())
-        shown = (f"{num:.2f} | {float(m.A_numerical_bound):.2f} | {num / a_c:.3f}" if not above else
-                 f"> {top:g} A_c ({above} members fall at the bracket's top) | {float(m.A_numerical_bound):.2f} | "
-                 f"> {top:g}")
+        shown = ((f"{num:.2f}", f"{float(m.A_numerical_bound):.2f}", f"{num / a_c:.3f}") if not above else
+                 (f"> {top:g} A_c ({above} members fall at the bracket's top)", f"{float(m.A_numerical_bound):.2f}",
+                  f"> {top:g}"))
         guess = float(predicted.A0.sel(n_sines=n))
         held += int(float(m.A0_low) <= guess <= float(m.A0_high))
-        rows.append(f"| {int(n)} | {a_c:.2f} | {a0:.2f} [{float(m.A0_low):.2f}, {float(m.A0_high):.2f}] | "
-                    f"{a0 / a_c:.3f} | {guess / a_c:.3f} | {shown} |")
+        rows.append((int(n), f"{a_c:.2f}", f"{a0:.2f} [{float(m.A0_low):.2f}, {float(m.A0_high):.2f}]",
+                     f"{a0 / a_c:.3f}", f"{guess / a_c:.3f}", *shown))
+    table = markdown_table(("N", "analytic A_c", "A0 = median A* [95% interval]", "A0 / A_c", "predicted A0 / A_c",
+                            "A_numerical", "its 95% lower bound", "A_numerical / A_c"), rows)
     return ("\n".join(lines) + "\n\n" + verdict + "\n\nThe median threshold and the largest one per N (the "
             "paper's numerical A_c, with a one-sided distribution-free lower bound of the (1 − 1/n) quantile; "
             "the bootstrap of a maximum gives no upper bound), and the median threshold that the averaged "
             "equation of each member's slow part predicts from its start (`tp.predict_thresholds`, no fit: "
-            f"inside the measured A0's interval for {held} of {ds.n_sines.size} N):\n\n" + "\n".join(rows))
+            f"inside the measured A0's interval for {held} of {ds.n_sines.size} N):\n\n" + table)
 
 
 def which_model(analysis_of) -> str:
@@ -228,9 +232,7 @@ def which_model(analysis_of) -> str:
     analysis_of : callable
         ``analysis_of(model) -> dict``: :func:`analyse` of either model's thresholds.
     """
-    lines = ["## Which equation? Fig. 5a from thresholds, on bootstrap intervals\n",
-             "| fit | N | paper A0 | linear A0 [95%] | nonlinear A0 [95%] | distance linear | "
-             "distance nonlinear |", "|---|---|---|---|---|---|---|"]
+    rows = []
     verdicts = []
     for label, _ in _WEIGHTINGS:
         fits = {m: analysis_of(m)[label] for m in ("linear", "nonlinear")}
@@ -244,8 +246,7 @@ def which_model(analysis_of) -> str:
                 inside[m] += _inside(paper, low, high) == "yes"
                 dist[m].append(_distance(paper, point, low, high) if np.isfinite(low + high) else np.nan)
                 cells.append(f"{point:.2f} [{low:.2f}, {high:.2f}]")
-            lines.append(f"| {label} | {n} | {paper:g} | {cells[0]} | {cells[1]} | {dist['linear'][-1]:.1f} | "
-                         f"{dist['nonlinear'][-1]:.1f} |")
+            rows.append((label, n, f"{paper:g}", *cells, f"{dist['linear'][-1]:.1f}", f"{dist['nonlinear'][-1]:.1f}"))
         mean = {m: float(np.mean(d)) for m, d in dist.items()}
         if np.isnan(mean["linear"]) or np.isnan(mean["nonlinear"]):
             verdicts.append(f"{label}: an interval is missing (a fit failed), no verdict")
@@ -262,5 +263,8 @@ def which_model(analysis_of) -> str:
             best = min(mean, key=mean.get)
             verdicts.append(f"{label}: the {best} model is closer to the paper's A0 ({mean[best]:.1f} against "
                             f"{max(mean.values()):.1f} half-widths of its interval on average)")
-    return ("\n".join(lines) + "\n\nDistance: |paper A0 − our A0| in half-widths of our interval on the paper's "
-            "side. Verdict: " + "; ".join(verdicts) + ".\n")
+    table = markdown_table(("fit", "N", "paper A0", "linear A0 [95%]", "nonlinear A0 [95%]", "distance linear",
+                            "distance nonlinear"), rows)
+    return ("## Which equation? Fig. 5a from thresholds, on bootstrap intervals\n\n" + table + "\n\nDistance: "
+            "|paper A0 − our A0| in half-widths of our interval on the paper's side. Verdict: "
+            + "; ".join(verdicts) + ".\n")

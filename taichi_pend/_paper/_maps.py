@@ -25,6 +25,7 @@ from .._analysis._stats import DIAGRAM_ORDER, best_cell
 from .._scan._predicted import predict_thresholds
 from .._scan._thresholds import thresholds, thresholds_fingerprint
 from ._figures import save_figure
+from ._tables import markdown_table
 
 __all__ = ["MAP_N", "RATIO_BINS", "SEARCH", "agreement", "figure", "fingerprint", "maps_config", "report", "run"]
 
@@ -128,15 +129,12 @@ def report(ds, model) -> str:
              f"rtol {float(ds.attrs['rtol']):g}; {verified_fraction(ds):.1%} of the members "
              "verified). Ranges are min – median – max over the cells. The predicted A0 is the median of the "
              "thresholds that the averaged equation of each member's slow part gives from its start "
-             "(`tp.predict_thresholds`, no fit).\n",
-             "| N | A0 / A_c | A0's 95% interval, median half-width | predicted − measured A0 / A_c | cells with "
-             "the predicted A0 in the interval | A_numerical / A_c | cells with "
-             f"\\|A_numerical / A_c − 1\\| ≤ {GOOD:g} | cells with members above the bracket |",
-             "|---|---|---|---|---|---|---|---|"]
+             "(`tp.predict_thresholds`, no fit).\n"]
+    columns = ("N", "A0 / A_c", "A0's 95% interval, median half-width", "predicted − measured A0 / A_c",
+               "cells with the predicted A0 in the interval", "A_numerical / A_c",
+               f"cells with \\|A_numerical / A_c − 1\\| ≤ {GOOD:g}", "cells with members above the bracket")
+    rows, bins = [], []
     predicted = _predicted_a0(ds, model)
-    bins = ["| N | statistic | " + " | ".join(f"ω_min/ω_max in [{a:g}, {b:g})" for a, b in
-                                             zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True)) + " |",
-            "|---|---|" + "---|" * (len(RATIO_BINS) - 1)]
     for n in ds.n_sines.values:
         sub, iv = ds.sel(n_sines=n), intervals.sel(n_sines=n)
         a_c = sub.A_c.transpose("omega_min", "omega_max").values
@@ -152,8 +150,8 @@ def report(ds, model) -> str:
             high = iv.A0_high.transpose("omega_min", "omega_max").values / a_c
             guess = _range(pred - a0)
             held = f"{int(((low <= pred) & (pred <= high)).sum())} of {pred.size}"
-        lines.append(f"| {int(n)} | {_range(a0)} | {np.nanmedian(half):.3f} A_c | {guess} | {held} | {_range(num)} | "
-                     f"{int(good.sum())} of {num.size} | {above} |")
+        rows.append((int(n), _range(a0), f"{np.nanmedian(half):.3f} A_c", guess, held, _range(num),
+                     f"{int(good.sum())} of {num.size}", above))
         for name, values in (("A0 / A_c", a0), ("A_numerical / A_c", num)):
             cells = []
             for a, b in zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True):
@@ -162,9 +160,12 @@ def report(ds, model) -> str:
                 unknown = int((~np.isfinite(v)).sum())
                 median = f"{np.nanmedian(v):.3f}" if np.isfinite(v).any() else "–"
                 cells.append(f"{median} ({inside.sum()} cells{f', {unknown} above' if unknown else ''})")
-            bins.append(f"| {int(n)} | {name} | " + " | ".join(cells) + " |")
-    return ("\n".join(lines) + "\n\nMedian of each ratio over the cells, by ω_min/ω_max (cells whose statistic lies "
-            "above the bracket count as above it):\n\n" + "\n".join(bins) + "\n\n" + _reading(ds))
+            bins.append((int(n), name, *cells))
+    by_ratio = markdown_table(("N", "statistic", *(f"ω_min/ω_max in [{a:g}, {b:g})" for a, b in
+                                                   zip(RATIO_BINS[:-1], RATIO_BINS[1:], strict=True))), bins)
+    return ("\n".join(lines) + "\n" + markdown_table(columns, rows) + "\n\nMedian of each ratio over the cells, by "
+            "ω_min/ω_max (cells whose statistic lies above the bracket count as above it):\n\n" + by_ratio + "\n\n"
+            + _reading(ds))
 
 
 def _reading(ds) -> str:

@@ -12,6 +12,7 @@ from ..._physics import omega0_squared
 from ..._scan._predicted import predict_thresholds
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
+from .._tables import markdown_table
 from ._common import search
 
 __all__ = ["DAMPING", "damping_analysis", "damping_config", "damping_figure", "damping_report", "undriven_fall"]
@@ -99,11 +100,11 @@ def damping_figure(ds, out_dir, model, analysis=None):
 
 def damping_report(ds, model, analysis=None) -> str:
     rows = damping_analysis(ds) if analysis is None else analysis
-    lines = ["| N | γ (1/s) | A0 / A_c | 95 % interval | predicted A0 / A_c | p at A_c | 95 % interval | "
-             "undriven fall (s) |", "|---|---|---|---|---|---|---|---|"]
-    for (n, g), r in rows.items():
-        lines.append(f"| {n} | {g:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['predicted']:.3f} | "
-                     f"{r['p']:.2f} | {r['p_low']:.2f}–{r['p_high']:.2f} | {r['fall']:.2f} |")
+    table = markdown_table(
+        ("N", "γ (1/s)", "A0 / A_c", "95 % interval", "predicted A0 / A_c", "p at A_c", "95 % interval",
+         "undriven fall (s)"),
+        [(n, f"{g:g}", f"{r['a0']:.3f}", f"{r['low']:.3f}–{r['high']:.3f}", f"{r['predicted']:.3f}", f"{r['p']:.2f}",
+          f"{r['p_low']:.2f}–{r['p_high']:.2f}", f"{r['fall']:.2f}") for (n, g), r in rows.items()])
     held = sum(r["low"] <= r["predicted"] <= r["high"] for r in rows.values())
     gammas = sorted({g for _, g in rows})
     text = []
@@ -120,5 +121,5 @@ def damping_report(ds, model, analysis=None) -> str:
             "the horizon members stand at lower amplitudes. The averaged equation of each member's slow part, "
             "from the start its micromotion gives it (`tp.predict_thresholds`: friction, horizon and phases, no "
             f"fit), puts A0 inside the measured interval in {held} of {len(rows)} cells: friction moves A0 "
-            "through the horizon, not through the averaged potential.\n\n" + "\n".join(lines))
+            "through the horizon, not through the averaged potential.\n\n" + table)
 

@@ -26,6 +26,7 @@ from ..._scan._thresholds import thresholds, thresholds_fingerprint
 from ..._theory import horizon_factor
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
+from .._tables import markdown_table
 from ._common import search
 
 __all__ = ["HORIZON", "horizon_analysis", "horizon_config", "horizon_figure", "horizon_fingerprint",
@@ -146,21 +147,20 @@ def horizon_figure(ds, out_dir, model, analysis=None):
 
 def horizon_report(ds, model, analysis=None) -> str:
     rows = horizon_analysis(ds) if analysis is None else analysis
-    lines = ["| τ_max (s) | θ0 (°) | N | γ (1/s) | A0 / A_c | 95 % interval | predicted A0 / A_c | r* (from rest) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = []
     held, cells, none, worst = 0, 0, [], 0.0
     for (t, angle, n, damping), r in sorted(rows.items()):
         if not np.isfinite(r["r_star"]):
             none.append((t, angle, damping, r["all_stand"]))
-            lines.append(f"| {t:g} | {angle:g} | {n} | {damping:g} | none: {r['falling']} of {r['runs']} members fall "
-                         f"in the bracket | – | {r['falling_predicted']} of {r['runs']} predicted to | none |")
+            lines.append((f"{t:g}", f"{angle:g}", n, f"{damping:g}", f"none: {r['falling']} of {r['runs']} members "
+                          "fall in the bracket", "–", f"{r['falling_predicted']} of {r['runs']} predicted to", "none"))
             continue
         cells += 1
         held += int(r["low"] <= r["predicted"] <= r["high"])
         if np.isfinite(r["a0"]) and np.isfinite(r["predicted"]):
             worst = max(worst, abs(r["predicted"] - r["a0"]))
-        lines.append(f"| {t:g} | {angle:g} | {n} | {damping:g} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | "
-                     f"{r['predicted']:.3f} | {r['r_star']:.3f} |")
+        lines.append((f"{t:g}", f"{angle:g}", n, f"{damping:g}", f"{r['a0']:.3f}", f"{r['low']:.3f}–{r['high']:.3f}",
+                      f"{r['predicted']:.3f}", f"{r['r_star']:.3f}"))
     standing = sorted({(t, a, d) for t, a, d, _ in none})
     gone = "; ".join(f"τ_max = {t:g} s, θ0 = {a:g}°, γ = {d:g} 1/s" for t, a, d in standing)
     ok = all(stand for *_, stand in none)
@@ -184,4 +184,5 @@ def horizon_report(ds, model, analysis=None) -> str:
                  f"{b['high']:.3f}) at {t1:g} s, predicted {a['predicted']:.3f} and {b['predicted']:.3f}; a slow "
                  f"part from rest gives r* = {a['r_star']:.3f} and {b['r_star']:.3f}: a threshold below A_c "
                  "measured to a finite horizon is that horizon's, not the upright pendulum's stability.")
-    return text + "\n\n" + "\n".join(lines)
+    return text + "\n\n" + markdown_table(("τ_max (s)", "θ0 (°)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
+                                            "predicted A0 / A_c", "r* (from rest)"), lines)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..._analysis._member_thresholds import compare_member_thresholds, plot_member_thresholds
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
+from .._tables import markdown_table
 from ._common import search
 
 __all__ = ["own_analysis", "own_config", "own_figure", "own_report"]
@@ -38,20 +39,19 @@ def own_figure(ds, out_dir, model, analysis=None):
 
 def own_report(ds, model, analysis=None) -> str:
     s = own_analysis(ds) if analysis is None else analysis
-    lines = ["| N | members | r | r² | slope | explained | sd log A* | sd log(A*/A_c,r) |",
-             "|---|---|---|---|---|---|---|---|"]
+    rows = []
 
     def cell(row, k):
         return f"{float(row[k]):.2f} ({float(row[k + '_low']):.2f}–{float(row[k + '_high']):.2f})"
 
     for n in s.n_sines.values:
         row = s.sel(n_sines=n)
-        lines.append(f"| {int(n)} | {int(row.n_inside)} | {cell(row, 'correlation')} | {cell(row, 'r_squared')} | "
-                     f"{cell(row, 'slope')} | {cell(row, 'explained')} | {float(row.sd_log_A_star):.3f} | "
-                     f"{float(row.sd_log_ratio):.3f} |")
+        rows.append((int(n), int(row.n_inside), cell(row, "correlation"), cell(row, "r_squared"), cell(row, "slope"),
+                     cell(row, "explained"), f"{float(row.sd_log_A_star):.3f}", f"{float(row.sd_log_ratio):.3f}"))
     first = s.isel(n_sines=0)
     return (f"A_c,r = sqrt(2 ω0² / Σ ω_i⁻²) for each member's own frequencies; 95 % intervals from {s.attrs['n_boot']} "
             f"bootstrap replicates of the members. At N = {int(first.n_sines)} the member's own A_c,r explains "
             f"{cell(first, 'explained')} of the variance of log A* (r² = {cell(first, 'r_squared')}); the rest is "
-            "the phases' and what the averaging leaves out.\n\n" + "\n".join(lines))
+            "the phases' and what the averaging leaves out.\n\n"
+            + markdown_table(("N", "members", "r", "r²", "slope", "explained", "sd log A*", "sd log(A*/A_c,r)"), rows))
 

@@ -11,6 +11,7 @@ from ..._physics import critical_amplitude
 from ..._scan._thresholds import thresholds, thresholds_fingerprint
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
+from .._tables import markdown_table
 from ._common import BEYOND_N
 
 __all__ = ["SPECTRA", "spectra_analysis", "spectra_config", "spectra_figure", "spectra_fingerprint", "spectra_report",
@@ -97,14 +98,13 @@ def spectra_figure(ds, out_dir, model, analysis=None):
 
 def spectra_report(ds, model, analysis=None) -> str:
     rows = spectra_analysis(ds) if analysis is None else analysis
-    lines = ["| spectrum | N | A0 / A_c (the law's) | 95 % interval | paper's A_c / the law's |",
-             "|---|---|---|---|---|"]
-    for (spectrum, n), r in rows.items():
-        lines.append(f"| {spectrum} | {n} | {r['a0']:.3f} | {r['low']:.3f}–{r['high']:.3f} | {r['paper']:.3f} |")
+    table = markdown_table(("spectrum", "N", "A0 / A_c (the law's)", "95 % interval", "paper's A_c / the law's"),
+                           [(spectrum, n, f"{r['a0']:.3f}", f"{r['low']:.3f}–{r['high']:.3f}", f"{r['paper']:.3f}")
+                            for (spectrum, n), r in rows.items()])
     ratios = [r["a0"] for r in rows.values() if np.isfinite(r["a0"])]
     spread = [r["paper"] for r in rows.values()]
     return ("a_i = A (ω_i / sqrt(ω_min ω_max))^α; the general A_c = sqrt(2 ω0² / (N ⟨c² ω⁻²⟩)) of each law. "
             f"Measured: A0 / A_c lies in {min(ratios):.3f}–{max(ratios):.3f} over the spectra and N, where the "
             f"paper's uniform-law formula would be off by a factor {min(spread):.2f}–{max(spread):.2f}.\n\n"
-            + "\n".join(lines))
+            + table)
 

@@ -8,6 +8,7 @@ from ..._analysis._stats import wilson_interval
 from ..._analysis._survival_curves import plot_survival, survival_curve
 from .._data import fig5_config
 from .._figures import save_figure
+from .._tables import markdown_table
 
 __all__ = ["SURVIVAL_RATIOS", "survival_analysis", "survival_config", "survival_figure", "survival_report"]
 
@@ -53,8 +54,7 @@ def survival_report(ds, model, analysis=None) -> str:
     analysis = survival_analysis(ds) if analysis is None else analysis
     standing, late = analysis["standing"], analysis["late"]
     t_max = ds.attrs["n_steps"] * ds.attrs["dt"]
-    lines = [f"| N | A / A_c | p({t_max / 2:g} s) | p({t_max:g} s) | of those standing at {t_max / 2:g} s, fall by "
-             f"{t_max:g} s | 95 % interval |", "|---|---|---|---|---|---|"]
+    rows = []
     runs = int(ds.attrs["n_runs"])
     pooled = {}
     for n in ds.n_sines.values:
@@ -62,8 +62,8 @@ def survival_report(ds, model, analysis=None) -> str:
             cell = dict(n_sines=n, amplitude_ratio=r)
             s_half, f_late = int(standing.sel(cell, method="nearest")), int(late.sel(cell, method="nearest"))
             low, high = wilson_interval(f_late, max(s_half, 1))
-            lines.append(f"| {int(n)} | {r:g} | {s_half / runs:.2f} | {(s_half - f_late) / runs:.2f} | "
-                         f"{f_late / max(s_half, 1):.3f} | {float(low):.3f}–{float(high):.3f} |")
+            rows.append((int(n), f"{r:g}", f"{s_half / runs:.2f}", f"{(s_half - f_late) / runs:.2f}",
+                         f"{f_late / max(s_half, 1):.3f}", f"{float(low):.3f}–{float(high):.3f}"))
             pooled.setdefault(r, [0, 0])
             pooled[r][0] += s_half
             pooled[r][1] += f_late
@@ -75,5 +75,7 @@ def survival_report(ds, model, analysis=None) -> str:
                     f"{float(low):.3f}–{float(high):.3f})")
     return (f"S(t) from every member's fall step: S at any horizon t ≤ {t_max:g} s is the p of a scan run to t. "
             f"Of the members standing at {t_max / 2:g} s (all N), those falling before {t_max:g} s: "
-            + "; ".join(text) + ".\n\n" + "\n".join(lines))
+            + "; ".join(text) + ".\n\n"
+            + markdown_table(("N", "A / A_c", f"p({t_max / 2:g} s)", f"p({t_max:g} s)",
+                              f"of those standing at {t_max / 2:g} s, fall by {t_max:g} s", "95 % interval"), rows))
 
