@@ -36,11 +36,14 @@ extensions = [
     "figure_provenance",
     "executed_examples",
     "benchmarks_md",
+    "script_gallery",
 ]
 
 # Pages whose examples the build runs, in docs/_generated/PAGE/, before it reads any page (their
 # figures are drawn then); an output that differs from the page stops the build.
 executed_examples = ["getting-started", "tutorial", "beyond"]
+# The figure scripts the gallery page runs (quick size) and shows beside their figures.
+script_gallery = ["fig1", "fig2", "fig3", "fig4", "fig5a", "fig5b", "fig6", "table1"]
 
 exclude_patterns = ["_build", "_generated", "README.md", "figures/report.rst", "figures/beyond/report.rst"]
 templates_path = ["_templates"]

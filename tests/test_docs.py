@@ -60,6 +60,14 @@ def test_the_build_runs_the_tutorial_and_getting_started():
     assert {"tutorial", "getting-started"} <= set(_conf_value("executed_examples"))
 
 
+def test_the_gallery_shows_every_figure_script():
+    # the build runs each script of the gallery (docs/_ext/script_gallery.py); a new script must
+    # join it, and the page must carry the directive
+    scripts = sorted(p.stem for p in (DOCS.parent / "scripts").glob("*.py"))
+    assert sorted(_conf_value("script_gallery")) == scripts
+    assert ".. script-gallery::" in (DOCS / "gallery.rst").read_text(encoding="utf-8")
+
+
 def _page(tmp_path, body: str) -> Path:
     path = tmp_path / "page.rst"
     path.write_text("Title\n=====\n\n" + body, encoding="utf-8")
