@@ -8,8 +8,8 @@ Fernandes.  Nothing initialises Taichi at import; see :func:`init`.
 
 from ._analysis._amplitudes import p_of_amplitude, verified_fraction
 from ._analysis._bootstrap import boltzmann_intervals, threshold_intervals
-from ._analysis._fits import BoltzmannFit, boltzmann, fit_boltzmann, numerical_critical_amplitude
 from ._analysis._curves import plot_collapse, plot_critical_amplitude, plot_p_vs_amplitude, plot_vs_ratio
+from ._analysis._fits import BoltzmannFit, boltzmann, fit_boltzmann, numerical_critical_amplitude
 from ._analysis._member_thresholds import compare_member_thresholds, plot_member_thresholds
 from ._analysis._plotting import plot_diagram, plot_diagrams, plot_threshold_map
 from ._analysis._stats import wilson_interval
@@ -20,9 +20,9 @@ from ._engine._runtime import init, runtime_info
 from ._paper._reproduce import experiment_config
 from ._physics import critical_amplitude, member_critical_amplitude
 from ._scan._io import load, save
+from ._scan._predicted import predict_thresholds
 from ._scan._shards import merge_shards
 from ._scan._survival import scan
-from ._scan._predicted import predict_thresholds
 from ._scan._thresholds import thresholds
 from ._theory import horizon_factor
 from ._version import __version__

@@ -13,8 +13,8 @@ import xarray as xr
 
 import taichi_pend as tp
 from taichi_pend._engine import integrate, prepare_members
-from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._interp import member_steps
+from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._reference import simulate_reference
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -21,7 +21,7 @@ import numpy as np
 
 from .._validation import as_finite_array, shown
 from ._amplitudes import bracket_text, require_thresholds, search_bracket
-from ._bracket import censored, cells_per_block, stands
+from ._bracket import cells_per_block, censored, stands
 from ._fits import fit_boltzmann
 from ._stats import check_confidence
 

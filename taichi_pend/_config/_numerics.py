@@ -10,7 +10,8 @@ import numbers
 from .._validation import check_choice, check_positive, check_positive_int, shown
 from ._keywords import keywords_checked, toml_key
 
-__all__ = ["DEFAULT_RESYNC", "MAX_EXCITATION_TOL", "MAX_OMEGA_DT", "MAX_STEPS", "MAX_STIFFNESS_DT", "MAX_THETA_STEP", "METHODS", "MODELS", "Numerics", "PRECISIONS"]
+__all__ = ["DEFAULT_RESYNC", "MAX_EXCITATION_TOL", "MAX_OMEGA_DT", "MAX_STEPS", "MAX_STIFFNESS_DT", "MAX_THETA_STEP",
+           "METHODS", "MODELS", "Numerics", "PRECISIONS"]
 
 MODELS = ("linear", "nonlinear")
 

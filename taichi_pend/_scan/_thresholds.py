@@ -60,8 +60,8 @@ from ._chunks import ChunkTask, members_of, term_weights
 from ._plan import plain, plan_scan
 from ._sampling import draw_cells
 
-__all__ = ["QUANTILES", "members_critical_amplitudes", "search_chunk", "search_dataset", "search_identity", "search_plan",
-           "search_ratios", "thresholds", "thresholds_fingerprint"]
+__all__ = ["QUANTILES", "members_critical_amplitudes", "search_chunk", "search_dataset", "search_identity",
+           "search_plan", "search_ratios", "thresholds", "thresholds_fingerprint"]
 
 #: What a chunk of a thresholds run yields, per member (shape (k, n_runs)): the threshold as a
 #: ratio A*/A_c (NaN outside the bracket), the bracket status and the verification.

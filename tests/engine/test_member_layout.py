@@ -24,9 +24,9 @@ import taichi_pend as tp
 from taichi_pend._engine import _runtime, integrate, prepare_members
 from taichi_pend._engine._lanes import _run as lanes_run
 from taichi_pend._engine._member import _run as member_run
-from taichi_pend._engine._policy import current as current_policy, using as using_policy
+from taichi_pend._engine._policy import current as current_policy
+from taichi_pend._engine._policy import using as using_policy
 from taichi_pend._engine._tifuncs import HALF_PI, fall_threshold, propagator
-
 
 CASES = [(seed, model, scheme, n_values)
          for seed in (0, 1)

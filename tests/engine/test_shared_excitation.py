@@ -19,7 +19,8 @@ import taichi_pend as tp
 from taichi_pend._engine import _members, integrate, prepare_members
 from taichi_pend._engine._lanes import _run as lanes_run
 from taichi_pend._engine._member import _run as member_run
-from taichi_pend._engine._policy import current as current_policy, using as using_policy
+from taichi_pend._engine._policy import current as current_policy
+from taichi_pend._engine._policy import using as using_policy
 from taichi_pend._engine._reference import simulate_reference
 from taichi_pend._scan import _chunks, _thresholds
 

@@ -11,8 +11,8 @@ import pytest
 import xarray as xr
 
 import taichi_pend as tp
-from taichi_pend._cli import main
 from taichi_pend._analysis._bracket import NOT_COMPUTED
+from taichi_pend._cli import main
 from taichi_pend._scan import _chunked_run, _thresholds
 
 # 6 cells x 10 runs; l = 1 m falls unforced within the 1.8 s horizon, so members have thresholds
