@@ -204,9 +204,9 @@ def results(full: bool = False) -> dict:
             ds = tp.thresholds(**{**SEARCH_BASE, **extra}, model=model)
             for key, value in _numeric_arrays(ds).items():
                 out[f"search_{model}_{name}/{key}"] = value
-    from taichi_pend._paper._reproduce import ALL_EXPERIMENTS, compute
+    from taichi_pend._paper._reproduce import all_experiments, compute
 
-    every = ALL_EXPERIMENTS
+    every = all_experiments()
     with tempfile.TemporaryDirectory() as tmp:
         for model in ("linear", "nonlinear"):
             for name, exp in every.items():

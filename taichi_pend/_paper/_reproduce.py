@@ -27,8 +27,8 @@ from .._validation import shown
 from . import _beyond, _fig5_thresholds, _figures, _maps, _reports
 from ._data import fig1_config, fig3_config, fig4_config, fig5_config
 
-__all__ = ["ALL_EXPERIMENTS", "BEYOND_EXPERIMENTS", "DEFAULT", "EXPERIMENTS", "Experiment", "GROUPS",
-           "THEORY_EXPERIMENTS", "THRESHOLD_EXPERIMENTS", "cache_key", "compute", "experiment_config", "reproduce"]
+__all__ = ["BEYOND_EXPERIMENTS", "DEFAULT", "EXPERIMENTS", "Experiment", "GROUPS", "THEORY_EXPERIMENTS",
+           "THRESHOLD_EXPERIMENTS", "all_experiments", "cache_key", "compute", "experiment_config", "reproduce"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,8 +123,11 @@ THEORY_EXPERIMENTS = {
                           run=_beyond.horizon_run, fingerprint=_beyond.horizon_fingerprint,
                           analyse=_beyond.horizon_analysis),
 }
-#: Every experiment by name.
-ALL_EXPERIMENTS = {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS, **THEORY_EXPERIMENTS}
+
+
+def all_experiments() -> dict:
+    """Every experiment by name, from the groups' maps as they are now."""
+    return {**EXPERIMENTS, **THRESHOLD_EXPERIMENTS, **BEYOND_EXPERIMENTS, **THEORY_EXPERIMENTS}
 
 
 #: Names ``only`` also takes for several experiments: the paper's figures and Table I (the scans
@@ -151,9 +154,10 @@ def _expand(only) -> list:
 def _experiment(name: str) -> Experiment:
     if not isinstance(name, str):
         raise TypeError(f"name={shown(name)}: an experiment is named by a string, e.g. 'fig1'")
-    if name in ALL_EXPERIMENTS:
-        return ALL_EXPERIMENTS[name]
-    known = ", ".join(ALL_EXPERIMENTS)
+    every = all_experiments()
+    if name in every:
+        return every[name]
+    known = ", ".join(every)
     raise ValueError(f"name={shown(name)}: unknown experiment; choose from {known}")
 
 
@@ -281,7 +285,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
     log : callable
         Called with one line per experiment and model (time and files written).
     """
-    known = ALL_EXPERIMENTS
+    known = all_experiments()
     names = list(DEFAULT) if only is None else _expand(only)
     if not names or "" in names:
         raise ValueError(f"only={only!r} names no experiment; leave it out for the default run (the paper and "

@@ -53,9 +53,9 @@ def test_the_record_holds_every_case_and_where_it_was_made(rr, record):
                 | {f"search_{m}_{name}" for m in ("linear", "nonlinear") for name in rr.SEARCHES})
     # every kind of result: friction, the frequency laws, an amplitude exponent, searches, and
     # the data of every experiment of reproduce --quick for both models
-    from taichi_pend._paper._reproduce import ALL_EXPERIMENTS
+    from taichi_pend._paper._reproduce import all_experiments
 
-    experiments = {name for name, e in ALL_EXPERIMENTS.items() if not e.data_from}
+    experiments = {name for name, e in all_experiments().items() if not e.data_from}
     expected |= {f"reproduce_{name}{suffix}" for name in experiments for suffix in ("", "_nonlinear")}
     assert {"scan_damped", "scan_log_uniform", "scan_normal", "scan_comb", "scan_amplitude_exponent",
             "members_linear_damped_member", "search_nonlinear_damped", "reproduce_maps_nonlinear"} <= expected
