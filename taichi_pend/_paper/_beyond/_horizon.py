@@ -148,7 +148,7 @@ def horizon_figure(ds, out_dir, model, analysis=None):
 def horizon_report(ds, model, analysis=None) -> str:
     rows = horizon_analysis(ds) if analysis is None else analysis
     lines = []
-    held, cells, none, worst = 0, 0, [], 0.0
+    held, cells, none, worst, missed = 0, 0, [], 0.0, []
     for (t, angle, n, damping), r in sorted(rows.items()):
         if not np.isfinite(r["r_star"]):
             none.append((t, angle, damping, r["all_stand"]))
@@ -156,7 +156,10 @@ def horizon_report(ds, model, analysis=None) -> str:
                           "fall in the bracket", "–", f"{r['falling_predicted']} of {r['runs']} predicted to", "none"))
             continue
         cells += 1
-        held += int(r["low"] <= r["predicted"] <= r["high"])
+        inside = r["low"] <= r["predicted"] <= r["high"]
+        held += int(inside)
+        if not inside:
+            missed.append(r)
         if np.isfinite(r["a0"]) and np.isfinite(r["predicted"]):
             worst = max(worst, abs(r["predicted"] - r["a0"]))
         lines.append((f"{t:g}", f"{angle:g}", n, f"{damping:g}", f"{r['a0']:.3f}", f"{r['low']:.3f}–{r['high']:.3f}",
@@ -170,6 +173,12 @@ def horizon_report(ds, model, analysis=None) -> str:
             "(`tp.predict_thresholds`: no fit, no kernel), r* that of a slow part starting at rest "
             f"(`tp.horizon_factor`). The prediction lies inside the measured A0's 95 % interval in {held} of "
             f"{cells} cells with a threshold (largest difference {worst:.3f} A_c). ")
+    if missed:
+        above = sum(r["a0"] > 1.0 for r in missed)
+        under = sum(r["predicted"] < r["low"] for r in missed)
+        text += (f"Of the {len(missed)} cells it misses, {above} have the measured A0 above A_c and in {under} the "
+                 "prediction lies below the interval: members that fall above their own A_c,r, where the averaged "
+                 "equation's slow part is stable, are what it cannot give. ")
     if standing:
         text += (f"Where even the undriven pendulum stands to τ_max ({gone}) there is no finite-horizon threshold: "
                  + ("the search finds every member standing at the bracket's bottom there. " if ok else
