@@ -271,6 +271,7 @@ def averaged_stands(r_sq, theta, velocity, *, omega0_sq, horizon, damping=0.0, m
         Broadcast over the inputs.
     """
     check_choice("model", model, _MODELS)
+    check_damping(np.asarray(damping, float))
     r_sq, theta, velocity, omega0_sq, horizon, damping = np.broadcast_arrays(
         *(np.asarray(x, float) for x in (r_sq, theta, velocity, omega0_sq, horizon, damping)))
     if model == "linear":

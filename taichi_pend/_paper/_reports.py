@@ -124,8 +124,8 @@ def which_model(names: Iterable[str], data: Callable) -> str:
     if "table1" in names:
         dev = {}
         for m in ("linear", "nonlinear"):
-            rows = table1(data("table1", m))
-            dev[m] = float(np.mean([abs(pmax - PAPER_TABLE1[round(ell, 2)][2]) for ell, _, _, pmax in rows]))
+            maxima = table1(data("table1", m))
+            dev[m] = float(np.mean([abs(pmax - PAPER_TABLE1[round(ell, 2)][2]) for ell, _, _, pmax in maxima]))
         rows.append(("Table I: mean abs(p_max − paper)", f"{dev['linear']:.3f}", f"{dev['nonlinear']:.3f}"))
         score["Table I"] = dev
     if "fig5a" in names:

@@ -213,3 +213,19 @@ def test_table1_report_gives_each_p_max_its_interval_and_says_how_wide_they_are(
     low, high = tp.wilson_interval(11, 20)
     assert f"| 0.55 ({float(low):.2f}–{float(high):.2f}) |" in text, text
     assert "With 20 runs a cell" in text and "lies above its cell's own p" in text, text
+
+
+def test_which_model_compares_table1_of_both_models():
+    # the section of --model both: Table I's mean distance to the paper per model, in one table
+    import xarray as xr
+
+    from taichi_pend._paper import _data, _reports
+
+    lengths = sorted(_data.PAPER_TABLE1)
+    rng = np.random.default_rng(0)
+    made = {m: xr.Dataset({"p": (("length", "omega_min", "omega_max"), rng.uniform(0, 1, (len(lengths), 2, 2)))},
+                          coords={"length": lengths, "omega_min": [100.0, 200.0], "omega_max": [400.0, 500.0]},
+                          attrs={"n_runs": 20}) for m in ("linear", "nonlinear")}
+    text = _reports.which_model({"table1"}, lambda name, m: made[m])
+    assert "| Table I: mean abs(p_max − paper) |" in text, text
+    assert "closer to the paper" in text or "equally well" in text, text

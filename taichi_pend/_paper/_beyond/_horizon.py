@@ -12,15 +12,19 @@ and the search finds every member standing at the bracket's bottom.
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import itertools
 import math
 
 import numpy as np
 
+from ... import _theory
 from ..._analysis._amplitudes import combined_fingerprint
 from ..._analysis._bootstrap import threshold_intervals
 from ..._analysis._bracket import BELOW
 from ..._physics import omega0_squared
+from ..._scan import _predicted
 from ..._scan._predicted import predict_thresholds
 from ..._scan._thresholds import thresholds, thresholds_fingerprint
 from ..._theory import horizon_factor
@@ -49,12 +53,16 @@ def horizon_config(quick: bool, model: str) -> dict:
 
 
 def horizon_fingerprint(cfg: dict) -> str:
-    """The combination of each part's ``tp.thresholds`` fingerprint, in order."""
-    return combined_fingerprint(thresholds_fingerprint(**part) for part in cfg["parts"])
+    """The combination of each part's ``tp.thresholds`` fingerprint, in order, and of the source of
+    the prediction (``_theory`` and ``_scan._predicted``): the run keeps the predictions, so a
+    change of either computes them again."""
+    theory = hashlib.sha256((inspect.getsource(_theory) + inspect.getsource(_predicted)).encode()).hexdigest()
+    return combined_fingerprint([*(thresholds_fingerprint(**part) for part in cfg["parts"]), theory])
 
 
 def horizon_run(parts, progress=None):
-    """``tp.thresholds`` of each part with its prediction (``A_star_predicted``, ``A0_predicted``),
+    """``tp.thresholds`` of each part with its prediction (``A_star_predicted``, ``A0_predicted``,
+    ``bracket_status_predicted``),
     joined along ``part`` (coordinates ``horizon`` in s and ``theta0_deg`` over it)."""
     import xarray as xr
 
@@ -62,7 +70,8 @@ def horizon_run(parts, progress=None):
     for part in parts:
         measured = thresholds(**part, progress=progress)
         predicted = predict_thresholds(measured)
-        runs.append(measured.assign(A_star_predicted=predicted.A_star, A0_predicted=predicted.A0))
+        runs.append(measured.assign(A_star_predicted=predicted.A_star, A0_predicted=predicted.A0,
+                                    bracket_status_predicted=predicted.bracket_status))
     out = xr.concat(runs, dim="part", combine_attrs="drop_conflicts")
     out = out.assign_coords(horizon=("part", [p["n_steps"] * p["dt"] for p in parts]),
                             theta0_deg=("part", [math.degrees(p["theta0"]) for p in parts]))
@@ -90,7 +99,8 @@ def horizon_analysis(ds):
                     a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
                     predicted=float(ds.A0_predicted.sel(**at)) / ac, r_star=float(r_star),
                     all_stand=bool((status == BELOW).all()), falling=int((status != BELOW).sum()),
-                    falling_predicted=int(np.isfinite(ds.A_star_predicted.sel(**at)).sum()), runs=int(status.size))
+                    falling_predicted=int((ds.bracket_status_predicted.sel(**at) != BELOW).sum()),
+                    runs=int(status.size))
     return rows
 
 
@@ -153,7 +163,8 @@ def horizon_report(ds, model, analysis=None) -> str:
         if not np.isfinite(r["r_star"]):
             none.append((t, angle, damping, r["all_stand"]))
             lines.append((f"{t:g}", f"{angle:g}", n, f"{damping:g}", f"none: {r['falling']} of {r['runs']} members "
-                          "fall in the bracket", "–", f"{r['falling_predicted']} of {r['runs']} predicted to", "none"))
+                          "fall in the bracket", "–", f"{r['falling_predicted']} of {r['runs']} predicted to fall",
+                          "none"))
             continue
         cells += 1
         inside = r["low"] <= r["predicted"] <= r["high"]
