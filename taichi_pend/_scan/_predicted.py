@@ -16,25 +16,25 @@ import dataclasses
 
 import numpy as np
 
-from .. import _spectra
 from .._analysis._bracket import INSIDE
 from .._config import Grid, Numerics, Search, keyword_signature, route_keywords
 from .._engine import _runtime
-from .._physics import averaged_threshold, inverse_square_sum, micromotion_sums
+from .._physics import micromotion_sums
 from .._theory import averaged_stands, slow_start
 from ._chunked_run import Outcome, config_fingerprint
-from ._sampling import draw_cells
-from ._thresholds import search_dataset, search_identity, search_plan, search_ratios
+from ._thresholds import (
+    member_draw_sums,
+    members_critical_amplitudes,
+    search_dataset,
+    search_identity,
+    search_plan,
+    search_ratios,
+)
 
 __all__ = ["predict_thresholds", "predicted_ratios"]
 
 #: What a prediction records as the way it was made.
 PREDICTED_BY = "the averaged (Kapitza) equation of each member's slow part (taichi_pend._theory)"
-
-
-class _Quiet:
-    def add(self, n) -> None:
-        pass
 
 
 def predict_thresholds(grid=None, *, numerics: Numerics | None = None, search: Search | None = None,
@@ -115,20 +115,8 @@ predict_thresholds.__signature__ = keyword_signature(predict_thresholds, Grid, N
 def _member_sums(plan):
     """A_c,r (1/s^2), S (s^2) and U (s) of every member of every cell, each (n_cells * n_runs,),
     from the cells' draws (drawn again on the host, as the search drew them)."""
-    cells, alpha = plan.cells, plan.grid.amplitude_exponent
-    out = np.empty((3, plan.n_cells, plan.n_runs))
-    kept = {}
-    draws = draw_cells(plan.root, cells["omega_min"], cells["omega_max"], cells["n_sines"], plan.n_runs,
-                       plan.grid.frequency_law)
-    for c, (first, drawn) in enumerate(draws):
-        if drawn is not None:
-            omega, phi = drawn
-            weight = 1.0 if alpha == 0.0 else _spectra.term_weights(
-                omega, float(cells["omega_min"][c]), float(cells["omega_max"][c]), alpha)
-            kept[first] = (inverse_square_sum(omega, weight**2), *micromotion_sums(omega, phi, weight))
-        inverse_sq, s, u = kept[first]
-        out[:, c] = averaged_threshold(cells["omega0_sq"][c], inverse_sq), s, u
-    return out.reshape(3, -1)
+    s, u = np.array(member_draw_sums(plan, micromotion_sums)).reshape(plan.n_cells, 2, plan.n_runs).transpose(1, 0, 2)
+    return members_critical_amplitudes(plan).reshape(-1), s.reshape(-1), u.reshape(-1)
 
 
 def _predicted_ratios(plan, search: Search):
@@ -152,7 +140,7 @@ def predicted_ratios(a_c, a_c_member, sin_sum, cos_sum, omega0_sq, damping, nume
         return averaged_stands((amplitude / a_c_member[rows]) ** 2, theta, velocity, omega0_sq=omega0_sq[rows],
                                horizon=numerics.horizon, damping=damping[rows], model=numerics.model)
 
-    state = search_ratios(np.size(a_c), search, survives, _Quiet())
+    state = search_ratios(np.size(a_c), search, survives)
     return np.where(state.status == INSIDE, state.high, np.nan), state.status
 
 

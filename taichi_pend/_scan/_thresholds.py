@@ -60,8 +60,8 @@ from ._chunks import ChunkTask, members_of, term_weights
 from ._plan import plain, plan_scan
 from ._sampling import draw_cells
 
-__all__ = ["QUANTILES", "members_critical_amplitudes", "search_chunk", "search_dataset", "search_identity",
-           "search_plan", "search_ratios", "thresholds", "thresholds_fingerprint"]
+__all__ = ["QUANTILES", "member_draw_sums", "members_critical_amplitudes", "search_chunk", "search_dataset",
+           "search_identity", "search_plan", "search_ratios", "thresholds", "thresholds_fingerprint"]
 
 #: What a chunk of a thresholds run yields, per member (shape (k, n_runs)): the threshold as a
 #: ratio A*/A_c (NaN outside the bracket), the bracket status and the verification.
@@ -142,11 +142,13 @@ class _Notices:
         pass
 
 
-def search_ratios(n_members: int, search: Search, survives, bar) -> "_Bisection":
+def search_ratios(n_members: int, search: Search, survives, bar=None) -> "_Bisection":
     """The upper edges of ``n_members`` members' thresholds, as ratios A/A_c (the module's coarse
     pass from the top down, then bisection): ``survives(ratios, rows)`` says whether members
     ``rows`` stand at ``ratios`` (arrays of one shape; rows may repeat, one call per launch),
-    ``bar.add(n)`` counts the launches.  Returns the final brackets and statuses."""
+    ``bar.add(n)`` counts the launches (None: nobody counts).  Returns the final brackets and
+    statuses."""
+    bar = _NoProgress() if bar is None else bar
     (low, high), coarse, rtol = search.bracket, search.coarse, search.rtol
     M = n_members
     grid = np.linspace(low, high, coarse + 1)
@@ -332,23 +334,32 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
 thresholds.__signature__ = keyword_signature(thresholds, Grid, Numerics, RunOptions, Search, leading=("grid",))
 
 
-def members_critical_amplitudes(plan) -> np.ndarray:
-    """A_c,r of every member of every cell, shape (n_cells, n_runs), 1/s^2: the averaged
-    potential's threshold sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2) for the member's own frequencies,
-    drawn again on the host as the chunks drew them (the draws depend on the cell's
-    (omega_min, omega_max, N) alone; every cell, computed or not)."""
-    cells, out, sums = plan.cells, np.empty((plan.n_cells, plan.n_runs)), {}
-    alpha = plan.grid.amplitude_exponent
+def member_draw_sums(plan, sums) -> list:
+    """``sums(omega, phi, weights)`` of every cell's members, drawn again on the host as the
+    chunks drew them (the draws depend on the cell's (omega_min, omega_max, N) alone; every cell,
+    computed or not): a list over the cells of what ``sums`` returns, computed once per distinct
+    draws.  ``weights``: c_i = a_i / A of each term (1.0 where every a_i = A)."""
+    cells, alpha, kept = plan.cells, plan.grid.amplitude_exponent, {}
     draws = draw_cells(plan.root, cells["omega_min"], cells["omega_max"], cells["n_sines"], plan.n_runs,
                        plan.grid.frequency_law)
+    out = []
     for c, (first, drawn) in enumerate(draws):
         if drawn is not None:  # the first cell of its draws: only the sums are kept
-            omega = drawn[0]
-            c_sq = 1.0 if alpha == 0.0 else _spectra.term_weights(
-                omega, float(cells["omega_min"][c]), float(cells["omega_max"][c]), alpha) ** 2
-            sums[first] = inverse_square_sum(omega, c_sq)
-        out[c] = averaged_threshold(cells["omega0_sq"][c], sums[first])
+            omega, phi = drawn
+            weights = 1.0 if alpha == 0.0 else _spectra.term_weights(
+                omega, float(cells["omega_min"][c]), float(cells["omega_max"][c]), alpha)
+            kept[first] = sums(omega, phi, weights)
+        out.append(kept[first])
     return out
+
+
+def members_critical_amplitudes(plan) -> np.ndarray:
+    """A_c,r of every member of every cell, shape (n_cells, n_runs), 1/s^2: the averaged
+    potential's threshold sqrt(2 omega0^2 / sum_i c_i^2 omega_i^-2) for the member's own frequencies
+    (:func:`member_draw_sums`)."""
+    sums = member_draw_sums(plan, lambda omega, phi, weights: inverse_square_sum(omega, weights**2))
+    omega0_sq = plan.cells["omega0_sq"]
+    return np.stack([averaged_threshold(omega0_sq[c], s) for c, s in enumerate(sums)])
 
 
 def search_dataset(outcome, search: Search):
