@@ -64,7 +64,13 @@ CHILD = textwrap.dedent("""
     if layout == "member":  # the GPU's layout on the CPU: scans and searches integrate through it
         from taichi_pend._engine import integrate
         from taichi_pend._scan import _chunks, _thresholds
-        _chunks.integrate = _thresholds.integrate = functools.partial(integrate, layout="member")
+        member = functools.partial(integrate, layout="member")
+        _chunks.integrate = _thresholds.integrate = member
+        try:  # where the search's criteria have a module of their own (_criteria)
+            from taichi_pend._scan import _criteria
+            _criteria.integrate = member
+        except ImportError:
+            pass
 
     def run(q):
         cfg = tp.experiment_config(name, quick=q, model=model)

@@ -15,7 +15,7 @@ from ._analysis._plotting import plot_diagram, plot_diagrams, plot_threshold_map
 from ._analysis._stats import wilson_interval
 from ._analysis._survival_curves import plot_survival, survival_curve
 from ._config import Grid, Numerics, RunOptions, Search
-from ._engine import MemberResult, simulate
+from ._engine import Exponents, MemberResult, lyapunov, simulate
 from ._engine._runtime import init, runtime_info
 from ._paper._reproduce import experiment_config
 from ._physics import critical_amplitude, member_critical_amplitude
@@ -29,6 +29,7 @@ from ._version import __version__
 
 __all__ = [
     "BoltzmannFit",
+    "Exponents",
     "Grid",
     "MemberResult",
     "Numerics",
@@ -44,6 +45,7 @@ __all__ = [
     "horizon_factor",
     "init",
     "load",
+    "lyapunov",
     "member_critical_amplitude",
     "merge_shards",
     "numerical_critical_amplitude",

@@ -279,7 +279,8 @@ def probes(results):
         ("numerics", lambda v: tp.scan(**grid_base, numerics=v), None),
         ("grid", lambda v: tp.scan(v), None)]
     th_base = dict(omega_min=300.0, omega_max=600.0, n_sines=10, n_runs=4, n_steps=200, seed=1)
-    out["thresholds"] = field_probes(tp.thresholds, th_base, ["bracket", "rtol", "coarse", "n_runs", "length"])
+    out["thresholds"] = field_probes(tp.thresholds, th_base, ["bracket", "rtol", "coarse", "criterion", "n_runs",
+                                                              "length"])
     out["predict_thresholds"] = field_probes(tp.predict_thresholds, {**th_base, "model": "nonlinear"},
                                              ["bracket", "rtol", "coarse", "n_runs", "length", "damping", "theta0",
                                               "dtheta0", "model", "n_steps", "seed"]) + [
@@ -289,10 +290,14 @@ def probes(results):
     out["simulate"] = [(k, (lambda v, k=k: tp.simulate(**{**members, k: v}, n_steps=50)), None)
                        for k in ("omega", "phi", "amplitude", "omega0_sq", "n_sines")] + field_probes(
         lambda **kw: tp.simulate(*members.values(), **kw), {"n_steps": 50}, numerics_fields)
+    out["lyapunov"] = [(k, (lambda v, k=k: tp.lyapunov(**{**members, k: v}, n_steps=50)), None)
+                       for k in ("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping")] + field_probes(
+        lambda **kw: tp.lyapunov(*members.values(), **kw), {"n_steps": 50}, numerics_fields)
+    out["Exponents"] = []  # a record the package makes, not input
     out["Numerics"] = field_probes(tp.Numerics, {}, numerics_fields)
     out["Grid"] = field_probes(tp.Grid, dict(omega_min=100.0, omega_max=500.0, n_sines=3), grid_fields)
     out["RunOptions"] = field_probes(tp.RunOptions, {}, options + ["checkpoint", "executor"])
-    out["Search"] = field_probes(tp.Search, {}, ["bracket", "rtol", "coarse"])
+    out["Search"] = field_probes(tp.Search, {}, ["bracket", "rtol", "coarse", "criterion"])
     a_c = dict(omega_min=300.0, omega_max=600.0, n_sines=10, length=9.8, g=9.8, problem="pendulum",
                frequency_law="log-uniform", amplitude_exponent=0.5)
     out["critical_amplitude"] = field_probes(tp.critical_amplitude, a_c, list(a_c))
@@ -389,7 +394,8 @@ def _check_call(name, param, call, value):
 def _cases():
     import taichi_pend
 
-    return [n for n in taichi_pend.__all__ if n not in ("runtime_info", "BoltzmannFit", "MemberResult", "__version__")]
+    return [n for n in taichi_pend.__all__
+            if n not in ("runtime_info", "BoltzmannFit", "Exponents", "MemberResult", "__version__")]
 
 
 @pytest.mark.parametrize("name", _cases())

@@ -12,11 +12,13 @@ import numpy as np
 from .._validation import check_positive_int, shown
 from ._keywords import keywords_checked, toml_key
 
-__all__ = ["MIN_RTOL", "PROGRESS", "RunOptions", "Search", "parse_shard"]
+__all__ = ["CRITERIA", "MIN_RTOL", "PROGRESS", "RunOptions", "Search", "parse_shard"]
 
 PROGRESS = (True, False, None, "bar", "log", "off")
 #: Smallest ``Search.rtol``: a few hundred float64 ulps, where bisection still narrows a bracket.
 MIN_RTOL = 1e-12
+#: What "stands at A" means to a threshold search (:class:`Search`, ``criterion``).
+CRITERIA = ("horizon", "exponent", "rotation")
 
 
 @keywords_checked
@@ -116,6 +118,12 @@ class Search:
     coarse : int
         Intervals of the coarse pass, >= 2 (default 16): fall windows narrower than
         (high - low) / coarse above a member's threshold are not seen.
+    criterion : {"horizon", "exponent", "rotation"}
+        What "stands at A" means.  "horizon" (default, the paper's): cos(theta) >= 0 up to
+        tau_max.  Without a horizon, from an exponent run of n_steps dt of the linearised
+        equation (:func:`taichi_pend.lyapunov`; the same for either model, and theta0 only sets
+        the start's direction): "exponent", the member's finite-run Lyapunov exponent lies below
+        its tolerance; "rotation", its slow part oscillates (theta crosses zero twice or more).
 
     Raises
     ------
@@ -126,6 +134,7 @@ class Search:
     bracket: tuple = dataclasses.field(default=(0.0, 3.0), metadata=toml_key("pair"))
     rtol: float = dataclasses.field(default=1e-3, metadata=toml_key("number"))
     coarse: int = dataclasses.field(default=16, metadata=toml_key("int"))
+    criterion: str = dataclasses.field(default="horizon", metadata=toml_key("str"))
 
     def __post_init__(self):
         bracket = self.bracket
@@ -145,4 +154,6 @@ class Search:
         if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or not 2 <= coarse <= 10_000:
             raise ValueError(f"coarse={shown(coarse)} must be an integer in [2, 10000] (intervals of the coarse pass)")
         object.__setattr__(self, "coarse", int(coarse))
+        if self.criterion not in CRITERIA:
+            raise ValueError(f"criterion={shown(self.criterion)}: use one of {', '.join(map(repr, CRITERIA))}")
 

@@ -50,15 +50,15 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
 
 
 def integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
-              layout: str | None = None, shared: bool | None = None) -> MemberResult:
+              layout: str | None = None, shared: bool | None = None, exponents: bool = False) -> MemberResult:
     """See :func:`_integrate`; runs on the thread Taichi may be used from."""
     return _runtime.on_taichi_thread(_integrate, members, numerics, n_values=n_values, progress=progress,
-                                     layout=layout, shared=shared)
+                                     layout=layout, shared=shared, exponents=exponents)
 
 
 
 def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
-               layout: str | None = None, shared: bool | None = None) -> MemberResult:
+               layout: str | None = None, shared: bool | None = None, exponents: bool = False) -> MemberResult:
     """Launch the kernels until every member has fallen or n_steps are done.
 
     Parameters
@@ -95,13 +95,14 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
 
     def make_run():
         if numerics.method == "recurrence" and layout == "lanes":
-            return _lanes.make_run(members, numerics, arch)
-        return _member.make_run(members, numerics, arch, n_values=n_values, shared=shared)
+            return _lanes.make_run(members, numerics, arch, exponents)
+        return _member.make_run(members, numerics, arch, n_values=n_values, shared=shared, exponents=exponents)
     run = _run_segments(make_run, members.size, numerics, progress)
     fallen, theta, dtheta = run.state()
     fell = fallen > 0
     tau = np.where(fell, fallen, numerics.n_steps).astype(np.int64)
-    return MemberResult(tau=tau, fell=fell, theta=theta.astype(np.float64), dtheta=dtheta.astype(np.float64))
+    return MemberResult(tau=tau, fell=fell, theta=theta.astype(np.float64), dtheta=dtheta.astype(np.float64),
+                        tracks=run.tracks() if exponents else None)
 
 
 

@@ -111,6 +111,10 @@ class KernelSpec:
         The step has the friction term -gamma theta' (each pendulum's gamma, 1/s).  False: the
         undamped step, operation for operation (gamma is not read), for the pendulums with
         gamma = 0, which the driver launches apart, so their results never depend on others'.
+    exponents : bool
+        An exponent run (``_exponents``): the linear step, no fall test, the state renormalised
+        by powers of two and theta's zero crossings counted and dated (each pendulum's
+        ``tracks``); the recurrence of the linear model only.
     libm : bool
         The float64 sines (the excitation's a_i sin(omega_i t + phi_i), the nonlinear sine's
         far range) are libm's: on the CPU.  False on every other arch: the package's own
@@ -130,6 +134,7 @@ class KernelSpec:
     points: int = 0
     group: int = 1
     damped: bool = False
+    exponents: bool = False
     libm: bool = True
 
     def __post_init__(self):
@@ -143,6 +148,10 @@ class KernelSpec:
         if self.group < 1 or (self.group > 1 and (self.layout, self.method) != ("member", "recurrence")):
             raise ValueError(f"group={self.group}: a thread steps several pendulums in the member layout's "
                              "recurrence only; use group=1")
+        if self.exponents and (self.method, self.model) != ("recurrence", "linear"):
+            raise ValueError(f"exponents=True with method={self.method!r}, model={self.model!r}: the exponents "
+                             "are the linearised equation's, run by the recurrence; use method='recurrence', "
+                             "model='linear'")
         if not set(self.n_interpolated) <= set(self.n_sines):
             raise ValueError(f"n_interpolated={self.n_interpolated} must be among n_sines={self.n_sines}")
 
@@ -161,6 +170,8 @@ def describe(spec: KernelSpec) -> str:
         options.append("amplitudes per term")
     if spec.damped:
         options.append("damped")
+    if spec.exponents:
+        options.append("exponents")
     if not spec.libm:
         options.append("own sines")
     where = "lanes kernel" if spec.layout == "lanes" else f"{spec.method} kernel, one thread per member"

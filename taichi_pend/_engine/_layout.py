@@ -45,6 +45,11 @@ class LayoutRun(abc.ABC):
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(fall step or 0, theta, theta') per member, as NumPy arrays of shape (M,)."""
 
+    @abc.abstractmethod
+    def tracks(self) -> np.ndarray:
+        """An exponent run's (bits, crossings, first crossing, latest crossing) per member, shape
+        (M, 4) float64 (see ``_tifuncs.exponent_funcs``); zeros for any other run."""
+
 
 def libm_sines(arch: str) -> bool:
     """Whether the kernels on ``arch`` take their float64 sines from libm: on the CPU only; every

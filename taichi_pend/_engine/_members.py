@@ -56,12 +56,15 @@ class Members:
 @dataclasses.dataclass(frozen=True)
 class MemberResult:
     """Per-member outcome.  ``tau``: survival steps (n_steps if it never fell);
-    ``fell``: whether cos(theta) < 0 happened; ``theta``, ``dtheta``: final (or fall) state."""
+    ``fell``: whether cos(theta) < 0 happened; ``theta``, ``dtheta``: final (or fall) state;
+    ``tracks``: an exponent run's (bits, crossings, first crossing, latest crossing) per member,
+    shape (M, 4) (``_tifuncs.exponent_funcs``; the state is then 2^-bits times the run's), else None."""
 
     tau: np.ndarray
     fell: np.ndarray
     theta: np.ndarray
     dtheta: np.ndarray
+    tracks: np.ndarray | None = None
 
 
 def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0) -> Members:

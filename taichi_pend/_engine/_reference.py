@@ -13,7 +13,7 @@ import numpy as np
 from .._config import Numerics
 from . import _interp
 
-__all__ = ["simulate_reference", "excitation_direct", "interpolated_excitation"]
+__all__ = ["simulate_reference", "exponents_reference", "excitation_direct", "interpolated_excitation"]
 
 
 def excitation_direct(omega, phi, amp, t):
@@ -126,6 +126,28 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     theta, dtheta : ndarray, shape (M,)
         State after the last step, or at the fall.
     """
+    omega0_sq, damping, steps = _excitation_steps(omega, phi, amp, omega0_sq, numerics, n_sines, damping)
+    M = omega0_sq.size
+    th = np.full(M, numerics.theta0)
+    p = np.full(M, numerics.dtheta0)
+    fallen = np.zeros(M, dtype=np.int64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k, (f0, f1, f2) in steps:
+            th_new, p_new = _rk4_step(th, p, omega0_sq, f0, f1, f2, numerics.dt, numerics.model, damping)
+            alive = fallen == 0
+            th = np.where(alive, th_new, th)
+            p = np.where(alive, p_new, p)
+            fallen = np.where(alive & (np.cos(th) < 0), k + 1, fallen)
+            if np.all(fallen > 0):
+                break
+    return fallen, th, p
+
+
+def _excitation_steps(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, damping=0.0):
+    """(omega0^2, gamma, steps) of :func:`simulate_reference`'s arguments: ``steps`` yields
+    ``(k, (f0, f1, f2))`` for every step k = 0 .. n_steps - 1 (0-based: from t_k to t_k+1), f at
+    its start, middle and end as the kernels form it (the recurrence resynchronised every
+    resync_every steps, or summed with a sine per term)."""
     omega = np.asarray(omega, float)
     phi = np.asarray(phi, float)
     M, N = omega.shape
@@ -141,14 +163,11 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     damping = np.broadcast_to(np.asarray(damping, float), omega.shape[:1])
     dt = numerics.dt
     h = dt * 0.5
-    th = np.full(M, numerics.theta0)
-    p = np.full(M, numerics.dtheta0)
-    fallen = np.zeros(M, dtype=np.int64)
     c2 = 2.0 * np.cos(omega * h)
     coarse_k = _interp.member_steps(omega, n_sines, numerics)
     direct = terms * scale[:, None]  # the direct method's a_i (as its kernel forms f)
 
-    with np.errstate(over="ignore", invalid="ignore"):
+    def steps():
         for k_start in range(0, numerics.n_steps, numerics.resync_every):
             n_seg = min(numerics.resync_every, numerics.n_steps - k_start)
             k = 2 * k_start
@@ -156,17 +175,45 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
                 f_half = scale[:, None] * _recurrence_excitation(omega, phi, terms, c2, coarse_k, k_start, n_seg, dt)
             for j in range(1, n_seg + 1):
                 if numerics.method == "recurrence":
-                    f0, f1, f2 = f_half[:, 2 * j - 2], f_half[:, 2 * j - 1], f_half[:, 2 * j]
+                    f = f_half[:, 2 * j - 2], f_half[:, 2 * j - 1], f_half[:, 2 * j]
                 else:
-                    f0 = excitation_direct(omega, phi, direct, k * h)
-                    f1 = excitation_direct(omega, phi, direct, (k + 1) * h)
-                    f2 = excitation_direct(omega, phi, direct, (k + 2) * h)
-                th_new, p_new = _rk4_step(th, p, omega0_sq, f0, f1, f2, dt, numerics.model, damping)
-                alive = fallen == 0
-                th = np.where(alive, th_new, th)
-                p = np.where(alive, p_new, p)
-                fallen = np.where(alive & (np.cos(th) < 0), k_start + j, fallen)
+                    f = tuple(excitation_direct(omega, phi, direct, (k + i) * h) for i in range(3))
+                yield k_start + j - 1, f
                 k += 2
-            if np.all(fallen > 0):
-                break
-    return fallen, th, p
+
+    return omega0_sq, damping, steps()
+
+
+def exponents_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, damping=0.0):
+    """An exponent run with float64 NumPy: the linear equation theta'' + gamma theta' =
+    (omega0^2 - f) theta (whatever ``numerics.model``), no fall test, from (theta0, theta0').
+
+    Arguments as :func:`simulate_reference`'s.  Every step counts the steps across which theta
+    changes sign and dates each crossing by linear interpolation, k + theta_k / (theta_k -
+    theta_k+1) in steps; the state is not renormalised (float64's range holds it for the runs
+    the tests make: |log2| < 1000).
+
+    Returns
+    -------
+    theta, dtheta : ndarray, shape (M,)
+        The state after the last step.
+    crossings : ndarray of int, shape (M,)
+    first, last : ndarray, shape (M,)
+        The first and the latest crossing, in steps (0 where there is none).
+    """
+    omega0_sq, damping, steps = _excitation_steps(omega, phi, amp, omega0_sq, numerics, n_sines, damping)
+    M = omega0_sq.size
+    th = np.full(M, numerics.theta0)
+    p = np.full(M, numerics.dtheta0)
+    count = np.zeros(M, dtype=np.int64)
+    first, last = np.zeros(M), np.zeros(M)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, (f0, f1, f2) in steps:
+            th_new, p = _rk4_step(th, p, omega0_sq, f0, f1, f2, numerics.dt, "linear", damping)
+            crossed = (th < 0) != (th_new < 0)
+            when = k + th / (th - th_new)
+            first = np.where(crossed & (count == 0), when, first)
+            last = np.where(crossed, when, last)
+            count += crossed
+            th = th_new
+    return th, p, count, first, last

@@ -13,8 +13,8 @@ import numpy as np
 from . import _runtime
 from ._sin import restoring_func
 
-__all__ = ["HALF_PI", "GRID_THREADS", "real_type", "numpy_real", "arith_type", "fall_threshold", "propagator",
-           "step_funcs"]
+__all__ = ["HALF_PI", "GRID_THREADS", "RESCALE_BITS", "real_type", "numpy_real", "arith_type", "fall_threshold",
+           "propagator", "step_funcs", "exponent_funcs"]
 
 HALF_PI = math.pi / 2
 #: Threads of a Vulkan launch of a parallel loop with a run-time bound (Taichi's SPIR-V code
@@ -168,3 +168,51 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = Fal
         return out
 
     return rk4, has_fallen
+
+
+#: The exponent runs' renormalisation: a state (theta, theta') whose larger component passes
+#: 2^RESCALE_BITS is multiplied by 2^-RESCALE_BITS (and one below 2^-RESCALE_BITS, not zero, by
+#: 2^RESCALE_BITS), and the bits are counted.  A power of two times a float is exact (far from
+#: float32's 2^-126 and 2^128), and the linear RK4 step is homogeneous, so a renormalised run
+#: gives the bits of the run without it times 2^bits, wherever and however often it is done.
+RESCALE_BITS = 40
+
+
+def exponent_funcs(real=None):
+    """Taichi functions of the exponent runs (scalars or lane vectors, arithmetic in the real
+    type ``real``, None: the arguments'):
+
+    ``cross(th, th_new, step, count, first, last)``: where theta changes sign in the step from
+    ``step`` to ``step`` + 1 (theta' is then nonzero, so the crossing is transversal), count it
+    and date it by linear interpolation, ``step + th / (th - th_new)`` in steps; ``first`` and
+    ``last`` keep the first and the latest crossing.
+
+    ``rescale(th, p, bits)``: the renormalisation of :data:`RESCALE_BITS`, the exponent of 2
+    taken out of the state added to ``bits``.
+    """
+    ti = _runtime.taichi()
+
+    @ti.func
+    def cross(th, th_new, step, count: ti.template(), first: ti.template(), last: ti.template()):
+        rt, _ = ti.static(arith_type(real, th))
+        zero = ti.cast(0.0, rt)
+        crossed = (th < zero) != (th_new < zero)
+        when = ti.cast(step, rt) + th / (th - th_new)  # read only where crossed (else may be 0/0)
+        first = ti.select(crossed & (count == 0), when, first)
+        last = ti.select(crossed, when, last)
+        count += ti.select(crossed, 1, 0)
+
+    @ti.func
+    def rescale(th: ti.template(), p: ti.template(), bits: ti.template()):
+        rt, _ = ti.static(arith_type(real, th))
+        high = ti.cast(2.0 ** RESCALE_BITS, rt)
+        low = ti.cast(2.0 ** -RESCALE_BITS, rt)
+        size = ti.max(ti.abs(th), ti.abs(p))
+        up = size > high
+        down = (size < low) & (size > ti.cast(0.0, rt))
+        factor = ti.select(up, low, ti.select(down, high, ti.cast(1.0, rt)))
+        th = th * factor
+        p = p * factor
+        bits += ti.select(up, RESCALE_BITS, ti.select(down, -RESCALE_BITS, 0))
+
+    return cross, rescale

@@ -92,6 +92,10 @@ def predict_thresholds(grid=None, *, numerics: Numerics | None = None, search: S
             raise
         raise ValueError(f"predict_thresholds: grid: the result's configuration is refused ({exc})") from None
     grid, numerics, search = made["grid"], made["numerics"], made["search"]
+    if search.criterion != "horizon":
+        raise ValueError(f"predict_thresholds: criterion={search.criterion!r}: the prediction is of the horizon's "
+                         "thresholds; without a horizon the averaged equation's threshold is each member's own "
+                         "A_c,r (a thresholds result's A_c_member)")
     plan = search_plan(grid, numerics, search)
     plan = dataclasses.replace(plan, arch=arch or _runtime.ensure_init())
     fingerprint = config_fingerprint(search_identity(plan, search))
@@ -167,7 +171,8 @@ def _configuration_of(result):
                                             spawn_key=tuple(ast.literal_eval(attrs["seed_spawn_key"])))
         for cls in (Numerics, Search):
             for f in dataclasses.fields(cls):
-                kw[f.name] = plain(attrs[f.name])
+                if f.name in attrs or f.name != "criterion":  # files from before the criterion: the horizon's
+                    kw[f.name] = plain(attrs[f.name])
         kw["bracket"] = tuple(float(b) for b in np.asarray(kw["bracket"]).reshape(-1))
         return kw, str(attrs["arch"])
     except KeyError as exc:

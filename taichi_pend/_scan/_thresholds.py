@@ -51,12 +51,13 @@ from .._config import (
     keyword_signature,
     route_keywords,
 )
-from .._engine import _runtime, integrate
+from .._engine import _runtime
 from .._engine._policy import current as current_policy
 from .._physics import averaged_threshold, inverse_square_sum
 from . import _chunked_run
 from ._chunked_run import ChunkedRun, Field
 from ._chunks import ChunkTask, members_of, term_weights
+from ._criteria import Notices, stands_at
 from ._plan import plain, plan_scan
 from ._sampling import draw_cells
 
@@ -111,37 +112,6 @@ class _Bisection:
     status: np.ndarray  # BELOW, INSIDE, ABOVE
 
 
-def _survives(members, a_c, ratios, rows, numerics, n_values, weights=None, notices=None) -> np.ndarray:
-    """Whether members ``rows`` survive tau_max at amplitude ``ratios * a_c`` (one launch;
-    ``weights``: a_i / A per term, where the amplitudes depend on the frequencies; ``notices``:
-    what the engine tells of the kernels it compiles goes there, see :class:`_Notices`)."""
-    amp = (ratios * a_c[rows])[:, None]
-    if weights is not None:
-        amp = amp * weights[rows]
-    # rows of one member share its excitation: the subset's first row of it
-    shared = members.excitation[rows]
-    _, first, inverse = np.unique(shared, return_index=True, return_inverse=True)
-    subset = dataclasses.replace(members, omega=members.omega[rows], phi=members.phi[rows], amp=amp,
-                                 omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows],
-                                 damping=members.damping[rows],
-                                 excitation=first[inverse.ravel()].astype(np.int64))
-    # a member's amplitudes share its excitation, unless the amplitudes are per term
-    return ~integrate(subset, numerics, n_values=n_values, shared=weights is None, progress=notices).fell
-
-
-class _Notices:
-    """The progress a search's launches report to: the search counts launches itself
-    (``bar.add``), so the engine's member-steps are dropped, and what it says of the kernels it
-    compiles goes to ``bar`` (``compiling``, ``kernels_ready``, where the bar has them)."""
-
-    def __init__(self, bar):
-        self.compiling = getattr(bar, "compiling", None)
-        self.kernels_ready = getattr(bar, "kernels_ready", None)
-
-    def update(self, member_steps) -> None:
-        pass
-
-
 def search_ratios(n_members: int, search: Search, survives, bar=None) -> "_Bisection":
     """The upper edges of ``n_members`` members' thresholds, as ratios A/A_c (the module's coarse
     pass from the top down, then bisection): ``survives(ratios, rows)`` says whether members
@@ -185,15 +155,16 @@ def _search_members(task, search: Search, bar) -> dict:
     rtol = search.rtol
     a_c = np.repeat(task.a_c, task.n_runs)
     M = a_c.size
-    notices = _Notices(bar)
-    state = search_ratios(M, search, lambda ratios, rows: _survives(
-        members, a_c, ratios, rows, task.numerics, task.n_values, weights, notices), bar)
+    notices = Notices(bar)
+    state = search_ratios(M, search, lambda ratios, rows: stands_at(
+        members, a_c, ratios, rows, task.numerics, task.n_values, weights, notices, search.criterion), bar)
     inside = np.flatnonzero(state.status == INSIDE)
     verified = np.zeros(M, bool)
     if inside.size:  # both amplitudes in one launch: they share the member's excitation
         top = state.high[inside]
-        stands = _survives(members, a_c, np.concatenate([top * (1 + 2 * rtol), top * (1 - 2 * rtol)]),
-                           np.tile(inside, 2), task.numerics, task.n_values, weights, notices).reshape(2, inside.size)
+        stands = stands_at(members, a_c, np.concatenate([top * (1 + 2 * rtol), top * (1 - 2 * rtol)]),
+                           np.tile(inside, 2), task.numerics, task.n_values, weights, notices,
+                           search.criterion).reshape(2, inside.size)
         verified[inside] = stands[0] & ~stands[1]
     bar.add(2)  # the two verification amplitudes
     ratio = np.where(state.status == INSIDE, state.high, np.nan)
@@ -238,9 +209,12 @@ def _launches(search: Search) -> int:
 
 def search_identity(plan, search: Search) -> dict:
     """The identity of a thresholds run (plain JSON types): the scan plan's config (at the
-    bracket's top amplitude) plus the search's fields; its SHA-256 is the ``config_fingerprint``."""
+    bracket's top amplitude) plus the search's fields (``criterion`` where it is not the
+    default, so that the horizon's searches keep their fingerprints); its SHA-256 is the
+    ``config_fingerprint``."""
     config = plan.config()
-    config["thresholds"] = {f.name: plain(getattr(search, f.name)) for f in dataclasses.fields(search)}
+    config["thresholds"] = {f.name: plain(getattr(search, f.name)) for f in dataclasses.fields(search)
+                            if f.name != "criterion" or search.criterion != "horizon"}
     return config
 
 
@@ -304,6 +278,12 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
     coarse : int
         Intervals of the coarse pass (>= 2; default 16): fall windows narrower than the
         bracket / coarse above a member's threshold are not seen.
+    criterion : {"horizon", "exponent", "rotation"}
+        What "stands at A" means (default "horizon": cos(theta) >= 0 up to tau_max, the
+        paper's).  Without a horizon, from an exponent run of the linearised equation
+        (:func:`taichi_pend.lyapunov`; the same for either model): "exponent", its finite-run
+        Lyapunov exponent lies below its tolerance; "rotation", its slow part oscillates (two
+        zero crossings of theta or more within the run).
     **parameters
         The fields of Grid, Numerics, RunOptions and Search as keywords.
 

@@ -14,6 +14,7 @@ import os
 import numpy as np
 import pytest
 from helpers import KERNEL_PATHS, band, compare_with_reference, no_kernel, random_ensemble, record_member_launches
+from exponent_checks import check_exponents_against_reference
 from member_checks import check_float32_bands, check_per_term_amplitudes, check_repacking, check_resync_periods
 
 import taichi_pend as tp
@@ -84,6 +85,13 @@ def test_standing_members_are_repacked_between_launches(vulkan, monkeypatch, met
 @pytest.mark.parametrize("scheme", ["summed", "interpolated"])
 def test_float32_agrees_with_the_reference_in_bands(vulkan, monkeypatch, model, scheme):
     check_float32_bands(monkeypatch, model, scheme)
+
+
+@pytest.mark.parametrize("layout, precision", [("member", "float64"), ("member", "float32"), ("lanes", "float64")])
+def test_exponent_runs_equal_the_reference(vulkan, layout, precision):
+    # (the lanes layout's launch is a resync segment: 100 steps keep it within llvmpipe's loop limit)
+    check_exponents_against_reference(layout, precision, n_steps=5_000,
+                                      resync_every=100 if layout == "lanes" else None)
 
 
 def test_launches_stay_within_the_loop_limit(vulkan, monkeypatch):

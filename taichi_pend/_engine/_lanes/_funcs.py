@@ -1,6 +1,6 @@
 """The lanes kernels' Taichi functions on lane vectors: the terms' recurrence summed in the
 workspace (:func:`term_sums`), and a row of pendulums' load, fall check, step and store
-(:func:`lane_funcs`).  Built per configuration inside the kernel builders, never at import.
+(:func:`lane_funcs`), and an exponent run's tracks of a row (:func:`track_funcs`).  Built per configuration inside the kernel builders, never at import.
 
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
@@ -8,7 +8,7 @@ workspace (:func:`term_sums`), and a row of pendulums' load, fall check, step an
 from .. import _runtime
 from .._tifuncs import fall_threshold
 
-__all__ = ["term_sums", "lane_funcs"]
+__all__ = ["term_sums", "lane_funcs", "track_funcs"]
 
 
 def term_sums(ws, real):
@@ -115,3 +115,35 @@ def lane_funcs(lanes: int, real, damped: bool = False):
 
     return load, advance, store
 
+
+
+def track_funcs(lanes: int, real):
+    """``load_tracks`` and ``store_tracks``: an exponent run's bits, crossings, first and latest
+    crossing (steps) of the ``lanes`` lanes of one row of pendulums (``tracks``: (R, L, 4) float64)."""
+    ti = _runtime.taichi()
+    L = lanes
+    vec = ti.types.vector(L, real)
+    ivec = ti.types.vector(L, ti.i32)
+
+    @ti.func
+    def load_tracks(r, tracks: ti.template()):
+        bits = ivec(0)
+        count = ivec(0)
+        first = vec(0.0)
+        last = vec(0.0)
+        for lane in ti.static(range(L)):
+            bits[lane] = ti.cast(tracks[r, lane, 0], ti.i32)
+            count[lane] = ti.cast(tracks[r, lane, 1], ti.i32)
+            first[lane] = ti.cast(tracks[r, lane, 2], real)
+            last[lane] = ti.cast(tracks[r, lane, 3], real)
+        return bits, count, first, last
+
+    @ti.func
+    def store_tracks(r, bits, count, first, last, tracks: ti.template()):
+        for lane in ti.static(range(L)):
+            tracks[r, lane, 0] = ti.cast(bits[lane], ti.f64)
+            tracks[r, lane, 1] = ti.cast(count[lane], ti.f64)
+            tracks[r, lane, 2] = ti.cast(first[lane], ti.f64)
+            tracks[r, lane, 3] = ti.cast(last[lane], ti.f64)
+
+    return load_tracks, store_tracks

@@ -19,8 +19,8 @@ coarse intervals as fit) and step every row through it.  With the amplitudes per
 from .. import _runtime
 from .._kernels import KernelSpec, built, describe
 from .._sin import phase_sine
-from .._tifuncs import GRID_THREADS, fall_threshold, real_type, step_funcs
-from ._funcs import lane_funcs, term_sums
+from .._tifuncs import GRID_THREADS, exponent_funcs, fall_threshold, real_type, step_funcs
+from ._funcs import lane_funcs, term_sums, track_funcs
 from ._workspace import BLOCK_STEPS
 
 __all__ = ["CPU_GRAIN", "build_resync", "build_advance", "get_lanes_kernel", "get_resync_kernel", "lanes_grain",
@@ -104,19 +104,27 @@ def _rows_func(spec, ws, real):
     float32 4096 rad, which a lane that fell early in a block does not pass in its remaining
     steps), so the replayed states are those of a run that tests every step; a pendulum falls
     once, so the replay is rare.  (One call site of the RK4 step, and no test in its loop: the
-    nonlinear step is most of the kernel's code, and its compile time.)"""
+    nonlinear step is most of the kernel's code, and its compile time.)
+
+    An exponent run (``spec.exponents``) tests no falls: every step counts and dates theta's
+    zero crossings, and the row is renormalised at the block's end (``_tifuncs.exponent_funcs``;
+    its ``tracks`` per pendulum: bits, crossings, first and latest crossing in steps)."""
     ti = _runtime.taichi()
     L = ws.lanes
     Fb = ws.halves
     Th, Dth = ws.theta_steps, ws.dtheta_steps
     vec = ti.types.vector(L, real)
     bound = fall_threshold(real)
+    exponents = spec.exponents
     rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm, damped=spec.damped)
     load, advance, store = lane_funcs(L, real, spec.damped)
+    load_tracks, store_tracks = track_funcs(L, real)
+    cross, rescale = exponent_funcs()
 
     @ti.func
     def advance_rows(b, r0, n_rows, J, k0, dtr, omega0_sq: ti.template(), amplitude: ti.template(),
-                     damping: ti.template(), theta: ti.template(), dtheta: ti.template(), state: ti.template()):
+                     damping: ti.template(), theta: ti.template(), dtheta: ti.template(), state: ti.template(),
+                     tracks: ti.template()):
         # row r0 + g holds pendulum g of each lane's excitation: f = A s with its own A (and
         # omega0^2 and damping), s at the half steps m = 0 .. 2J of the block in Fb[b, m]
         standing = 0
@@ -128,7 +136,23 @@ def _rows_func(spec, ws, real):
             th = th0
             p = p0
             fell_at = ti.Vector.zero(ti.i32, L)
-            if n_alive > 0:
+            if ti.static(exponents):
+                bits, count, first, last = load_tracks(r, tracks)
+                f0 = A * Fb[b, 0]
+                m = 0
+                while m < J:
+                    f1 = A * Fb[b, 2 * m + 1]
+                    f2 = A * Fb[b, 2 * m + 2]
+                    th_new, p_new = rk4(th, p, omega0_sq_m, f0, f1, f2, dtr, damping_m)
+                    cross(th, th_new, k0 + m, count, first, last)
+                    th = th_new
+                    p = p_new
+                    f0 = f2
+                    m += 1
+                rescale(th, p, bits)
+                store_tracks(r, bits, count, first, last, tracks)
+                store(r, th, p, fell_at, theta, dtheta, state)
+            elif n_alive > 0:
                 largest = vec(0.0)
                 f0 = A * Fb[b, 0]
                 m = 0
@@ -271,6 +295,8 @@ def build_advance(spec, ws):
         dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angular velocity (in/out)
         state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (R, L) in: 0 standing, -1 empty lane;
         #                                                 out: 1-based fall step, else unchanged
+        tracks: ti.types.ndarray(dtype=ti.f64, ndim=3),  # (R, L, 4) exponent runs: bits, crossings, first and
+        #                                                  latest crossing (steps), in/out; else not read
         k_start: ti.i32,  # steps already done
         n_seg: ti.i32,  # steps in this launch
         dt: ti.f64,  # step, s
@@ -319,7 +345,7 @@ def build_advance(spec, ws):
                         s0 = s2
                         m += 1
                 standing = advance_rows(b, row_start[b], n_rows[b], J, k_start + j, dtr, omega0_sq, amplitude,
-                                        damping, theta, dtheta, state)
+                                        damping, theta, dtheta, state, tracks)
                 j += J
 
     return advance_lanes

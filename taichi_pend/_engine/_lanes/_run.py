@@ -117,7 +117,7 @@ class LanesRun(LayoutRun):
     see :func:`pack`), resynchronises the excitations' sines (in a Taichi kernel) and launches
     once per scheme (summed, interpolated)."""
 
-    def __init__(self, members: Members, numerics: Numerics, arch: str):
+    def __init__(self, members: Members, numerics: Numerics, arch: str, exponents: bool = False):
         self.members, self.numerics, self.arch = members, numerics, arch
         self.stride = numerics.resync_every  # a launch per segment
         M = members.size
@@ -135,8 +135,10 @@ class LanesRun(LayoutRun):
         self.theta = np.full(M, numerics.theta0, dtype=np_real)
         self.dtheta = np.full(M, numerics.dtheta0, dtype=np_real)
         self.fallen = np.zeros(M, dtype=np.int32)
+        self.tracks_ = np.zeros((M, 4))  # exponent runs: bits, crossings, first and latest crossing
         self.spec = dict(model=numerics.model, method="recurrence", precision=numerics.precision,
-                         layout="lanes", block_dim=block_dim(arch, "lanes"), libm=_layout.libm_sines(arch))
+                         layout="lanes", block_dim=block_dim(arch, "lanes"), libm=_layout.libm_sines(arch),
+                         exponents=exponents)
         # the member arrays on the Taichi side, once: each segment packs and resynchronises the
         # excitations there (see _kernels.get_resync_kernel)
         limit = _runtime.loop_limit()
@@ -208,6 +210,9 @@ class LanesRun(LayoutRun):
         th[row, lane] = self.theta[order]
         pv[row, lane] = self.dtheta[order]
         state[row, lane] = 0
+        tracks = np.zeros((R, LANES, 4) if spec.exponents else (1, 1, 4))
+        if spec.exponents:
+            tracks[row, lane] = self.tracks_[order]
         turn = ws.shape[0]
         for b0 in range(0, B, turn):
             b1 = min(B, b0 + turn)
@@ -215,8 +220,10 @@ class LanesRun(LayoutRun):
             resync(*self.device, packing.member[lanes], t_u[lanes], t_v[lanes], b1 - b0, n_max)
             # the rows are addressed from row_start, so every turn takes the whole row arrays
             kernel(b1 - b0, lanes_grain(self.arch, b1 - b0), packing.n_terms[b0:b1], packing.n_coarse[b0:b1],
-                   packing.row_start[b0:b1], packing.n_rows[b0:b1], omega0_sq, amp, damping, th, pv, state, k_start,
-                   n_seg, self.numerics.dt)
+                   packing.row_start[b0:b1], packing.n_rows[b0:b1], omega0_sq, amp, damping, th, pv, state, tracks,
+                   k_start, n_seg, self.numerics.dt)
+        if spec.exponents:
+            self.tracks_[order] = tracks[row, lane]
         self.theta[order] = th[row, lane]
         self.dtheta[order] = pv[row, lane]
         self.fallen[order] = state[row, lane]
@@ -225,9 +232,12 @@ class LanesRun(LayoutRun):
         """(fall step or 0, theta, theta') per member, as NumPy arrays."""
         return self.fallen.astype(np.int64), self.theta, self.dtheta
 
+    def tracks(self):
+        return self.tracks_
 
 
-def make_run(members: Members, numerics: Numerics, arch: str) -> LanesRun:
+
+def make_run(members: Members, numerics: Numerics, arch: str, exponents: bool = False) -> LanesRun:
     """The :class:`LanesRun` of a call of the recurrence (checked against the device's loop
-    limit before any kernel)."""
-    return LanesRun(members, numerics, arch)
+    limit before any kernel); ``exponents``: an exponent run (see ``KernelSpec``)."""
+    return LanesRun(members, numerics, arch, exponents)

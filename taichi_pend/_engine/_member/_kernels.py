@@ -34,7 +34,8 @@ scratch indexed by the thread's slot, coalesced across a warp.
 
 from .. import _runtime
 from .._sin import phase_sine
-from .._tifuncs import GRID_THREADS, real_type, step_funcs
+from .._tifuncs import GRID_THREADS, real_type
+from ._rows import row_funcs
 
 __all__ = ["build_recurrence", "loop_iterations", "store_funcs"]
 
@@ -85,7 +86,7 @@ def _term_funcs(spec, real, N):
     def resync(t, m, t_u, t_v, omega: ti.template(), phi: ti.template(), amp: ti.template(),
                u0: ti.template(), v0: ti.template()):
         # u = sin(omega t_u + phi), v = sin(omega t_v + phi) (times a_i where the amplitudes are
-        # per term: f = A s, see _row_funcs) in float64, then rounded to the real type (the formula
+        # per term: f = A s, see _rows.row_funcs) in float64, then rounded to the real type (the formula
         # of _reference and of the lanes resync kernel); a loop, not
         # unrolled: one sine call site.  A while loop: Taichi 1.7 miscompiles a serial
         # ``for`` placed directly in a while loop's body ahead of a nested while loop (the
@@ -108,84 +109,6 @@ def _term_funcs(spec, real, N):
     return resync, load
 
 
-def _row_funcs(spec, real):
-    """The G = ``spec.group`` pendulums of a launch row, which share the excitation s(t) of the
-    row's first one: ``load`` their A (f = A s), omega0^2 and state into register vectors,
-    ``step`` them by one RK4 step from their f at its three half steps, ``store`` them.  A
-    pendulum's ``fell`` is 0 while it stands, then the 1-based step of the launch at which it
-    fell; -1 marks an empty place of the row (or a member that had fallen), never stepped."""
-    ti = _runtime.taichi()
-    G = spec.group
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, damped=spec.damped)
-
-    @ti.func
-    def load(row, rows: ti.template(), amp: ti.template(), omega0_sq: ti.template(), damping: ti.template(),
-             theta: ti.template(), dtheta: ti.template(), fallen: ti.template()):
-        A = ti.Vector.zero(real, G)
-        omega0_sq_m = ti.Vector.zero(real, G)
-        damping_m = ti.Vector.zero(real, G)
-        th = ti.Vector.zero(real, G)
-        p = ti.Vector.zero(real, G)
-        fell = ti.Vector([-1] * G, dt=ti.i32)
-        standing = 0
-        for g in ti.static(range(G)):
-            m = rows[row, g]
-            if m >= 0:
-                if fallen[m] == 0:
-                    # A in f = A s: the member's amplitude, or 1 where the amplitudes are per term (in s)
-                    if ti.static(not spec.amp_per_term):
-                        A[g] = ti.cast(amp[m, 0], real)
-                    else:
-                        A[g] = ti.cast(1.0, real)
-                    omega0_sq_m[g] = ti.cast(omega0_sq[m], real)
-                    if ti.static(spec.damped):
-                        damping_m[g] = ti.cast(damping[m], real)
-                    th[g] = theta[m]
-                    p[g] = dtheta[m]
-                    fell[g] = 0
-                    standing += 1
-        return A, omega0_sq_m, damping_m, th, p, fell, standing
-
-    @ti.func
-    def step(omega0_sq, damping, th, p, fell, f0, f1, f2, dtr, j):
-        # step j (1-based) of the launch for every standing pendulum; f0, f1, f2: each one's
-        # f = A s at the step's half steps
-        standing = 0
-        if ti.static(G == 1):  # a row of one runs only while it stands: no test before the step
-            th_new, p_new = rk4(th[0], p[0], omega0_sq[0], f0[0], f1[0], f2[0], dtr, damping[0])
-            th[0] = th_new
-            p[0] = p_new
-            if has_fallen(th_new):
-                fell[0] = j
-            else:
-                standing = 1
-        else:
-            for g in ti.static(range(G)):
-                if fell[g] == 0:
-                    th_new, p_new = rk4(th[g], p[g], omega0_sq[g], f0[g], f1[g], f2[g], dtr, damping[g])
-                    th[g] = th_new
-                    p[g] = p_new
-                    if has_fallen(th_new):
-                        fell[g] = j
-                    else:
-                        standing += 1
-        return th, p, fell, standing
-
-    @ti.func
-    def store(row, rows: ti.template(), th, p, fell, theta: ti.template(), dtheta: ti.template(),
-              fallen: ti.template(), k_start):
-        # each pendulum's final (or fall) state; its 1-based fall step if it fell
-        for g in ti.static(range(G)):
-            if fell[g] >= 0:
-                m = rows[row, g]
-                theta[m] = th[g]
-                dtheta[m] = p[g]
-                if fell[g] > 0:
-                    fallen[m] = k_start + fell[g]
-
-    return load, step, store
-
-
 def _summed_body(spec, N):
     """``n_run`` steps of the pendulums of one row, whose excitation has N terms, s summed at
     every half step by the recurrence (K = 0); its per-term state in registers."""
@@ -193,16 +116,17 @@ def _summed_body(spec, N):
     real = real_type(spec.precision)
     G = spec.group
     resync, load_terms = _term_funcs(spec, real, N)
-    load, step, store = _row_funcs(spec, real)
+    load, load_tracks, step, store = row_funcs(spec, real)
 
     @ti.func
     def body(row, m, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
              c2a: ti.template(), u0: ti.template(), v0: ti.template(), omega0_sq: ti.template(),
-             damping: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start,
-             n_run, resync_every, dt):
+             damping: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
+             tracks: ti.template(), k_start, n_run, resync_every, dt):
         # m: the member whose terms are the row's excitation
         A, omega0_sq_m, damping_m, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta,
                                                                 fallen)
+        bits, count, first, last = load_tracks(row, rows, tracks)
         u = ti.Vector.zero(real, N)  # sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i dt / 2)
@@ -227,9 +151,10 @@ def _summed_body(spec, N):
                 u = c2 * v - u  # now the half step 2k+2
                 f2 = A * u.sum()
                 j += 1
-                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j)
+                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j, k_start, bits,
+                                             count, first, last)
                 f0 = f2
-        store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
+        store(row, rows, th, p, fell, theta, dtheta, fallen, k_start, bits, count, first, last, tracks)
 
     return body
 
@@ -247,7 +172,7 @@ def _interpolated_body(spec, N):
     half = P // 2
     left = half - 1  # window index of the interval's first node
     resync, load_terms = _term_funcs(spec, real, N)
-    load, step, store = _row_funcs(spec, real)
+    load, load_tracks, step, store = row_funcs(spec, real)
 
     @ti.func
     def interpolate(wts: ti.template(), kc, mm, win):
@@ -261,9 +186,10 @@ def _interpolated_body(spec, N):
     def body(row, m, kc, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
              c2a: ti.template(), wts: ti.template(), u0: ti.template(), v0: ti.template(),
              omega0_sq: ti.template(), damping: ti.template(), theta: ti.template(), dtheta: ti.template(),
-             fallen: ti.template(), k_start, n_run, resync_every, dt):
+             fallen: ti.template(), tracks: ti.template(), k_start, n_run, resync_every, dt):
         A, omega0_sq_m, damping_m, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta,
                                                                 fallen)
+        bits, count, first, last = load_tracks(row, rows, tracks)
         u = ti.Vector.zero(real, N)  # sin(omega_i T_j + phi_i) at the latest coarse point
         v = ti.Vector.zero(real, N)  # ... at the one before
         c2 = ti.Vector.zero(real, N)  # 2 cos(omega_i K dt)
@@ -303,9 +229,10 @@ def _interpolated_body(spec, N):
                 f2 = A * interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
                 r += 1
                 j += 1
-                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j)
+                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j, k_start, bits,
+                                             count, first, last)
                 f0 = f2
-        store(row, rows, th, p, fell, theta, dtheta, fallen, k_start)
+        store(row, rows, th, p, fell, theta, dtheta, fallen, k_start, bits, count, first, last, tracks)
 
     return body
 
@@ -354,6 +281,7 @@ def build_recurrence(spec):
         theta: nd_real_1,  # (M,) angle, rad (in/out)
         dtheta: nd_real_1,  # (M,) angular velocity, rad/s (in/out)
         fallen: nd_i32_1,  # (M,) 0 while standing, else the 1-based step of the fall (in/out)
+        tracks: nd_f64_2,  # (M, 4) exponent runs: bits, crossings, first and latest crossing (steps); else unread
         k_start: ti.i32,  # steps already done (a multiple of resync_every)
         n_run: ti.i32,  # steps to do in this launch
         resync_every: ti.i32,  # resynchronisation period R, steps
@@ -365,9 +293,9 @@ def build_recurrence(spec):
             m = rows[row, 0]  # the row's first pendulum: its terms are the row's excitation
             if ti.static(interpolated):
                 ti.static(interp)(row, m, n_coarse[m], rows, omega, phi, amp, c2, weights, u0, v0, omega0_sq,
-                                  damping, theta, dtheta, fallen, k_start, n_run, resync_every, dt)
+                                  damping, theta, dtheta, fallen, tracks, k_start, n_run, resync_every, dt)
             else:
                 ti.static(summed)(row, m, rows, omega, phi, amp, c2, u0, v0, omega0_sq, damping, theta, dtheta,
-                                  fallen, k_start, n_run, resync_every, dt)
+                                  fallen, tracks, k_start, n_run, resync_every, dt)
 
     return advance_recurrence

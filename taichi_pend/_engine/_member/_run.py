@@ -28,15 +28,17 @@ __all__ = ["MemberRun", "get_advance_kernel", "launch_steps", "make_run",
            "member_rows", "member_spec", "member_stride"]
 
 
-def make_run(members: Members, numerics: Numerics, arch: str, *, n_values=None, shared: bool | None = None):
-    """The :class:`MemberRun` of a call (see ``_driver.integrate`` for ``n_values`` and
-    ``shared``): each member's K, its excitation (the recurrence; the direct method gives each
-    member its own) and the call's kernel spec, checked before any kernel."""
+def make_run(members: Members, numerics: Numerics, arch: str, *, n_values=None, shared: bool | None = None,
+             exponents: bool = False):
+    """The :class:`MemberRun` of a call (see ``_driver.integrate`` for ``n_values``, ``shared``
+    and ``exponents``): each member's K, its excitation (the recurrence; the direct method gives
+    each member its own) and the call's kernel spec, checked before any kernel."""
     k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
     excitation = excitations(members) if numerics.method == "recurrence" else np.arange(members.size)
     if shared is None:
         shared = bool(np.unique(excitation).size < members.size)
-    spec = member_spec(members, numerics, n_values, arch, k_of, excitation, shared)
+    spec = dataclasses.replace(member_spec(members, numerics, n_values, arch, k_of, excitation, shared),
+                               exponents=exponents)
     return MemberRun(members, numerics, spec, k_of, excitation)
 
 
@@ -210,6 +212,7 @@ class MemberRun(LayoutRun):
         d_gamma = to_device(ti, members.damping, ti.f64)
         d_n = to_device(ti, members.n_sines, ti.i32)
         state = (self.d_theta, self.d_dtheta, self.d_fallen)
+        self.d_tracks = to_device(ti, np.zeros((M, 4)), ti.f64)
         if self.recurrence:
             dt = numerics.dt
             step = np.where(k_of > 0, k_of * dt, dt * 0.5)  # the recurrence's step per member, s
@@ -217,7 +220,7 @@ class MemberRun(LayoutRun):
             weights = to_device(ti, _interp.weight_table(_interp.K_MAX, _interp.POINTS).astype(np_real), real)
             scratch = tuple(ti.ndarray(real, (members.omega.shape[1], M)) for _ in range(2))
             self.fixed = (om, ph, amp, c2, weights, *scratch, d_w0, d_gamma, d_n, to_device(ti, k_of, ti.i32),
-                          *state)
+                          *state, self.d_tracks)
         else:
             self.fixed = (om, ph, amp, d_w0, d_gamma, d_n, *state)
         self.fallen = np.zeros(M, dtype=np.int32)
@@ -251,3 +254,6 @@ class MemberRun(LayoutRun):
     def state(self):
         """(fall step or 0, theta, theta') per member, as NumPy arrays."""
         return self.d_fallen.to_numpy().astype(np.int64), self.d_theta.to_numpy(), self.d_dtheta.to_numpy()
+
+    def tracks(self):
+        return self.d_tracks.to_numpy()

@@ -1,0 +1,154 @@
+r"""Stability without a horizon: each member's largest Lyapunov exponent and rotation number,
+from an exponent run of the kernels (:func:`lyapunov`).
+
+The upright position's stability is that of the linearised equation, for either model,
+
+.. math:: \ddot\theta + \gamma \dot\theta = \bigl(\omega_0^2 - f(t)\bigr)\,\theta .
+
+An exponent run integrates it with the recurrence's linear RK4 step (both layouts, float32 or
+float64), tests no fall, renormalises the state by powers of two (exactly: the run's bits are
+those of the run without it, scaled; ``_tifuncs.RESCALE_BITS``) and counts and dates theta's
+zero crossings.  From its end state y_T = (theta, theta'), in the norm
+norm(y)^2 = theta^2 + theta'^2 / omega0^2, after T = n_steps dt:
+
+* the finite-run exponent lambda_T = ln(norm(y_T) / norm(y_0)) / T (1/s), which tends to the largest
+  Lyapunov exponent lambda as T grows.  A bounded member's lambda_T is of the order of
+  ln(max norm(y) / min norm(y) over its orbit) / T; an undamped member has lambda >= 0, a damped one
+  lambda >= -gamma / 2, with equality where the motion is a damped oscillation (theta =
+  e^(-gamma t / 2) u with u bounded);
+* the rotation number Omega (rad/s): every crossing of theta = 0 runs the same way round the
+  (theta, theta') plane (theta' != 0 there), so the state turns by pi between consecutive
+  crossings.  Omega = pi (n - 1) / (t_last - t_first) from the first and latest of n >= 2
+  crossings, each dated by linear interpolation within its step.  For a slow motion of period
+  2 pi / Omega the error is that of the two crossing times, far below a step, over a span of at
+  least (n - 1) pi / Omega: a count of crossings alone, pi n / T, resolves Omega only to pi / T
+  (0.31 rad/s over 10 s).  NaN where fewer than two crossings fall within the run (Omega below
+  about pi / T, or an unstable member).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .._config import Numerics, keyword_signature, route_keywords
+from ._driver import integrate
+from ._members import MemberResult, Members, prepare_members
+
+__all__ = ["Exponents", "exponents_of", "exponent_tolerance", "lyapunov"]
+
+
+def exponent_tolerance(omega0_sq, horizon: float):
+    r"""The exponent below which a finite run of T = ``horizon`` seconds counts a member as
+    stable: (1 + ln(1 + omega0 T)) / T in 1/s (omega0 = sqrt(abs(omega0_sq)), 1/s).
+
+    A bounded member's lambda_T is ln(norm(y_T) / norm(y_0)) / T: its orbit's spread of norms over T,
+    of order one, and ln(omega0 T) at most for a slow motion of frequency Omega ~ 1/T (it moves
+    as Theta_0' t ~ omega0 Theta_0 t over the run).  An unstable member with exponent kappa
+    passes the bar once kappa T is a few units above its own start's logarithm: the tolerance
+    shrinks like (ln T) / T, and the threshold it gives approaches the member's stability
+    boundary as (1/(omega0 T))^2 in A (the averaged exponent kappa = omega0 sqrt(1 - (A /
+    A_c,r)^2) vanishes like a square root there)."""
+    omega0 = np.sqrt(np.abs(np.asarray(omega0_sq, float)))
+    return (1.0 + np.log1p(omega0 * horizon)) / horizon
+
+
+@dataclasses.dataclass(frozen=True)
+class Exponents:
+    """Each member's exponents from one run (see the module documentation).
+
+    Attributes
+    ----------
+    lyapunov : ndarray, shape (M,)
+        The finite-run exponent lambda_T = ln(norm(y_T) / norm(y_0)) / T, 1/s.
+    rotation : ndarray, shape (M,)
+        The rotation number Omega, rad/s; NaN with fewer than two crossings.
+    crossings : ndarray of int, shape (M,)
+        Zero crossings of theta within the run.
+    horizon : float
+        The run's length T = n_steps dt, s.
+    tolerance : ndarray, shape (M,)
+        :func:`exponent_tolerance` of each member, 1/s.
+    """
+
+    lyapunov: np.ndarray
+    rotation: np.ndarray
+    crossings: np.ndarray
+    horizon: float
+    tolerance: np.ndarray
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Whether each member's lambda_T lies below its tolerance: its upright position is
+        stable (bounded or decaying) as far as a run of this length tells."""
+        return self.lyapunov <= self.tolerance
+
+
+def exponents_of(result: MemberResult, members: Members, numerics: Numerics) -> Exponents:
+    """The :class:`Exponents` of an exponent run's ``result`` (``integrate(..., exponents=True)``)."""
+    bits, count, first, last = result.tracks.T
+    omega0_sq = members.omega0_sq
+    scale_sq = np.where(omega0_sq != 0, np.abs(omega0_sq), 1.0)  # the norm's theta'^2 / omega0^2
+    T = numerics.horizon
+    start = 0.5 * np.log(numerics.theta0**2 + numerics.dtheta0**2 / scale_sq)
+    with np.errstate(divide="ignore"):
+        end = 0.5 * np.log(result.theta**2 + result.dtheta**2 / scale_sq) + bits * np.log(2.0)
+    n = count.astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rotation = np.where(n >= 2, np.pi * (n - 1) / ((last - first) * numerics.dt), np.nan)
+    return Exponents(lyapunov=(end - start) / T, rotation=rotation, crossings=n, horizon=T,
+                     tolerance=exponent_tolerance(omega0_sq, T))
+
+
+def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, numerics: Numerics | None = None,
+             **numerics_fields) -> Exponents:
+    r"""Each member's largest Lyapunov exponent and rotation number over one run: stability
+    without a horizon.
+
+    Member m's linearised equation,
+
+    .. math:: \ddot\theta + \gamma_m \dot\theta = \bigl(\omega_0^2 - f(t)\bigr)\,\theta, \qquad
+              f(t) = \sum_{i=1}^{N_m} a_{mi} \sin(\omega_{mi} t + \varphi_{mi}),
+
+    (the same for either ``model``: the upright position's stability is the linear equation's)
+    is integrated by the recurrence's RK4 step from (``theta0``, ``dtheta0``) for
+    T = ``n_steps`` ``dt`` seconds, renormalised as it grows, so that nothing falls.
+
+    Parameters
+    ----------
+    omega, phi, amplitude, omega0_sq, n_sines, damping
+        As for :func:`taichi_pend.simulate`.
+    numerics : Numerics, optional
+        How to integrate; its ``model`` is not read, and its ``method`` must be "recurrence".
+    **numerics_fields
+        Fields of :class:`taichi_pend.Numerics` by name.
+
+    Returns
+    -------
+    Exponents
+        ``lyapunov`` (lambda_T, 1/s), ``rotation`` (Omega, rad/s; NaN with fewer than two zero
+        crossings), ``crossings``, ``horizon`` (s), ``tolerance`` and ``stable`` (lambda_T below
+        the tolerance, :func:`exponent_tolerance`).  The module documentation gives how each is
+        formed and how accurate a run of a given length makes it.
+
+    Raises
+    ------
+    ValueError
+        For ``method="direct"``, or the inputs :func:`taichi_pend.simulate` refuses.
+    """
+    numerics = route_keywords("lyapunov", numerics_fields, numerics=(Numerics, numerics))["numerics"]
+    if numerics.method != "recurrence":
+        raise ValueError(f"lyapunov: method={numerics.method!r}: the exponent runs use the recurrence; "
+                         "leave method at 'recurrence'")
+    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines, damping)
+    numerics.check_resolution(members.max_omega(), members.max_rate_sq(), float(members.damping.max()))
+    if numerics.theta0 == 0.0 and numerics.dtheta0 == 0.0:
+        raise ValueError("lyapunov: theta0 = dtheta0 = 0 is the upright position itself, which never moves; "
+                         "give a nonzero theta0 (the default is 1 degree)")
+    linear = numerics.replace(model="linear")
+    return exponents_of(integrate(members, linear, exponents=True), members, linear)
+
+
+lyapunov.__signature__ = keyword_signature(lyapunov, Numerics,
+                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping"))
