@@ -195,6 +195,21 @@ def test_every_benchmarks_section_a_page_includes_is_in_benchmarks_md():
     assert benchmarks_md.section("<!-- a -->\n| x |\n", "a") is None
 
 
+def test_the_readme_quotes_the_typical_times_of_benchmarks_md():
+    # one set of typical times: the README's table is BENCHMARKS.md's (which the performance
+    # page includes), row for row, and the pages quote no other set
+    table = benchmarks_md.section((DOCS.parent / "BENCHMARKS.md").read_text(encoding="utf-8"), "typical")
+    assert table is not None, "BENCHMARKS.md has no <!-- typical --> section"
+    rows = [line for line in table.splitlines() if line.startswith("|")]
+    readme = (DOCS.parent / "README.md").read_text(encoding="utf-8").split("## Typical times", 1)[1]
+    readme_rows = [line for line in readme.split("\n## ", 1)[0].splitlines() if line.startswith("|")]
+    assert len(rows) >= 6 and readme_rows == rows, f"README's typical times differ from BENCHMARKS.md's:\n{readme_rows}"
+    for page in DOCS.glob("*.rst"):
+        text = page.read_text(encoding="utf-8")
+        quoted = re.findall(r"about \d+ (?:s|minutes?)\b", text)
+        assert not quoted, f"{page.name} quotes times of its own: {quoted}; point to the typical times instead"
+
+
 def test_the_reference_documents_stay_one_page_long():
     readme = (DOCS.parent / "README.md").read_bytes()
     benchmarks = (DOCS.parent / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines()

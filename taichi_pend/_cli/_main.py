@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="the same pipeline at a small size")
     r.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig1,fig2, or the groups paper "
                    "(the figures and Table I), members (thresholds, maps), beyond (damping, own_thresholds, "
-                   "survival, spectra) and theory (horizon); the last two not run without --only")
+                   "survival, spectra) and theory (horizon, exponents); the last two not run without --only")
     r.add_argument("--out", default="results", help="output folder (default results/)")
     r.add_argument("--model", choices=(*MODELS, "both"), default=_NUMERICS.model)
     r.add_argument("--recompute", action="store_true", help="ignore cached data")

@@ -122,6 +122,11 @@ THEORY_EXPERIMENTS = {
                           "over the horizon", _beyond.horizon_config, _beyond.horizon_figure, _beyond.horizon_report,
                           run=_beyond.horizon_run, fingerprint=_beyond.horizon_fingerprint,
                           analyse=_beyond.horizon_analysis),
+    "exponents": Experiment("exponents", "Stability without a horizon — each member's Lyapunov exponent and "
+                            "rotation number, and the thresholds they give over the run's length",
+                            _beyond.exponents_config, _beyond.exponents_figure, _beyond.exponents_report,
+                            run=_beyond.exponents_run, fingerprint=_beyond.exponents_fingerprint,
+                            analyse=_beyond.exponents_analysis),
 }
 
 

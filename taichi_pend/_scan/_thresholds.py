@@ -230,6 +230,9 @@ def search_plan(grid: Grid, numerics: Numerics, search: Search):
     if not grid.critical or grid.amplitude_ratio != 1.0 or grid.epsilon != 0.0:
         raise ValueError("thresholds searches the amplitude itself: leave amplitude, amplitude_ratio and "
                          "epsilon at their defaults and give the search range as bracket=(low, high) x A_c")
+    if search.criterion != "horizon" and numerics.method != "recurrence":
+        raise ValueError(f"criterion={search.criterion!r} with method={numerics.method!r}: the exponent runs use the "
+                         "recurrence; leave method at 'recurrence'")
     return plan_scan(dataclasses.replace(grid, amplitude_ratio=search.bracket[1] * (1 + 2 * search.rtol)), numerics)
 
 

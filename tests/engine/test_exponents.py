@@ -51,6 +51,9 @@ def test_an_exponent_run_needs_the_linear_recurrence():
         KernelSpec(model="linear", method="direct", precision="float64", layout="member", block_dim=8, exponents=True)
     with pytest.raises(ValueError, match="lyapunov: method='direct'"):
         tp.lyapunov(np.full((1, 1), 100.0), np.zeros((1, 1)), 10.0, 1.0, method="direct", n_steps=10)
+    with pytest.raises(ValueError, match="criterion='rotation' with method='direct'"):
+        tp.thresholds(omega_min=100.0, omega_max=200.0, n_sines=2, n_runs=2, n_steps=10, method="direct",
+                      criterion="rotation")
     with pytest.raises(ValueError, match="theta0 = dtheta0 = 0"):
         tp.lyapunov(np.full((1, 1), 100.0), np.zeros((1, 1)), 10.0, 1.0, theta0=0.0, n_steps=10)
 

@@ -76,7 +76,7 @@ def test_theory_puts_the_prediction_beside_every_measured_a0(tmp_path):
     # measured A0, interval and prediction, the prediction within 0.05 A_c of the measurement, and
     # the cells where the undriven pendulum stands to the horizon are reported as such
     out = tmp_path / "res"
-    assert main(["reproduce", "--quick", "--only", "theory", "--out", str(out), "--arch", "cpu"]) == 0
+    assert main(["reproduce", "--quick", "--only", "horizon", "--out", str(out), "--arch", "cpu"]) == 0
     assert (out / "theory-horizon-linear.png").stat().st_size > 1000
     report = (out / "report.md").read_text()
     held = re.search(r"inside the measured A0's 95 % interval in (\d+) of (\d+) cells", report)
@@ -90,3 +90,21 @@ def test_theory_puts_the_prediction_beside_every_measured_a0(tmp_path):
     assert not set(_reproduce.GROUPS["theory"]) & (set(_reproduce.DEFAULT) | set(_reproduce.GROUPS["beyond"]))
     data = tp.load(out / "data" / "horizon-linear-quick.nc")
     assert {"A_star_predicted", "A0_predicted"} <= set(data) and list(data.horizon.values) == [5.0, 5.0, 10.0, 10.0]
+
+
+def test_exponents_put_each_members_exponents_beside_the_averaged_equation(tmp_path):
+    # the exponents experiment at the quick size: its two figures, a row per (criterion, T, N) with
+    # the move from the run of half the length, and the members' rotation numbers at r = 2 near
+    # the averaged sqrt(r^2 - 1) omega0 (l = g: omega0 = 1 rad/s; N = 10 and 40 at 300-600 rad/s)
+    out = tmp_path / "res"
+    assert main(["reproduce", "--quick", "--only", "exponents", "--out", str(out), "--arch", "cpu"]) == 0
+    assert (out / "theory-exponents.png").stat().st_size > 1000 and (out / "theory-stability.png").exists()
+    report = (out / "report.md").read_text()
+    rows = re.findall(r"^\| (rotation|exponent) \| (\d+) \| (\d+) \| 0 \| (\d\.\d+) \|", report, flags=re.M)
+    assert sorted((c, int(t), int(n)) for c, t, n, _ in rows) == sorted(
+        (c, t, n) for c in ("rotation", "exponent") for t in (5, 10) for n in (10, 40)), rows
+    data = tp.load(out / "data" / "exponents-linear-quick.nc")
+    at_two = data.rotation.sel(ratio=2.0)
+    assert np.all(np.abs(at_two / np.sqrt(3.0) - 1) < 0.1), f"Omega at r = 2: {at_two.values}, averaged {np.sqrt(3):.3f}"
+    below = data.lyapunov.sel(ratio=0.5)
+    assert np.all(below > 0.5), f"lambda_T at r = 0.5: {below.values} (averaged: 0.866 1/s)"

@@ -2,7 +2,7 @@ r"""Beyond the paper: what friction does, how much of the members' spread of thr
 own frequencies explain, whether survival lasts past the paper's horizon, and other spectra.
 Each experiment is one module with its configuration, cache key, analysis, figure and report
 section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_survival``,
-``_spectra``; and ``_horizon`` (``--only theory``).
+``_spectra``; and ``_horizon`` and ``_exponents`` (``--only theory``).
 
 * ``damping``: every member's threshold A*_r at N = 10 and 40, omega in [300, 600] rad/s,
   l = g, for friction rates gamma from 0 to 1.5 1/s; A0 / A_c (the median threshold, with its
@@ -18,6 +18,9 @@ section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_su
   that fall before tau_max.
 * ``horizon`` (the group ``theory``, not in ``beyond``: several times its cost): the measured A0
   beside ``tp.predict_thresholds``' and the horizon factor over tau_max, theta0, gamma and N.
+* ``exponents`` (the group ``theory``): each member's Lyapunov exponent and rotation number over
+  A / A_c,r against the averaged equation's, and the thresholds of the two criteria without a
+  horizon (``Search.criterion``) over the run's length.
 * ``spectra``: every member's threshold at N = 10 and 40 for other frequency laws and
   amplitude exponents (:data:`SPECTRA`), A0 against each law's general A_c and against the
   paper's uniform-law formula.
@@ -25,6 +28,15 @@ section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_su
 
 from ._common import BEYOND_N, fingerprint
 from ._damping import DAMPING, damping_analysis, damping_config, damping_figure, damping_report, undriven_fall
+from ._exponents import (
+    EXPONENTS,
+    exponents_analysis,
+    exponents_config,
+    exponents_figure,
+    exponents_fingerprint,
+    exponents_report,
+    exponents_run,
+)
 from ._horizon import (
     HORIZON,
     horizon_analysis,
@@ -46,8 +58,9 @@ from ._spectra import (
 )
 from ._survival import SURVIVAL_RATIOS, survival_analysis, survival_config, survival_figure, survival_report
 
-__all__ = ["BEYOND_N", "DAMPING", "HORIZON", "SPECTRA", "SURVIVAL_RATIOS", "damping_analysis", "damping_config",
-           "damping_figure", "damping_report", "fingerprint", "horizon_analysis", "horizon_config", "horizon_figure",
+__all__ = ["BEYOND_N", "DAMPING", "EXPONENTS", "HORIZON", "SPECTRA", "SURVIVAL_RATIOS", "damping_analysis",
+           "damping_config", "damping_figure", "damping_report", "exponents_analysis", "exponents_config",
+           "exponents_figure", "exponents_fingerprint", "exponents_report", "exponents_run", "fingerprint", "horizon_analysis", "horizon_config", "horizon_figure",
            "horizon_fingerprint", "horizon_report", "horizon_run", "own_analysis", "own_config", "own_figure",
            "own_report", "spectra_analysis", "spectra_config", "spectra_figure", "spectra_fingerprint",
            "spectra_report", "spectra_run", "survival_analysis", "survival_config", "survival_figure",
