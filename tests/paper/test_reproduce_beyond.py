@@ -98,7 +98,8 @@ def test_exponents_put_each_members_exponents_beside_the_averaged_equation(tmp_p
     # the averaged sqrt(r^2 - 1) omega0 (l = g: omega0 = 1 rad/s; N = 10 and 40 at 300-600 rad/s)
     out = tmp_path / "res"
     assert main(["reproduce", "--quick", "--only", "exponents", "--out", str(out), "--arch", "cpu"]) == 0
-    assert (out / "theory-exponents.png").stat().st_size > 1000 and (out / "theory-stability.png").exists()
+    assert (out / "theory-exponents-linear.png").stat().st_size > 1000
+    assert (out / "theory-stability-linear.png").stat().st_size > 1000
     report = (out / "report.md").read_text()
     rows = re.findall(r"^\| (rotation|exponent) \| (\d+) \| (\d+) \| 0 \| (\d\.\d+) \|", report, flags=re.M)
     assert sorted((c, int(t), int(n)) for c, t, n, _ in rows) == sorted(

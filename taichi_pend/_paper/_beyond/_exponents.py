@@ -164,8 +164,9 @@ def _curves_panels(axes, curves, horizon):
 
 
 def exponents_figure(ds, out_dir, model, analysis=None):
-    """Left: lambda_T / omega0 and Omega / omega0 of every member against r = A / A_c,r with the
-    averaged curves; right: A0 / A_c of both criteria against T (a second figure)."""
+    """Two figures, named for the linear equation whatever ``model`` (the one they integrate):
+    lambda_T / omega0 and Omega / omega0 of every member against r = A / A_c,r with the averaged
+    curves; A0 / A_c of both criteria against the run's length T."""
     import matplotlib.pyplot as plt
 
     result = exponents_analysis(ds) if analysis is None else analysis
@@ -174,7 +175,7 @@ def exponents_figure(ds, out_dir, model, analysis=None):
     _curves_panels(axes, curves, float(ds.attrs["curves_horizon"]))
     fig.suptitle(f"Each member's exponent and rotation number (grey), {ds.sizes['member']} members per N, "
                  "against the averaged equation", fontsize=10)
-    paths = save_figure(fig, out_dir, "theory-exponents")
+    paths = save_figure(fig, out_dir, "theory-exponents-linear")
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     keys = sorted({k[2:] for k in rows})
     for j, (n, damping) in enumerate(keys):
@@ -191,7 +192,7 @@ def exponents_figure(ds, out_dir, model, analysis=None):
     ax.set_ylabel(r"$A_0 / A_c$ without a horizon")
     ax.legend(fontsize="x-small")
     ax.set_title("The thresholds without a horizon against the run's length (95 % intervals)", fontsize=10)
-    return paths + save_figure(fig, out_dir, "theory-stability")
+    return paths + save_figure(fig, out_dir, "theory-stability-linear")
 
 
 def exponents_report(ds, model, analysis=None) -> str:
