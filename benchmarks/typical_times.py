@@ -11,8 +11,10 @@ of the performance page (``<!-- typical -->`` in BENCHMARKS.md).
 * ``reproduce --only paper --model both`` with the cache empty, ``--only beyond --model both``
   with it warm, and (without ``--skip-full``) ``reproduce --model both`` with it empty.
 
-Each runs in a temporary folder with its own Taichi cache, nothing else running; the table
-prints the wall times, and JSON of them with the machine goes to ``--json``.
+Each runs in a temporary folder with its own Taichi cache, nothing else running, with the
+package as the environment running the script has it (``pip install .`` alone is timed into a
+fresh virtual environment); the table prints the wall times, and JSON of them with the machine
+goes to ``--json``.  The table's row of a kernel's first call is the compile-time benchmark's.
 """
 
 from __future__ import annotations

@@ -154,6 +154,6 @@ class Search:
         if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or not 2 <= coarse <= 10_000:
             raise ValueError(f"coarse={shown(coarse)} must be an integer in [2, 10000] (intervals of the coarse pass)")
         object.__setattr__(self, "coarse", int(coarse))
-        if self.criterion not in CRITERIA:
+        if not isinstance(self.criterion, str) or self.criterion not in CRITERIA:
             raise ValueError(f"criterion={shown(self.criterion)}: use one of {', '.join(map(repr, CRITERIA))}")
 

@@ -35,7 +35,8 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     layouts' per-term scratch: the lanes layout's c2 (host and Taichi side), its share of the
     workspace fields (:func:`._lanes.member_share`) and the packing arrays of a launch; the
     member layout's c2 (host and Taichi side) and the u, v scratch of its resync (Taichi side),
-    within the five per term counted.  The workspace itself, of a fixed size, is
+    within the five per term counted.  An exponent run's tracks (32 bytes a member, host and
+    Taichi side) lie within the margin below.  The workspace itself, of a fixed size, is
     :func:`._lanes._workspace.floor_bytes`, held once per process; its share counted per member as well
     is a margin.
     """

@@ -135,7 +135,8 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
     Raises
     ------
     ValueError
-        For ``method="direct"``, or the inputs :func:`taichi_pend.simulate` refuses.
+        For ``method="direct"``, for theta0 = dtheta0 = 0 (the upright position, which never
+        moves), or the inputs :func:`taichi_pend.simulate` refuses.
     """
     numerics = route_keywords("lyapunov", numerics_fields, numerics=(Numerics, numerics))["numerics"]
     if numerics.method != "recurrence":

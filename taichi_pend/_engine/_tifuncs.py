@@ -184,8 +184,9 @@ def exponent_funcs(real=None):
 
     ``cross(th, th_new, step, count, first, last)``: where theta changes sign in the step from
     ``step`` to ``step`` + 1 (theta' is then nonzero, so the crossing is transversal), count it
-    and date it by linear interpolation, ``step + th / (th - th_new)`` in steps; ``first`` and
-    ``last`` keep the first and the latest crossing.
+    and date it by linear interpolation, ``step + th / (th - th_new)`` in steps, in float64
+    (``first`` and ``last``, the first and the latest crossing, are float64 scalars or vectors:
+    a float32 date would lose the fraction of a step beyond 2^24 steps).
 
     ``rescale(th, p, bits)``: the renormalisation of :data:`RESCALE_BITS`, the exponent of 2
     taken out of the state added to ``bits``.
@@ -197,7 +198,7 @@ def exponent_funcs(real=None):
         rt, _ = ti.static(arith_type(real, th))
         zero = ti.cast(0.0, rt)
         crossed = (th < zero) != (th_new < zero)
-        when = ti.cast(step, rt) + th / (th - th_new)  # read only where crossed (else may be 0/0)
+        when = ti.cast(step, ti.f64) + ti.cast(th / (th - th_new), ti.f64)  # read where crossed (else 0/0)
         first = ti.select(crossed & (count == 0), when, first)
         last = ti.select(crossed, when, last)
         count += ti.select(crossed, 1, 0)

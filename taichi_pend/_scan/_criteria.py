@@ -17,8 +17,9 @@ __all__ = ["Notices", "stands_at"]
 def stands_at(members, a_c, ratios, rows, numerics, n_values, weights=None, notices=None,
               criterion: str = "horizon") -> np.ndarray:
     """Whether members ``rows`` stand at amplitude ``ratios * a_c`` (one launch): survive tau_max
-    (``criterion`` "horizon"), or their upright position is stable as an exponent run tells
-    ("exponent", :func:`taichi_pend.lyapunov`).  ``weights``: a_i / A per term, where the
+    (``criterion`` "horizon"), or, from an exponent run (:func:`taichi_pend.lyapunov`), their
+    finite-run exponent lies below its tolerance ("exponent") or their slow part oscillates, two
+    zero crossings of theta or more ("rotation").  ``weights``: a_i / A per term, where the
     amplitudes depend on the frequencies; ``notices``: what the engine tells of the kernels it
     compiles goes there, see :class:`Notices`."""
     amp = (ratios * a_c[rows])[:, None]

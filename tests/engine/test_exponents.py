@@ -34,13 +34,12 @@ def test_both_layouts_give_the_same_exponents():
 
 
 def test_the_renormalisation_changes_no_bit():
-    # a growing member's run without renormalisation (float64 holds it over 2 s) is the
-    # renormalised run times 2^bits, bit for bit
+    # scale invariance through the renormalisation: a start 2^-60 smaller (renormalised up at
+    # once, then as the other run is) gives the same bits times 2^-60 and the same crossings
     members = exponent_ensemble()
     numerics = Numerics(n_steps=20_000, model="linear")
     run = integrate(members, numerics, exponents=True)
     plain = integrate(members, numerics.replace(theta0=numerics.theta0 * 2.0 ** -60), exponents=True)
-    # the start 2^-60 smaller: every value 2^-60 times the other's, where neither renormalises
     bits = run.tracks[:, 0], plain.tracks[:, 0]
     assert np.array_equal(run.theta * 2.0 ** bits[0], plain.theta * 2.0 ** (bits[1] + 60))
     assert np.array_equal(run.tracks[:, 1:], plain.tracks[:, 1:])

@@ -22,7 +22,7 @@ from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._policy import current as current_policy
 from taichi_pend._engine._policy import using as using_policy
 from taichi_pend._engine._reference import simulate_reference
-from taichi_pend._scan import _chunks, _thresholds
+from taichi_pend._scan import _chunks, _criteria
 
 #: a grid of every kind that shares: amplitude ratios, epsilon and lengths over ragged N, with
 #: pendulums that fall within a few steps (epsilon near A_c, short lengths), late, and never
@@ -175,7 +175,7 @@ def test_sharing_is_off_with_amplitudes_per_term():
 def _member_layout(monkeypatch):
     # scans and searches through the member layout (the GPU's default) on the CPU
     monkeypatch.setattr(_chunks, "integrate", functools.partial(integrate, layout="member"))
-    monkeypatch.setattr(_thresholds, "integrate", functools.partial(integrate, layout="member"))
+    monkeypatch.setattr(_criteria, "integrate", functools.partial(integrate, layout="member"))
 
 
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])

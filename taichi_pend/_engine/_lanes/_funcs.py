@@ -117,25 +117,25 @@ def lane_funcs(lanes: int, real, damped: bool = False):
 
 
 
-def track_funcs(lanes: int, real):
+def track_funcs(lanes: int):
     """``load_tracks`` and ``store_tracks``: an exponent run's bits, crossings, first and latest
     crossing (steps) of the ``lanes`` lanes of one row of pendulums (``tracks``: (R, L, 4) float64)."""
     ti = _runtime.taichi()
     L = lanes
-    vec = ti.types.vector(L, real)
+    dvec = ti.types.vector(L, ti.f64)
     ivec = ti.types.vector(L, ti.i32)
 
     @ti.func
     def load_tracks(r, tracks: ti.template()):
         bits = ivec(0)
         count = ivec(0)
-        first = vec(0.0)
-        last = vec(0.0)
+        first = dvec(0.0)
+        last = dvec(0.0)
         for lane in ti.static(range(L)):
             bits[lane] = ti.cast(tracks[r, lane, 0], ti.i32)
             count[lane] = ti.cast(tracks[r, lane, 1], ti.i32)
-            first[lane] = ti.cast(tracks[r, lane, 2], real)
-            last[lane] = ti.cast(tracks[r, lane, 3], real)
+            first[lane] = tracks[r, lane, 2]
+            last[lane] = tracks[r, lane, 3]
         return bits, count, first, last
 
     @ti.func
@@ -143,7 +143,7 @@ def track_funcs(lanes: int, real):
         for lane in ti.static(range(L)):
             tracks[r, lane, 0] = ti.cast(bits[lane], ti.f64)
             tracks[r, lane, 1] = ti.cast(count[lane], ti.f64)
-            tracks[r, lane, 2] = ti.cast(first[lane], ti.f64)
-            tracks[r, lane, 3] = ti.cast(last[lane], ti.f64)
+            tracks[r, lane, 2] = first[lane]
+            tracks[r, lane, 3] = last[lane]
 
     return load_tracks, store_tracks

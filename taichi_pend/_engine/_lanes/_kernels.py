@@ -118,7 +118,7 @@ def _rows_func(spec, ws, real):
     exponents = spec.exponents
     rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm, damped=spec.damped)
     load, advance, store = lane_funcs(L, real, spec.damped)
-    load_tracks, store_tracks = track_funcs(L, real)
+    load_tracks, store_tracks = track_funcs(L)
     cross, rescale = exponent_funcs()
 
     @ti.func

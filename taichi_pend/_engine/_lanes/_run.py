@@ -135,7 +135,8 @@ class LanesRun(LayoutRun):
         self.theta = np.full(M, numerics.theta0, dtype=np_real)
         self.dtheta = np.full(M, numerics.dtheta0, dtype=np_real)
         self.fallen = np.zeros(M, dtype=np.int32)
-        self.tracks_ = np.zeros((M, 4))  # exponent runs: bits, crossings, first and latest crossing
+        # exponent runs: bits, crossings, first and latest crossing (none for any other run)
+        self.tracks_ = np.zeros((M, 4) if exponents else (0, 4))
         self.spec = dict(model=numerics.model, method="recurrence", precision=numerics.precision,
                          layout="lanes", block_dim=block_dim(arch, "lanes"), libm=_layout.libm_sines(arch),
                          exponents=exponents)

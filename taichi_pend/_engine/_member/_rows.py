@@ -56,16 +56,16 @@ def row_funcs(spec, real):
         # an exponent run's bits, crossings, first and latest crossing (steps) of each pendulum
         bits = ti.Vector.zero(ti.i32, G)
         count = ti.Vector.zero(ti.i32, G)
-        first = ti.Vector.zero(real, G)
-        last = ti.Vector.zero(real, G)
+        first = ti.Vector.zero(ti.f64, G)  # float64: see _tifuncs.exponent_funcs
+        last = ti.Vector.zero(ti.f64, G)
         if ti.static(exponents):
             for g in ti.static(range(G)):
                 m = rows[row, g]
                 if m >= 0:
                     bits[g] = ti.cast(tracks[m, 0], ti.i32)
                     count[g] = ti.cast(tracks[m, 1], ti.i32)
-                    first[g] = ti.cast(tracks[m, 2], real)
-                    last[g] = ti.cast(tracks[m, 3], real)
+                    first[g] = tracks[m, 2]
+                    last[g] = tracks[m, 3]
         return bits, count, first, last
 
     @ti.func
@@ -127,7 +127,7 @@ def row_funcs(spec, real):
                 if ti.static(exponents):
                     tracks[m, 0] = ti.cast(bits[g], ti.f64)
                     tracks[m, 1] = ti.cast(count[g], ti.f64)
-                    tracks[m, 2] = ti.cast(first[g], ti.f64)
-                    tracks[m, 3] = ti.cast(last[g], ti.f64)
+                    tracks[m, 2] = first[g]
+                    tracks[m, 3] = last[g]
 
     return load, load_tracks, step, store

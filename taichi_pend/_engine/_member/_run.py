@@ -212,7 +212,8 @@ class MemberRun(LayoutRun):
         d_gamma = to_device(ti, members.damping, ti.f64)
         d_n = to_device(ti, members.n_sines, ti.i32)
         state = (self.d_theta, self.d_dtheta, self.d_fallen)
-        self.d_tracks = to_device(ti, np.zeros((M, 4)), ti.f64)
+        # an exponent run's tracks (bits, crossings, first, latest crossing); one unread row else
+        self.d_tracks = to_device(ti, np.zeros((M if spec.exponents else 1, 4)), ti.f64)
         if self.recurrence:
             dt = numerics.dt
             step = np.where(k_of > 0, k_of * dt, dt * 0.5)  # the recurrence's step per member, s

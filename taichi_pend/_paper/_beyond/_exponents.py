@@ -220,9 +220,9 @@ def exponents_report(ds, model, analysis=None) -> str:
             f"{float(ds.attrs['curves_horizon']):g} s, against the averaged equation: " + "; ".join(parts) + ". "
             "The searches without a horizon (`tp.thresholds(criterion=...)`, "
             f"{int(ds.attrs['n_runs'])} members per cell): 'rotation' is the upper edge of the amplitudes where the "
-            "slow part does not oscillate, 'exponent' that of λ_T above its tolerance. "
-            f"Between consecutive run lengths A0 moves by {100 * min(moves):.1f} to {100 * max(moves):.1f} %"
-            if moves else "")
-    return text + ".\n\n" + markdown_table(("criterion", "T (s)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
+            "slow part does not oscillate, 'exponent' that of λ_T above its tolerance.")
+    if moves:
+        text += f" Between consecutive run lengths A0 moves by {100 * min(moves):.1f} to {100 * max(moves):.1f} %."
+    return text + "\n\n" + markdown_table(("criterion", "T (s)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
                                             "median A* / A_c,r", "move from T/2", "above the bracket"), lines)
 
