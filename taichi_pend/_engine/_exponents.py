@@ -36,7 +36,7 @@ from .._config import Numerics, keyword_signature, route_keywords
 from ._driver import integrate
 from ._members import MemberResult, Members, prepare_members
 
-__all__ = ["Exponents", "exponents_of", "exponent_tolerance", "lyapunov"]
+__all__ = ["Exponents", "exponent_run", "exponents_of", "exponent_tolerance", "lyapunov"]
 
 
 def exponent_tolerance(omega0_sq, horizon: float):
@@ -101,6 +101,13 @@ def exponents_of(result: MemberResult, members: Members, numerics: Numerics) -> 
                      tolerance=exponent_tolerance(omega0_sq, T))
 
 
+def exponent_run(members: Members, numerics: Numerics, **integrate_options) -> Exponents:
+    """The :class:`Exponents` of an exponent run of ``members`` (the linear equation, whatever
+    ``numerics.model``); ``integrate_options`` as for ``_driver.integrate``."""
+    linear = numerics.replace(model="linear")
+    return exponents_of(integrate(members, linear, exponents=True, **integrate_options), members, linear)
+
+
 def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, numerics: Numerics | None = None,
              **numerics_fields) -> Exponents:
     r"""Each member's largest Lyapunov exponent and rotation number over one run: stability
@@ -147,8 +154,7 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
     if numerics.theta0 == 0.0 and numerics.dtheta0 == 0.0:
         raise ValueError("lyapunov: theta0 = dtheta0 = 0 is the upright position itself, which never moves; "
                          "give a nonzero theta0 (the default is 1 degree)")
-    linear = numerics.replace(model="linear")
-    return exponents_of(integrate(members, linear, exponents=True), members, linear)
+    return exponent_run(members, numerics)
 
 
 lyapunov.__signature__ = keyword_signature(lyapunov, Numerics,

@@ -9,7 +9,7 @@ import dataclasses
 
 import numpy as np
 
-from .._engine import exponents_of, integrate
+from .._engine import exponent_run, integrate
 
 __all__ = ["Notices", "stands_at"]
 
@@ -34,10 +34,7 @@ def stands_at(members, a_c, ratios, rows, numerics, n_values, weights=None, noti
                                  excitation=first[inverse.ravel()].astype(np.int64))
     # a member's amplitudes share its excitation, unless the amplitudes are per term
     if criterion in ("exponent", "rotation"):
-        linear = numerics.replace(model="linear")
-        result = integrate(subset, linear, n_values=n_values, shared=weights is None, progress=notices,
-                           exponents=True)
-        exps = exponents_of(result, subset, linear)
+        exps = exponent_run(subset, numerics, n_values=n_values, shared=weights is None, progress=notices)
         return exps.stable if criterion == "exponent" else exps.crossings >= 2
     return ~integrate(subset, numerics, n_values=n_values, shared=weights is None, progress=notices).fell
 

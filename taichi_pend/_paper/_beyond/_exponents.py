@@ -21,7 +21,7 @@ import numpy as np
 from ..._analysis._amplitudes import combined_fingerprint
 from ..._analysis._bootstrap import threshold_intervals
 from ..._config import Grid, Numerics, Search
-from ..._engine import lyapunov
+from ..._engine import exponent_tolerance, lyapunov
 from ..._scan._thresholds import (
     member_draw_sums,
     members_critical_amplitudes,
@@ -128,6 +128,7 @@ def exponents_analysis(ds):
                     own=float(np.nanmedian(own)) if np.isfinite(own).any() else math.nan,
                     above=int((ds.bracket_status.sel(**at) == 1).sum()), runs=int(own.size))
     omega0 = math.sqrt(float(ds.attrs["curves_omega0_sq"]))
+    horizon = float(ds.attrs["curves_horizon"])
     curves = {}
     for n in ds.n_sines.values:
         lam = ds.lyapunov.sel(n_sines=n).values / omega0
@@ -137,12 +138,8 @@ def exponents_analysis(ds):
             rot_median = np.nanmedian(rot, axis=0)
         curves[int(n)] = dict(ratio=ds.ratio.values, lam=lam, rot=rot, lam_median=np.median(lam, axis=0),
                               rot_median=rot_median,
-                              tolerance=_tolerance(omega0, float(ds.attrs["curves_horizon"])) / omega0)
+                              tolerance=float(exponent_tolerance(omega0**2, horizon)) / omega0)
     return {"thresholds": rows, "curves": curves}
-
-
-def _tolerance(omega0: float, horizon: float) -> float:
-    return (1.0 + math.log1p(omega0 * horizon)) / horizon
 
 
 def _curves_panels(axes, curves, horizon):
@@ -215,7 +212,8 @@ def exponents_report(ds, model, analysis=None) -> str:
         lam = c["lam"][:, above]
         share = float(np.mean(lam > c["tolerance"]))
         parts.append(f"N = {n}: above 1.2 A_c,r the members' median λ_T is {np.median(lam) * omega0:.3f} 1/s "
-                     f"({100 * share:.0f} % of member-amplitudes above the tolerance {c['tolerance'] * omega0:.3f} 1/s)")
+                     f"({100 * share:.0f} % of member-amplitudes above the tolerance "
+                     f"{c['tolerance'] * omega0:.3f} 1/s)")
     text = ("Each member's λ_T and Ω from `tp.lyapunov` at A = r A_c,r over "
             f"{float(ds.attrs['curves_horizon']):g} s, against the averaged equation: " + "; ".join(parts) + ". "
             "The searches without a horizon (`tp.thresholds(criterion=...)`, "
