@@ -18,7 +18,7 @@ PROGRESS = (True, False, None, "bar", "log", "off")
 #: Smallest ``Search.rtol``: a few hundred float64 ulps, where bisection still narrows a bracket.
 MIN_RTOL = 1e-12
 #: What "stands at A" means to a threshold search (:class:`Search`, ``criterion``).
-CRITERIA = ("horizon", "exponent", "rotation")
+CRITERIA = ("horizon", "exponent", "rotation", "decay")
 
 
 @keywords_checked
@@ -118,12 +118,14 @@ class Search:
     coarse : int
         Intervals of the coarse pass, >= 2 (default 16): fall windows narrower than
         (high - low) / coarse above a member's threshold are not seen.
-    criterion : {"horizon", "exponent", "rotation"}
+    criterion : {"horizon", "exponent", "rotation", "decay"}
         What "stands at A" means.  "horizon" (default, the paper's): cos(theta) >= 0 up to
         tau_max.  Without a horizon, from an exponent run of n_steps dt of the linearised
         equation (:func:`taichi_pend.lyapunov`; the same for either model, and theta0 only sets
         the start's direction): "exponent", the member's finite-run Lyapunov exponent lies below
-        its tolerance; "rotation", its slow part oscillates (theta crosses zero twice or more).
+        its tolerance; "rotation", its slow part oscillates (theta crosses zero twice or more);
+        "decay", with friction only (damping > 0), its state shrinks over the run's second half
+        (the late exponent is negative: no tolerance).
 
     Raises
     ------

@@ -24,6 +24,18 @@ norm(y)^2 = theta^2 + theta'^2 / omega0^2, after T = n_steps dt:
   least (n - 1) pi / Omega: a count of crossings alone, pi n / T, resolves Omega only to pi / T
   (0.31 rad/s over 10 s).  NaN where fewer than two crossings fall within the run (Omega below
   about pi / T, or an unstable member).
+* the late exponent lambda_late (1/s), of the slow part over the run's second half, from a
+  second run to T/2 (its steps are the first half's, bit for bit).  At either end the slow
+  state is the run's state less the micromotion xi = sum_i (a_i / omega_i^2) sin(omega_i t +
+  phi_i): Theta = theta / (1 + xi), Theta' = (theta' - Theta xi') / (1 + xi), measured in the
+  norm s^2 Theta^2 + Theta'^2 with s^2 = abs(kappa^2) + gamma^2 / 4, kappa^2 = omega0^2 -
+  sum_i a_i^2 / (2 omega_i^2), in which the averaged equation's damped oscillation shrinks at
+  the same rate gamma / 2 all round its orbit.  lambda_late = ln(norm(T) / norm(T/2)) / (T/2).
+  The first half lets the start's part along the other direction die away: the averaged
+  equation's two exponents differ by sqrt(gamma^2 + 4 kappa^2) >= gamma, so lambda_late is
+  within about exp(-gamma T / 2) / (T / 2) of lambda where lambda_T is off by the start's
+  logarithm over T.  A damped member's sign of lambda_late (``decays``) thus settles within
+  runs of a few 1/gamma; undamped, a bounded member's lambda_late is of either sign.
 """
 
 from __future__ import annotations
@@ -33,6 +45,7 @@ import dataclasses
 import numpy as np
 
 from .._config import Numerics, keyword_signature, route_keywords
+from .._physics import inverse_square_sum, micromotion_sums
 from ._driver import integrate
 from ._members import MemberResult, Members, prepare_members
 
@@ -70,6 +83,9 @@ class Exponents:
         The run's length T = n_steps dt, s.
     tolerance : ndarray, shape (M,)
         :func:`exponent_tolerance` of each member, 1/s.
+    late : ndarray, shape (M,), or None
+        The late exponent lambda_late over the run's second half, 1/s, where the run was asked
+        for it (``late=True``); else None.
     """
 
     lyapunov: np.ndarray
@@ -77,12 +93,21 @@ class Exponents:
     crossings: np.ndarray
     horizon: float
     tolerance: np.ndarray
+    late: np.ndarray | None = None
 
     @property
     def stable(self) -> np.ndarray:
         """Whether each member's lambda_T lies below its tolerance: its upright position is
         stable (bounded or decaying) as far as a run of this length tells."""
         return self.lyapunov <= self.tolerance
+
+    @property
+    def decays(self) -> np.ndarray:
+        """Whether each member's state shrinks over the run's second half (lambda_late < 0):
+        a damped member's upright position is stable, without a tolerance."""
+        if self.late is None:
+            raise ValueError("decays: this run has no late exponent; ask for it with late=True")
+        return self.late < 0
 
 
 def exponents_of(result: MemberResult, members: Members, numerics: Numerics) -> Exponents:
@@ -101,15 +126,40 @@ def exponents_of(result: MemberResult, members: Members, numerics: Numerics) -> 
                      tolerance=exponent_tolerance(omega0_sq, T))
 
 
-def exponent_run(members: Members, numerics: Numerics, **integrate_options) -> Exponents:
+def exponent_run(members: Members, numerics: Numerics, late: bool = False, **integrate_options) -> Exponents:
     """The :class:`Exponents` of an exponent run of ``members`` (the linear equation, whatever
-    ``numerics.model``); ``integrate_options`` as for ``_driver.integrate``."""
+    ``numerics.model``), with the late exponent where ``late`` (a second run, to n_steps // 2);
+    ``integrate_options`` as for ``_driver.integrate``."""
     linear = numerics.replace(model="linear")
-    return exponents_of(integrate(members, linear, exponents=True, **integrate_options), members, linear)
+    whole_result = integrate(members, linear, exponents=True, **integrate_options)
+    whole = exponents_of(whole_result, members, linear)
+    if not late:
+        return whole
+    half = linear.replace(n_steps=linear.n_steps // 2)
+    first = integrate(members, half, exponents=True, **integrate_options)
+    late = (_slow_log_norm(whole_result, members, linear.horizon)
+            - _slow_log_norm(first, members, half.horizon)) / (linear.horizon - half.horizon)
+    return dataclasses.replace(whole, late=late)
 
 
-def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, numerics: Numerics | None = None,
-             **numerics_fields) -> Exponents:
+def _slow_log_norm(result: MemberResult, members: Members, t: float) -> np.ndarray:
+    """ln norm of each member's slow state at the end t (s) of an exponent run's ``result``,
+    renormalisation undone (the module documentation gives the slow state and its norm)."""
+    terms = np.arange(members.omega.shape[1])[None, :] < members.n_sines[:, None]
+    omega = np.where(terms, members.omega, 1.0)
+    a = np.where(terms, np.broadcast_to(members.amp, omega.shape), 0.0)
+    xi, dxi = micromotion_sums(omega, omega * t + members.phi, weights=a)  # xi(t), xi'(t)
+    slow = result.theta / (1.0 + xi)
+    dslow = (result.dtheta - slow * dxi) / (1.0 + xi)
+    kappa_sq = members.omega0_sq - inverse_square_sum(omega, a**2, terms) / 2
+    rate_sq = np.abs(kappa_sq) + members.damping**2 / 4
+    rate_sq = np.where(rate_sq > 0, rate_sq, np.abs(members.omega0_sq))
+    with np.errstate(divide="ignore"):
+        return 0.5 * np.log(rate_sq * slow**2 + dslow**2) + result.tracks[:, 0] * np.log(2.0)
+
+
+def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, late: bool = False,
+             numerics: Numerics | None = None, **numerics_fields) -> Exponents:
     r"""Each member's largest Lyapunov exponent and rotation number over one run: stability
     without a horizon.
 
@@ -126,6 +176,9 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
     ----------
     omega, phi, amplitude, omega0_sq, n_sines, damping
         As for :func:`taichi_pend.simulate`.
+    late : bool
+        Also the late exponent over the run's second half (``late``, ``decays``), from a second
+        run to T/2: half as much work again.
     numerics : Numerics, optional
         How to integrate; its ``model`` is not read, and its ``method`` must be "recurrence".
     **numerics_fields
@@ -136,7 +189,8 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
     Exponents
         ``lyapunov`` (lambda_T, 1/s), ``rotation`` (Omega, rad/s; NaN with fewer than two zero
         crossings), ``crossings``, ``horizon`` (s), ``tolerance`` and ``stable`` (lambda_T below
-        the tolerance, :func:`exponent_tolerance`).  The module documentation gives how each is
+        the tolerance, :func:`exponent_tolerance`), and where ``late``, ``late`` (lambda_late,
+        1/s) and ``decays`` (lambda_late < 0).  The module documentation gives how each is
         formed and how accurate a run of a given length makes it.
 
     Raises
@@ -154,8 +208,13 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
     if numerics.theta0 == 0.0 and numerics.dtheta0 == 0.0:
         raise ValueError("lyapunov: theta0 = dtheta0 = 0 is the upright position itself, which never moves; "
                          "give a nonzero theta0 (the default is 1 degree)")
-    return exponent_run(members, numerics)
+    if not isinstance(late, (bool, np.bool_)):
+        raise ValueError(f"lyapunov: late={late!r}: give True (also the late exponent) or False")
+    if late and numerics.n_steps < 2:
+        raise ValueError(f"lyapunov: late=True with n_steps={numerics.n_steps}: the late exponent needs two halves; "
+                         "give n_steps >= 2")
+    return exponent_run(members, numerics, late=bool(late))
 
 
-lyapunov.__signature__ = keyword_signature(lyapunov, Numerics,
-                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping"))
+lyapunov.__signature__ = keyword_signature(
+    lyapunov, Numerics, leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping", "late"))

@@ -103,7 +103,8 @@ THRESHOLD_EXPERIMENTS = {
 BEYOND_EXPERIMENTS = {
     "damping": Experiment("damping", "Beyond the paper — friction: A0 and p(A_c) against the damping γ",
                           _beyond.damping_config, _beyond.damping_figure, _beyond.damping_report,
-                          run=thresholds, fingerprint=_beyond.fingerprint, analyse=_beyond.damping_analysis),
+                          run=_beyond.damping_run, fingerprint=_beyond.damping_fingerprint,
+                          analyse=_beyond.damping_analysis),
     "own_thresholds": Experiment("own_thresholds", "Beyond the paper — each member's threshold against its own A_c,r",
                                  _beyond.own_config, _beyond.own_figure, _beyond.own_report, run=thresholds,
                                  fingerprint=_beyond.fingerprint, analyse=_beyond.own_analysis),

@@ -19,7 +19,8 @@ def stands_at(members, a_c, ratios, rows, numerics, n_values, weights=None, noti
     """Whether members ``rows`` stand at amplitude ``ratios * a_c`` (one launch): survive tau_max
     (``criterion`` "horizon"), or, from an exponent run (:func:`taichi_pend.lyapunov`), their
     finite-run exponent lies below its tolerance ("exponent") or their slow part oscillates, two
-    zero crossings of theta or more ("rotation").  ``weights``: a_i / A per term, where the
+    zero crossings of theta or more ("rotation"), or their state shrinks over the run's second
+    half ("decay": the late exponent is negative).  ``weights``: a_i / A per term, where the
     amplitudes depend on the frequencies; ``notices``: what the engine tells of the kernels it
     compiles goes there, see :class:`Notices`."""
     amp = (ratios * a_c[rows])[:, None]
@@ -33,8 +34,11 @@ def stands_at(members, a_c, ratios, rows, numerics, n_values, weights=None, noti
                                  damping=members.damping[rows],
                                  excitation=first[inverse.ravel()].astype(np.int64))
     # a member's amplitudes share its excitation, unless the amplitudes are per term
-    if criterion in ("exponent", "rotation"):
-        exps = exponent_run(subset, numerics, n_values=n_values, shared=weights is None, progress=notices)
+    if criterion in ("exponent", "rotation", "decay"):
+        exps = exponent_run(subset, numerics, late=criterion == "decay", n_values=n_values, shared=weights is None,
+                            progress=notices)
+        if criterion == "decay":
+            return exps.decays
         return exps.stable if criterion == "exponent" else exps.crossings >= 2
     return ~integrate(subset, numerics, n_values=n_values, shared=weights is None, progress=notices).fell
 

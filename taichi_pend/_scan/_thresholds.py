@@ -233,6 +233,9 @@ def search_plan(grid: Grid, numerics: Numerics, search: Search):
     if search.criterion != "horizon" and numerics.method != "recurrence":
         raise ValueError(f"criterion={search.criterion!r} with method={numerics.method!r}: the exponent runs use the "
                          "recurrence; leave method at 'recurrence'")
+    if search.criterion == "decay" and np.min(grid.damping) <= 0.0:
+        raise ValueError(f"criterion='decay' with damping={grid.damping!r}: an undamped member's exponent is >= 0, so "
+                         "its state never decays; give every damping > 0, or use criterion 'rotation' or 'exponent'")
     return plan_scan(dataclasses.replace(grid, amplitude_ratio=search.bracket[1] * (1 + 2 * search.rtol)), numerics)
 
 
@@ -281,12 +284,14 @@ def thresholds(grid: Grid | None = None, *, numerics: Numerics | None = None, op
     coarse : int
         Intervals of the coarse pass (>= 2; default 16): fall windows narrower than the
         bracket / coarse above a member's threshold are not seen.
-    criterion : {"horizon", "exponent", "rotation"}
+    criterion : {"horizon", "exponent", "rotation", "decay"}
         What "stands at A" means (default "horizon": cos(theta) >= 0 up to tau_max, the
         paper's).  Without a horizon, from an exponent run of the linearised equation
         (:func:`taichi_pend.lyapunov`; the same for either model): "exponent", its finite-run
         Lyapunov exponent lies below its tolerance; "rotation", its slow part oscillates (two
-        zero crossings of theta or more within the run).
+        zero crossings of theta or more within the run); "decay", where every damping > 0, its
+        state shrinks over the run's second half (the late exponent lambda_late < 0; a second
+        run to T/2 makes it half as much work again).
     **parameters
         The fields of Grid, Numerics, RunOptions and Search as keywords.
 

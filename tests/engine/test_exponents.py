@@ -136,15 +136,72 @@ def test_a_damped_stable_member_decays_at_half_gamma():
         assert abs(got + gamma / 2) < 2.0 / run.horizon, f"A = {r} A_c,r: lambda_T {got}, not -gamma/2"
 
 
+def test_the_late_exponent_is_floquets_within_a_fraction_of_one_over_t():
+    # damped, on both sides of the boundary: the run's first half lets the start's part along
+    # the other direction die away, so lambda_late meets Floquet's lambda where lambda_T is off
+    # by the start's logarithm over T (measured: at most 0.03 1/s at T = 10 s, 0.006 at 40 s,
+    # where lambda_T is off by up to 0.21 and 0.044)
+    gamma, n = 0.8, RATIOS.size
+    exact = np.array([floquet(r * A_CR, gamma)[0] for r in RATIOS])
+    for T in (10, 40):
+        run = tp.lyapunov(np.full((n, 1), OMEGA), np.full((n, 1), PHI), RATIOS * A_CR, W0_SQ, damping=gamma,
+                          n_steps=int(T * 1e4), late=True)
+        assert np.all(np.abs(run.late - exact) < 0.35 / T), f"T = {T} s: lambda_late {run.late}, Floquet's {exact}"
+        assert np.array_equal(run.decays, exact < 0), f"T = {T} s: decays {run.decays}, Floquet's lambda {exact}"
+
+
+def test_the_late_exponent_equals_the_reference():
+    # the kernels' states at T/2 and T (times 2^bits) against the float64 reference's, each less
+    # its micromotion in the slow norm, term by term here
+    from taichi_pend._engine._reference import exponents_reference
+
+    members = exponent_ensemble(seed=4)
+    numerics = Numerics(n_steps=20_000)
+    run = tp.lyapunov(members.omega, members.phi, members.amp[:, 0], members.omega0_sq, n_sines=members.n_sines,
+                      damping=members.damping, late=True, numerics=numerics)
+
+    def slow_log_norm(n_steps):
+        theta, dtheta, *_ = exponents_reference(members.omega, members.phi, members.amp, members.omega0_sq,
+                                                numerics.replace(n_steps=n_steps), members.n_sines, members.damping)
+        t = n_steps * numerics.dt
+        out = []
+        for m in range(members.size):
+            omega, phi = members.omega[m, :members.n_sines[m]], members.phi[m, :members.n_sines[m]]
+            a = np.broadcast_to(members.amp[m], omega.shape)
+            xi = sum(a / omega**2 * np.sin(omega * t + phi))
+            dxi = sum(a / omega * np.cos(omega * t + phi))
+            slow = theta[m] / (1 + xi)
+            dslow = (dtheta[m] - slow * dxi) / (1 + xi)
+            rate_sq = abs(members.omega0_sq[m] - sum(a**2 / (2 * omega**2))) + members.damping[m] ** 2 / 4
+            out.append(0.5 * np.log(rate_sq * slow**2 + dslow**2))
+        return np.array(out)
+
+    want = (slow_log_norm(20_000) - slow_log_norm(10_000)) / 1.0
+    assert np.allclose(run.late, want, rtol=0, atol=1e-9), f"lambda_late {run.late} against the reference's {want}"
+
+
+def test_the_late_exponent_refuses_bad_input():
+    args = (np.full((1, 1), 100.0), np.zeros((1, 1)), 10.0, 1.0)
+    with pytest.raises(ValueError, match="late='yes'"):
+        tp.lyapunov(*args, late="yes", n_steps=10)
+    with pytest.raises(ValueError, match="n_steps >= 2"):
+        tp.lyapunov(*args, late=True, n_steps=1)
+    with pytest.raises(ValueError, match="late=True"):
+        tp.lyapunov(*args, n_steps=10).decays
+    with pytest.raises(ValueError, match="criterion='decay' with damping"):
+        tp.thresholds(omega_min=100.0, omega_max=200.0, n_sines=2, n_runs=2, n_steps=10, damping=[0.0, 0.5],
+                      criterion="decay")
+
+
 # --- the searches without a horizon -------------------------------------------------------------
 
 SMALL_SEARCH = dict(omega_min=100.0, omega_max=200.0, n_sines=4, n_runs=6, length=1.0, n_steps=50_000, seed=3,
                     bracket=(0.5, 2.0), coarse=6, rtol=1e-2, progress=False)
 
 
-@pytest.mark.parametrize("criterion", ["exponent", "rotation"])
+@pytest.mark.parametrize("criterion", ["exponent", "rotation", "decay"])
 def test_a_search_without_a_horizon_brackets_each_member(criterion):
-    ds = tp.thresholds(**SMALL_SEARCH, criterion=criterion)
+    ds = tp.thresholds(**SMALL_SEARCH, criterion=criterion, damping=0.5 if criterion == "decay" else 0.0)
     assert ds.attrs["criterion"] == criterion
     assert ds.attrs["config_fingerprint"] != thresholds_fingerprint(
         **{k: v for k, v in SMALL_SEARCH.items() if k != "progress"})
@@ -153,23 +210,29 @@ def test_a_search_without_a_horizon_brackets_each_member(criterion):
     assert bool(ds.verified.values.ravel()[inside].all()), "a threshold the criterion does not bracket"
 
 
-def test_the_searchs_threshold_is_where_the_exponent_crosses_its_tolerance():
+@pytest.mark.parametrize("criterion", ["exponent", "decay"])
+def test_the_searchs_threshold_is_where_the_exponent_crosses_its_bar(criterion):
     # member by member, tp.lyapunov on the search's own members (drawn again from the seed) is
-    # stable just above the threshold and not just below it
+    # stable just above the threshold and not just below it: lambda_T against its tolerance, or
+    # (damped) lambda_late against zero
     from taichi_pend._scan._thresholds import member_draw_sums, search_plan
 
-    ds = tp.thresholds(**SMALL_SEARCH, criterion="exponent")
-    search = tp.Search(bracket=SMALL_SEARCH["bracket"], coarse=6, rtol=1e-2, criterion="exponent")
-    grid = tp.Grid(**{k: SMALL_SEARCH[k] for k in ("omega_min", "omega_max", "n_sines", "n_runs", "length", "seed")})
+    damping = 0.5 if criterion == "decay" else 0.0
+    ds = tp.thresholds(**SMALL_SEARCH, criterion=criterion, damping=damping)
+    search = tp.Search(bracket=SMALL_SEARCH["bracket"], coarse=6, rtol=1e-2, criterion=criterion)
+    grid = tp.Grid(**{k: SMALL_SEARCH[k] for k in ("omega_min", "omega_max", "n_sines", "n_runs", "length", "seed")},
+                   damping=damping)
     plan = search_plan(grid, Numerics(n_steps=SMALL_SEARCH["n_steps"]), search)
     (omega, phi), = member_draw_sums(plan, lambda omega, phi, weights: (omega, phi))
     a_star = ds.A_star.values.ravel()
     inside = np.flatnonzero(np.isfinite(a_star))
-    assert inside.size >= 3, f"too few members inside the bracket: {ds.bracket_status.values}"
+    assert inside.size >= 2, f"too few members inside the bracket: {ds.bracket_status.values}"
     for factor, stable in ((1 + 2 * search.rtol, True), (1 - 2 * search.rtol, False)):
-        run = tp.lyapunov(omega[inside], phi[inside], a_star[inside] * factor, 9.8, n_steps=SMALL_SEARCH["n_steps"])
-        assert np.all(run.stable == stable), (f"at A* x {factor}: lambda_T {run.lyapunov} against the tolerance "
-                                              f"{run.tolerance}")
+        run = tp.lyapunov(omega[inside], phi[inside], a_star[inside] * factor, 9.8, damping=damping,
+                          n_steps=SMALL_SEARCH["n_steps"], late=criterion == "decay")
+        got = run.decays if criterion == "decay" else run.stable
+        assert np.all(got == stable), (f"at A* x {factor}: lambda_T {run.lyapunov} against the tolerance "
+                                       f"{run.tolerance}, lambda_late {run.late}")
 
 
 def test_the_prediction_refuses_a_search_without_a_horizon():

@@ -25,9 +25,10 @@ def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path, monkey
         monkeypatch.setattr(module, name, lambda *a, _real=real, _name=name, **k: (
             calls.__setitem__(_name, calls.get(_name, 0) + 1), _real(*a, **k))[1])
     assert main(["reproduce", "--quick", "--only", "beyond", "--out", str(out), "--arch", "cpu"]) == 0
-    # each experiment analyses once, for its figure and its report: the bootstrap of damping and
-    # spectra, the members' comparison, and survival's two curves (S(t), and at tau_max / 2)
-    assert calls == {"threshold_intervals": 2, "compare_member_thresholds": 1, "survival_curve": 2}, calls
+    # each experiment analyses once, for its figure and its report: the bootstrap of damping (to
+    # the horizon and without one) and of spectra, the members' comparison, and survival's two
+    # curves (S(t), and at tau_max / 2)
+    assert calls == {"threshold_intervals": 3, "compare_member_thresholds": 1, "survival_curve": 2}, calls
     for stem in ("beyond-damping-linear", "beyond-own-thresholds-linear", "beyond-survival-linear",
                  "beyond-spectra-linear"):
         assert (out / f"{stem}.png").stat().st_size > 1000, stem
@@ -40,6 +41,10 @@ def test_beyond_runs_and_reports_each_finding_with_its_interval(tmp_path, monkey
     assert re.search(r"95 % interval \d\.\d+–\d\.\d+\)", report)
     damping = tp.load(out / "data" / "damping-linear-quick.nc")
     assert list(damping.damping.values) == list(_beyond.DAMPING[True]) and "A_c_member" in damping
+    # beside it, the same members without a horizon, at the friction rates above 0
+    free = damping.A_star_decay / damping.A_c_member
+    assert bool(free.sel(damping=0.0).isnull().all()) and bool(free.sel(damping=[0.5, 1.5]).notnull().any())
+    assert re.search(r"damped members' A0 lies at \d\.\d+ to \d\.\d+ A_c", report)
     survival = tp.load(out / "data" / "survival-linear-quick.nc")
     assert "tau" in survival
     spectra = tp.load(out / "data" / "spectra-linear-quick.nc")
@@ -104,8 +109,13 @@ def test_exponents_put_each_members_exponents_beside_the_averaged_equation(tmp_p
     rows = re.findall(r"^\| (rotation|exponent) \| (\d+) \| (\d+) \| 0 \| (\d\.\d+) \|", report, flags=re.M)
     assert sorted((c, int(t), int(n)) for c, t, n, _ in rows) == sorted(
         (c, t, n) for c in ("rotation", "exponent") for t in (5, 10) for n in (10, 40)), rows
+    # the damped search without a tolerance: each member's threshold at its own A_c,r (the
+    # averaged equation's, where its slow part stops growing), the median within 5 %
+    decay = re.findall(r"^\| decay \| (\d+) \| (\d+) \| 0\.5 \| [\d.]+ \| [\d.–]+ \| (\d\.\d+) \|", report, flags=re.M)
+    assert len(decay) == 4 and all(abs(float(own) - 1) < 0.05 for *_, own in decay), decay
     data = tp.load(out / "data" / "exponents-linear-quick.nc")
     at_two = data.rotation.sel(ratio=2.0)
-    assert np.all(np.abs(at_two / np.sqrt(3.0) - 1) < 0.1), f"Omega at r = 2: {at_two.values}, averaged {np.sqrt(3):.3f}"
+    assert np.all(np.abs(at_two / np.sqrt(3.0) - 1) < 0.1), (
+        f"Omega at r = 2: {at_two.values}, averaged {np.sqrt(3):.3f}")
     below = data.lyapunov.sel(ratio=0.5)
     assert np.all(below > 0.5), f"lambda_T at r = 0.5: {below.values} (averaged: 0.866 1/s)"

@@ -27,7 +27,16 @@ section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_su
 """
 
 from ._common import BEYOND_N, fingerprint
-from ._damping import DAMPING, damping_analysis, damping_config, damping_figure, damping_report, undriven_fall
+from ._damping import (
+    DAMPING,
+    damping_analysis,
+    damping_config,
+    damping_figure,
+    damping_fingerprint,
+    damping_report,
+    damping_run,
+    undriven_fall,
+)
 from ._exponents import (
     EXPONENTS,
     exponents_analysis,
@@ -59,8 +68,9 @@ from ._spectra import (
 from ._survival import SURVIVAL_RATIOS, survival_analysis, survival_config, survival_figure, survival_report
 
 __all__ = ["BEYOND_N", "DAMPING", "EXPONENTS", "HORIZON", "SPECTRA", "SURVIVAL_RATIOS", "damping_analysis",
-           "damping_config", "damping_figure", "damping_report", "exponents_analysis", "exponents_config",
-           "exponents_figure", "exponents_fingerprint", "exponents_report", "exponents_run", "fingerprint", "horizon_analysis", "horizon_config", "horizon_figure",
+           "damping_config", "damping_figure", "damping_fingerprint", "damping_report", "damping_run",
+           "exponents_analysis", "exponents_config", "exponents_figure", "exponents_fingerprint", "exponents_report",
+           "exponents_run", "fingerprint", "horizon_analysis", "horizon_config", "horizon_figure",
            "horizon_fingerprint", "horizon_report", "horizon_run", "own_analysis", "own_config", "own_figure",
            "own_report", "spectra_analysis", "spectra_config", "spectra_figure", "spectra_fingerprint",
            "spectra_report", "spectra_run", "survival_analysis", "survival_config", "survival_figure",

@@ -41,30 +41,40 @@ __all__ = ["EXPONENTS", "exponents_analysis", "exponents_config", "exponents_fig
 #: members of the curves, amplitude ratios of the curves, T of the curves in s): quick and full
 EXPONENTS = {True: ((5.0, 10.0), (0.0,), 16, 6, 9, 5.0),
              False: ((10.0, 20.0, 40.0, 80.0), (0.0, 0.5), 200, 40, 31, 40.0)}
-CRITERIA = ("rotation", "exponent")
+#: The "decay" searches (damped members only): (run lengths T in s, friction rates gamma > 0 in
+#: 1/s, members per cell), quick and full; more members than the others', so that the median of
+#: their thresholds is known to a fraction of the half per cent it is to move by at most
+DECAY_SEARCHES = {True: ((5.0, 10.0), (0.5,), 16), False: ((10.0, 20.0, 40.0), (0.5, 1.5), 1000)}
+CRITERIA = ("rotation", "exponent", "decay")
 #: The searches' bracket (A / A_c) and coarse pass: wider than the horizon's, whose thresholds lie
 #: below A_c; weak instabilities reach 2 A_c,r
 BRACKET, COARSE = (0.25, 2.5), 18
 DT = 1e-4
+#: Prefix of the decay searches' names in the experiment's dataset (their own run and damping)
+DECAY = "decay_"
 
 
 def exponents_config(quick: bool, model: str) -> dict:
-    """``{"parts": [tp.thresholds keywords per (criterion, T)], "curves": the curves' members}``."""
+    """``{"parts": [tp.thresholds keywords per (criterion, T)] of "rotation" and "exponent",
+    "decay": those of "decay", "curves": the curves' members}``."""
     horizons, rates, runs, curve_runs, n_ratios, curve_t = EXPONENTS[quick]
     base = {**search(quick, "linear", runs), "damping": list(rates), "dt": DT, "bracket": list(BRACKET),
             "coarse": COARSE}
-    parts = [dict(base, n_steps=int(round(t / DT)), criterion=c) for c in CRITERIA for t in horizons]
+    parts = [dict(base, n_steps=int(round(t / DT)), criterion=c) for c in CRITERIA[:2] for t in horizons]
+    decay_horizons, decay_rates, decay_runs = DECAY_SEARCHES[quick]
+    decay = [dict(base, n_runs=decay_runs, damping=list(decay_rates), n_steps=int(round(t / DT)), criterion="decay")
+             for t in decay_horizons]
     curves = {**search(quick, "linear", curve_runs), "n_steps": int(round(curve_t / DT)), "dt": DT,
               "ratios": [float(r) for r in np.linspace(0.5, 2.0, n_ratios)]}
     for key in ("bracket", "coarse", "model"):
         curves.pop(key)
-    return {"parts": parts, "curves": curves}
+    return {"parts": parts, "decay": decay, "curves": curves}
 
 
 def exponents_fingerprint(cfg: dict) -> str:
     """The combination of each search's fingerprint and of the curves' keywords."""
     curves = dict(cfg["curves"])
-    return combined_fingerprint([*(thresholds_fingerprint(**part) for part in cfg["parts"]),
+    return combined_fingerprint([*(thresholds_fingerprint(**part) for part in [*cfg["parts"], *cfg["decay"]]),
                                  repr(sorted(curves.items()))])
 
 
@@ -95,25 +105,40 @@ def _curves(curves: dict):
                       attrs={"curves_horizon": n_steps * dt, "curves_omega0_sq": float(omega0_sq[0])})
 
 
-def exponents_run(parts, curves, progress=None):
-    """The searches of ``parts`` joined along ``part`` (coordinates ``horizon`` in s and
-    ``criterion``), with the curves' variables (:func:`_curves`)."""
+def _joined(runs, parts):
+    """Searches joined along ``part``, with coordinates ``horizon`` (s) and ``criterion``."""
     import xarray as xr
 
-    runs = [thresholds(**part, progress=progress) for part in parts]
     out = xr.concat(runs, dim="part", combine_attrs="drop_conflicts")
-    out = out.assign_coords(horizon=("part", [p["n_steps"] * p["dt"] for p in parts]),
-                            criterion=("part", [p["criterion"] for p in parts]))
-    out.attrs["config_fingerprint"] = combined_fingerprint(r.attrs["config_fingerprint"] for r in runs)
+    return out.assign_coords(horizon=("part", [p["n_steps"] * p["dt"] for p in parts]),
+                             criterion=("part", [p["criterion"] for p in parts]))
+
+
+def _names(ds):
+    return {str(name) for name in [*ds.data_vars, *ds.coords, *ds.dims]}
+
+
+def exponents_run(parts, decay, curves, progress=None):
+    """The searches of ``parts`` joined along ``part`` (coordinates ``horizon`` in s and
+    ``criterion``), those of ``decay`` beside them with every name but ``n_sines`` prefixed
+    ``decay_`` (their own members and friction rates), and the curves' variables (:func:`_curves`)."""
+    out = _joined([thresholds(**part, progress=progress) for part in parts], parts)
+    damped = _joined([thresholds(**part, progress=progress) for part in decay], decay)
+    damped = damped.rename({name: DECAY + name for name in _names(damped) if name != "n_sines"})
     extra = _curves(curves)
-    return out.merge(extra).assign_attrs(extra.attrs)
+    damped.attrs = {}  # the searches' attributes are those of ``parts``, but for decay_n_runs
+    out = out.merge(damped, combine_attrs="drop_conflicts")
+    out = out.merge(extra).assign_attrs(extra.attrs)
+    out.attrs["decay_n_runs"] = int(decay[0]["n_runs"])
+    # the cache key reproduce compares: the searches' fingerprints and the curves' keywords
+    out.attrs["config_fingerprint"] = exponents_fingerprint({"parts": parts, "decay": decay, "curves": curves})
+    return out
 
 
-def exponents_analysis(ds):
-    """``{"thresholds": {(criterion, T, N, gamma): A0 / A_c, its interval and the median
-    A* / A_c,r}, "curves": per N the members' median lambda_T / omega0 and Omega / omega0 over r}``."""
-    a0 = threshold_intervals(ds.drop_vars([v for v in ds.data_vars if "member" in ds[v].dims]),
-                             n_boot=N_BOOT[int(ds.attrs["n_runs"]) < 1000])
+def _search_rows(ds, n_runs: int) -> dict:
+    """{(criterion, T, N, gamma): A0 / A_c with its interval, the median A* / A_c,r, the members
+    above the bracket and each member's A*} of the searches joined along ``part`` in ``ds``."""
+    a0 = threshold_intervals(ds, n_boot=N_BOOT[n_runs < 1000])
     rows = {}
     for k in range(ds.sizes["part"]):
         crit, horizon = str(ds.criterion.values[k]), float(ds.horizon.values[k])
@@ -126,7 +151,27 @@ def exponents_analysis(ds):
                 rows[(crit, horizon, int(n), float(damping))] = dict(
                     a0=float(cell.A0) / ac, low=float(cell.A0_low) / ac, high=float(cell.A0_high) / ac,
                     own=float(np.nanmedian(own)) if np.isfinite(own).any() else math.nan,
-                    above=int((ds.bracket_status.sel(**at) == 1).sum()), runs=int(own.size))
+                    above=int((ds.bracket_status.sel(**at) == 1).sum()), runs=int(own.size),
+                    stars=ds.A_star.sel(**at).values)
+    return rows
+
+
+def exponents_analysis(ds):
+    """``{"thresholds": {(criterion, T, N, gamma): A0 / A_c, its interval, the median A* / A_c,r
+    and the members' median move of A* from the run of T / 2}, "curves": per N the members'
+    median lambda_T / omega0 and Omega / omega0 over r}``."""
+    curve_vars = [v for v in ds.data_vars if "member" in ds[v].dims]
+    searches = ds.drop_vars(curve_vars + [v for v in _names(ds) if v.startswith(DECAY) and v in ds.data_vars])
+    searches = searches.drop_dims([d for d in searches.dims if str(d).startswith(DECAY)])
+    rows = _search_rows(searches, int(ds.attrs["n_runs"]))
+    damped = ds[[v for v in ds.data_vars if str(v).startswith(DECAY)]]
+    damped = damped.drop_vars([c for c in damped.coords if not str(c).startswith(DECAY) and c != "n_sines"])
+    damped = damped.rename({name: name[len(DECAY):] for name in _names(damped) if name.startswith(DECAY)})
+    rows.update(_search_rows(damped, int(ds.attrs["decay_n_runs"])))
+    for key, r in rows.items():  # each member's move from the run of half the length
+        before = rows.get((key[0], key[1] / 2, *key[2:]))
+        ratio = r["stars"] / before["stars"] if before else np.array([math.nan])
+        r["member_move"] = float(np.median(ratio[np.isfinite(ratio)]) - 1) if np.isfinite(ratio).any() else math.nan
     omega0 = math.sqrt(float(ds.attrs["curves_omega0_sq"]))
     horizon = float(ds.attrs["curves_horizon"])
     curves = {}
@@ -176,8 +221,10 @@ def exponents_figure(ds, out_dir, model, analysis=None):
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     keys = sorted({k[2:] for k in rows})
     for j, (n, damping) in enumerate(keys):
-        for crit, style in zip(CRITERIA, ("o-", "s--"), strict=True):
+        for crit, style in zip(CRITERIA, ("o-", "s--", "^:"), strict=True):
             pick = sorted((k[1], r) for k, r in rows.items() if k[0] == crit and k[2:] == (n, damping))
+            if not pick:
+                continue
             t = [p[0] for p in pick]
             a = np.array([p[1]["a0"] for p in pick])
             err = [a - [p[1]["low"] for p in pick], [p[1]["high"] for p in pick] - a]
@@ -203,8 +250,9 @@ def exponents_report(ds, model, analysis=None) -> str:
         move = f"{100 * (r['a0'] / before['a0'] - 1):+.1f} %" if before else "–"
         if before:
             moves.append(abs(r["a0"] / before["a0"] - 1))
+        member = f"{100 * r['member_move']:+.2f} %" if np.isfinite(r["member_move"]) else "–"
         lines.append((crit, f"{t:g}", n, f"{damping:g}", f"{r['a0']:.3f}", f"{r['low']:.3f}–{r['high']:.3f}",
-                      f"{r['own']:.3f}", move, f"{r['above']} of {r['runs']}"))
+                      f"{r['own']:.3f}", move, member, f"{r['above']} of {r['runs']}"))
     omega0 = math.sqrt(float(ds.attrs["curves_omega0_sq"]))
     parts = []
     for n, c in sorted(curves.items()):
@@ -218,9 +266,17 @@ def exponents_report(ds, model, analysis=None) -> str:
             f"{float(ds.attrs['curves_horizon']):g} s, against the averaged equation: " + "; ".join(parts) + ". "
             "The searches without a horizon (`tp.thresholds(criterion=...)`, "
             f"{int(ds.attrs['n_runs'])} members per cell): 'rotation' is the upper edge of the amplitudes where the "
-            "slow part does not oscillate, 'exponent' that of λ_T above its tolerance.")
+            "slow part does not oscillate, 'exponent' that of λ_T above its tolerance, 'decay' (γ > 0 only) that of a "
+            "state that does not shrink over the run's second half.")
     if moves:
         text += f" Between consecutive run lengths A0 moves by {100 * min(moves):.1f} to {100 * max(moves):.1f} %."
+    for crit in CRITERIA:
+        doubled = [(k, r) for k, r in rows.items() if k[0] == crit and (crit, k[1] / 2, *k[2:]) in rows]
+        if doubled:
+            a0_moves = [abs(r["a0"] / rows[(crit, k[1] / 2, *k[2:])]["a0"] - 1) for k, r in doubled]
+            member = [abs(r["member_move"]) for _, r in doubled if np.isfinite(r["member_move"])]
+            text += (f" '{crit}': A0 moves by at most {100 * max(a0_moves):.1f} % when the run doubles, the "
+                     f"members' own thresholds by {100 * max(member):.2f} % at most (median over the members).")
     return text + "\n\n" + markdown_table(("criterion", "T (s)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
-                                            "median A* / A_c,r", "move from T/2", "above the bracket"), lines)
+                                            "median A* / A_c,r", "move from T/2", "members' median move", "above the bracket"), lines)
 

@@ -75,7 +75,8 @@ def horizon_run(parts, progress=None):
     out = xr.concat(runs, dim="part", combine_attrs="drop_conflicts")
     out = out.assign_coords(horizon=("part", [p["n_steps"] * p["dt"] for p in parts]),
                             theta0_deg=("part", [math.degrees(p["theta0"]) for p in parts]))
-    out.attrs["config_fingerprint"] = combined_fingerprint(r.attrs["config_fingerprint"] for r in runs)
+    # the cache key reproduce compares: the searches' fingerprints and the prediction's source
+    out.attrs["config_fingerprint"] = horizon_fingerprint({"parts": parts})
     return out
 
 
