@@ -20,6 +20,7 @@ from . import _lanes, _layout, _member, _runtime
 from ._kernels import on_build
 from ._lanes import LANES, WORKSPACE_MEMBERS, members_that_fit
 from ._members import MemberResult, Members
+from ._policy import current as current_policy
 from ._tifuncs import numpy_real
 
 __all__ = ["integrate", "member_bytes", "members_that_fit", "LANES", "LAYOUTS", "WORKSPACE_MEMBERS"]
@@ -66,7 +67,7 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     ----------
     layout : {"lanes", "member"}, optional
         Kernel layout of the recurrence (see :class:`KernelSpec`); results are the same.
-        Default: "lanes" on the CPU (SIMD across members), "member" on a GPU (a thread each).
+        Default: the work policy's, else "lanes" on the CPU (SIMD), "member" on a GPU.
         The direct method always runs one thread per member.
     n_values : tuple of int, optional
         Distinct N of the call (default: those in ``members``); a scan passes its global set,
@@ -92,7 +93,7 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     if not _layout.libm_sines(arch):
         _layout.check_phase_range(members, numerics)
     if layout is None:
-        layout = "lanes" if arch == "cpu" else "member"
+        layout = current_policy().layout or ("lanes" if arch == "cpu" else "member")
 
     def make_run():
         if numerics.method == "recurrence" and layout == "lanes":

@@ -52,6 +52,9 @@ class WorkPolicy:
         Bisection steps of a threshold search per launch: the midpoints of the next levels,
         whichever way each goes (2^levels - 1 amplitudes a member), integrated together; each
         step then tests the amplitude plain bisection would.
+    layout : {"lanes", "member"} or None
+        The layout of every integration that does not name its own (None: the arch's, lanes on
+        the CPU and member on a GPU).  Fall steps do not depend on it.
     """
 
     share_excitations: bool = True
@@ -59,8 +62,11 @@ class WorkPolicy:
     member_launches: int = 16
     coarse_amplitudes: int | None = None
     bisection_levels: int = 2
+    layout: str | None = None
 
     def __post_init__(self):
+        if self.layout not in (None, "lanes", "member"):
+            raise ValueError(f"layout={self.layout!r} must be 'lanes', 'member' or None (the arch's)")
         if not isinstance(self.share_excitations, bool):
             raise ValueError(f"share_excitations={self.share_excitations!r} must be True or False")
         for name in ("member_group", "member_launches", "bisection_levels"):

@@ -358,6 +358,6 @@ def test_a_work_policy_change_holds_for_its_block_only():
             raise RuntimeError("inside")
     assert _policy.current() == before, "the previous policy must return, even after an error"
     for bad in (dict(member_group=0), dict(member_launches=True), dict(coarse_amplitudes=0),
-                dict(bisection_levels=1.5)):
+                dict(bisection_levels=1.5), dict(layout="gpu")):
         with pytest.raises(ValueError, match=next(iter(bad))):
             _policy.WorkPolicy(**bad)

@@ -9,7 +9,6 @@ with ungrouped runs, the two layouts and the float64 reference member by member,
 """
 
 import dataclasses
-import functools
 
 import numpy as np
 import pytest
@@ -22,7 +21,6 @@ from taichi_pend._engine._member import _run as member_run
 from taichi_pend._engine._policy import current as current_policy
 from taichi_pend._engine._policy import using as using_policy
 from taichi_pend._engine._reference import simulate_reference
-from taichi_pend._scan import _chunks, _criteria
 
 #: a grid of every kind that shares: amplitude ratios, epsilon and lengths over ragged N, with
 #: pendulums that fall within a few steps (epsilon near A_c, short lengths), late, and never
@@ -172,12 +170,6 @@ def test_sharing_is_off_with_amplitudes_per_term():
     assert np.unique(_members.excitations(members)).size == 4
 
 
-def _member_layout(monkeypatch):
-    # scans and searches through the member layout (the GPU's default) on the CPU
-    monkeypatch.setattr(_chunks, "integrate", functools.partial(integrate, layout="member"))
-    monkeypatch.setattr(_criteria, "integrate", functools.partial(integrate, layout="member"))
-
-
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 @pytest.mark.parametrize("interpolate", [True, "N20"])
 def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypatch, model, interpolate):
@@ -186,27 +178,28 @@ def test_the_member_layouts_rows_give_the_same_members_as_a_thread_each(monkeypa
     # run's terms: 12 pendulums, rows of 4
     force_interpolation(monkeypatch, (lambda n: n == 20) if interpolate == "N20" else interpolate)
     lanes = _scan(monkeypatch, True, model=model)
-    _member_layout(monkeypatch)
-    calls, widths = [], []
-    record_member_launches(monkeypatch, calls)
-    real_rows = member_run.member_rows
+    with using_policy(layout="member"):  # the member layout (the GPU's default) on the CPU
+        calls, widths = [], []
+        record_member_launches(monkeypatch, calls)
+        real_rows = member_run.member_rows
 
-    def rows(*args):
-        out = real_rows(*args)
-        widths.append(int((out >= 0).sum(axis=1).max()))
-        return out
+        def rows(*args):
+            out = real_rows(*args)
+            widths.append(int((out >= 0).sum(axis=1).max()))
+            return out
 
-    monkeypatch.setattr(member_run, "member_rows", rows)
-    grouped = _scan(monkeypatch, True, model=model)
-    assert calls and all(spec.group == current_policy().member_group for (spec, _), _k in calls)
-    assert widths[0] == current_policy().member_group, f"the first launch's rows hold at most {widths[0]} pendulums"
-    alone = _scan(monkeypatch, False, model=model)
-    tau = grouped.tau.values
-    fell = tau < GRID["n_steps"]
-    assert 0.2 < fell.mean() < 0.9, f"fell fraction {fell.mean()} is uninformative"
-    np.testing.assert_array_equal(tau, alone.tau.values, err_msg="rows of pendulums changed a survival time")
-    np.testing.assert_array_equal(tau, lanes.tau.values, err_msg="the layouts differ")
-    np.testing.assert_array_equal(grouped.p.values, lanes.p.values)
+        monkeypatch.setattr(member_run, "member_rows", rows)
+        grouped = _scan(monkeypatch, True, model=model)
+        assert calls and all(spec.group == current_policy().member_group for (spec, _), _k in calls)
+        assert widths[0] == current_policy().member_group, (
+            f"the first launch's rows hold at most {widths[0]} pendulums")
+        alone = _scan(monkeypatch, False, model=model)
+        tau = grouped.tau.values
+        fell = tau < GRID["n_steps"]
+        assert 0.2 < fell.mean() < 0.9, f"fell fraction {fell.mean()} is uninformative"
+        np.testing.assert_array_equal(tau, alone.tau.values, err_msg="rows of pendulums changed a survival time")
+        np.testing.assert_array_equal(tau, lanes.tau.values, err_msg="the layouts differ")
+        np.testing.assert_array_equal(grouped.p.values, lanes.p.values)
 
 
 def test_the_member_layouts_rows_hold_one_excitation_each():
@@ -235,37 +228,37 @@ def test_the_member_layouts_rows_hold_one_excitation_each():
 def test_the_member_layouts_rows_do_not_depend_on_their_width(monkeypatch, model):
     # rows of 1, 3 and 4 pendulums (another kernel each): the same tau
     force_interpolation(monkeypatch, lambda n: n == 20)
-    _member_layout(monkeypatch)
-    runs = {}
-    for width in (1, 3, 4):
-        with using_policy(member_group=width):
-            runs[width] = _scan(monkeypatch, True, model=model)
-    for width in (1, 3):
-        np.testing.assert_array_equal(runs[width].tau.values, runs[4].tau.values, err_msg=f"rows of {width}")
+    with using_policy(layout="member"):  # the member layout (the GPU's default) on the CPU
+        runs = {}
+        for width in (1, 3, 4):
+            with using_policy(member_group=width):
+                runs[width] = _scan(monkeypatch, True, model=model)
+        for width in (1, 3):
+            np.testing.assert_array_equal(runs[width].tau.values, runs[4].tau.values, err_msg=f"rows of {width}")
 
 
 def test_a_threshold_search_in_the_member_layout_is_the_lanes_layouts(monkeypatch):
     cfg = dict(omega_min=300.0, omega_max=600.0, n_sines=[3, 20], n_runs=6, seed=4, n_steps=3000, theta0=0.3,
                resync_every=700, rtol=0.02)
     lanes = tp.thresholds(**cfg)
-    _member_layout(monkeypatch)
-    member = tp.thresholds(**cfg)
-    np.testing.assert_array_equal(member.A_star.values, lanes.A_star.values)
-    np.testing.assert_array_equal(member.bracket_status.values, lanes.bracket_status.values)
+    with using_policy(layout="member"):  # the member layout (the GPU's default) on the CPU
+        member = tp.thresholds(**cfg)
+        np.testing.assert_array_equal(member.A_star.values, lanes.A_star.values)
+        np.testing.assert_array_equal(member.bracket_status.values, lanes.bracket_status.values)
 
 
 def test_the_member_layouts_rows_are_decided_by_the_grid_not_the_chunk(monkeypatch):
     # a grid whose cells share draws: rows of member_group in every chunk, even a chunk of one
     # cell; a grid that shares nothing: rows of one (the kernel that pays there)
-    _member_layout(monkeypatch)
-    calls = []
-    record_member_launches(monkeypatch, calls)
-    whole = _scan(monkeypatch, True)
-    one_cell = _scan(monkeypatch, True, chunk_members=GRID["n_runs"])
-    assert {spec.group for (spec, _), _k in calls} == {current_policy().member_group}
-    np.testing.assert_array_equal(whole.tau.values, one_cell.tau.values)
-    calls.clear()
-    alone = tp.scan(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=0.05, amplitude_ratio=0.8,
-                    n_runs=8, seed=7, theta0=0.3, n_steps=3000, resync_every=700)
-    assert {spec.group for (spec, _), _k in calls} == {1}
-    assert 0 < float(alone.p.mean()) < 1
+    with using_policy(layout="member"):  # the member layout (the GPU's default) on the CPU
+        calls = []
+        record_member_launches(monkeypatch, calls)
+        whole = _scan(monkeypatch, True)
+        one_cell = _scan(monkeypatch, True, chunk_members=GRID["n_runs"])
+        assert {spec.group for (spec, _), _k in calls} == {current_policy().member_group}
+        np.testing.assert_array_equal(whole.tau.values, one_cell.tau.values)
+        calls.clear()
+        alone = tp.scan(omega_min=[300.0, 350.0], omega_max=600.0, n_sines=[3, 20], length=0.05, amplitude_ratio=0.8,
+                        n_runs=8, seed=7, theta0=0.3, n_steps=3000, resync_every=700)
+        assert {spec.group for (spec, _), _k in calls} == {1}
+        assert 0 < float(alone.p.mean()) < 1
