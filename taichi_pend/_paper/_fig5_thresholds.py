@@ -20,7 +20,7 @@ from .._analysis._fits import boltzmann
 from .._analysis._plotting import LABELS, a_c_formula
 from .._scan._predicted import predict_thresholds
 from .._scan._thresholds import thresholds_fingerprint
-from ._data import FIG5_N_FULL, PAPER_FIG5A
+from ._fig5 import FIG5_N_FULL, PAPER_FIG5A
 from ._figures import save_figure
 from ._tables import markdown_table
 

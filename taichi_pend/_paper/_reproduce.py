@@ -2,8 +2,9 @@
 NetCDF, plot it, and write ``report.md`` with our numbers next to the paper's.
 
 Each experiment is an :class:`Experiment` (its scan, its figure, its report section; see
-``EXPERIMENTS``); what they scan is in ``_data``, how they are drawn in ``_figures``, what the
-report says in ``_reports``.  The ``taichi-pend reproduce`` command calls :func:`reproduce`; the
+``EXPERIMENTS``), defined in its own module: the paper's stability diagrams in ``_diagrams``,
+its Figs. 5 and 6 in ``_fig5``, the thresholds and maps in ``_fig5_thresholds`` and ``_maps``,
+the experiments beyond the paper in ``_beyond/``; ``_verdict`` compares the two models.  The ``taichi-pend reproduce`` command calls :func:`reproduce`; the
 figure scripts in ``scripts/`` take their experiment's keywords from :func:`experiment_config`,
 as :func:`compute` does, so the two compute the same data.  Data are cached under ``OUT/data``,
 keyed on the scan's config fingerprint (its inputs, numerics, arch and the package version): a
@@ -24,8 +25,9 @@ from .._scan import _survival
 from .._scan._io import load, save
 from .._scan._thresholds import thresholds
 from .._validation import shown
-from . import _beyond, _fig5_thresholds, _figures, _maps, _reports
-from ._data import fig1_config, fig3_config, fig4_config, fig5_config
+from . import _beyond, _diagrams, _fig5, _fig5_thresholds, _figures, _maps, _verdict
+from ._diagrams import fig1_config, fig3_config, fig4_config
+from ._fig5 import fig5_config
 
 __all__ = ["BEYOND_EXPERIMENTS", "DEFAULT", "EXPERIMENTS", "Experiment", "GROUPS", "THEORY_EXPERIMENTS",
            "THRESHOLD_EXPERIMENTS", "all_experiments", "cache_key", "compute", "experiment_config", "reproduce"]
@@ -67,21 +69,21 @@ class Experiment:
 
 EXPERIMENTS = {
     "fig1": Experiment("fig1", "Fig. 1 — stability diagrams at A = A_c for four N",
-                       fig1_config, _figures.fig1, _reports.fig1),
-    "fig2": Experiment("fig2", "Fig. 2 — p against ω_min/ω_max", fig1_config, _figures.fig2,
-                       _reports.fig2, data_from="fig1"),
-    "fig3": Experiment("fig3", "Fig. 3 — ⟨τ⟩/τ_max for A = A_c − ε", fig3_config, _figures.fig3,
-                       _reports.fig3),
+                       fig1_config, _diagrams.fig1_figure, _diagrams.fig1_report),
+    "fig2": Experiment("fig2", "Fig. 2 — p against ω_min/ω_max", fig1_config, _diagrams.fig2_figure,
+                       _diagrams.fig2_report, data_from="fig1"),
+    "fig3": Experiment("fig3", "Fig. 3 — ⟨τ⟩/τ_max for A = A_c − ε", fig3_config, _diagrams.fig3_figure,
+                       _diagrams.fig3_report),
     "fig4": Experiment("fig4", "Fig. 4 — stability diagrams for six lengths", fig4_config,
-                       _figures.fig4, _reports.fig4),
+                       _diagrams.fig4_figure, _diagrams.fig4_report),
     "table1": Experiment("table1", "Table I — maximum survival probability per length",
-                         fig4_config, _figures.no_figure, _reports.table_1, data_from="fig4"),
+                         fig4_config, _figures.no_figure, _diagrams.table1_report, data_from="fig4"),
     "fig5a": Experiment("fig5a", "Fig. 5a — p against A with Boltzmann fits", fig5_config,
-                        _figures.fig5a, _reports.fig5a),
+                        _fig5.fig5a_figure, _fig5.fig5a_report),
     "fig5b": Experiment("fig5b", "Fig. 5b — collapse of p against N^1/2 A", fig5_config,
-                        _figures.fig5b, _reports.fig5b, data_from="fig5a"),
+                        _fig5.fig5b_figure, _fig5.fig5b_report, data_from="fig5a"),
     "fig6": Experiment("fig6", "Fig. 6 — numerical and analytic A_c against N", fig5_config,
-                       _figures.fig6, _reports.fig6, data_from="fig5a"),
+                       _fig5.fig6_figure, _fig5.fig6_report, data_from="fig5a"),
 }
 
 
@@ -333,7 +335,7 @@ def reproduce(*, only=None, out_dir="results", quick=False, model="linear", reco
             if exp.check is not None and exp.check[0] in names:
                 sections.append(exp.check[1](data(exp.check[0], m), ds) + "\n")
     if len(models) == 2 and ({"table1", "fig5a"} & set(names)):
-        sections.append(_reports.which_model(names, data))
+        sections.append(_verdict.which_model(names, data))
     if len(models) == 2 and "thresholds" in names:
         sections.append(_fig5_thresholds.which_model(lambda m: analysis("thresholds", m)))
     path = os.path.join(out_dir, "report.md")

@@ -14,7 +14,7 @@ import taichi_pend as tp  # noqa: E402
 from taichi_pend._analysis._fits import critical_amplitude_sweep  # noqa: E402
 from taichi_pend._cli._main import main  # noqa: E402
 from taichi_pend._config import Numerics  # noqa: E402
-from taichi_pend._paper import _data, _reproduce  # noqa: E402
+from taichi_pend._paper import _diagrams, _fig5, _reproduce  # noqa: E402
 from taichi_pend._scan import _io, _survival  # noqa: E402
 
 
@@ -43,7 +43,7 @@ def test_quick_fig1_fig2_cli(tmp_path, capsys, monkeypatch):
     for stem in ("fig1-linear", "fig2-linear"):
         assert (out / f"{stem}.png").stat().st_size > 1000 and (out / f"{stem}.pdf").exists()
     ds = tp.load(out / "data" / "fig1-linear-quick.nc")
-    assert list(ds.n_sines.values) == list(_data.FIG1_N)
+    assert list(ds.n_sines.values) == list(_diagrams.FIG1_N)
     assert ds.p.shape == (5, 5, 4) and ds.attrs["n_runs"] == 20 and ds.attrs["n_steps"] == 100_000
     report = (out / "report.md").read_text()
     assert "![fig1](fig1-linear.png)" in report and "Fig. 2" in report
@@ -65,7 +65,7 @@ def test_cache_with_another_config_is_recomputed(tmp_path, monkeypatch):
     _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path), log=said.append)
     assert len(calls) == 1
     assert len(said) == 1 and "fig1 (linear): the data of an earlier run" in said[0] and "--recompute" in said[0], said
-    monkeypatch.setattr(_data, "FIG1_N", (10, 20))  # a different configuration
+    monkeypatch.setattr(_diagrams, "FIG1_N", (10, 20))  # a different configuration
     _reproduce.compute("fig1", quick=True, model="linear", out_dir=str(tmp_path))
     assert len(calls) == 2
 
@@ -91,7 +91,7 @@ def test_quick_fig3_and_table1(tmp_path):
     report = Path(_reproduce.reproduce(only=["fig3", "table1"], out_dir=str(tmp_path), quick=True)).read_text()
     assert (tmp_path / "fig3-linear.png").exists()
     rows = [line for line in report.splitlines() if line.startswith("| ") and line[2].isdigit()]
-    assert len(rows) == len(_data.FIG3_EPSILON) + len(_data.FIG4_LENGTHS)
+    assert len(rows) == len(_diagrams.FIG3_EPSILON) + len(_diagrams.FIG4_LENGTHS)
     assert "paper p_max" in report and "| 9.8 |" in report
 
 
@@ -105,7 +105,7 @@ def test_table1_picks_the_best_cell_per_length():
     ds = xr.Dataset({"p": (("omega_min", "omega_max", "length"), p)},
                     coords={"omega_min": [100.0, 150.0], "omega_max": [400.0, 500.0, 600.0],
                             "length": [0.5, 9.8]})
-    assert _data.table1(ds) == [(0.5, 150.0, 600.0, 0.7), (9.8, 100.0, 400.0, 1.0)]
+    assert _diagrams.table1(ds) == [(0.5, 150.0, 600.0, 0.7), (9.8, 100.0, 400.0, 1.0)]
 
 
 def test_quick_fig5_fig6(tmp_path):
@@ -116,7 +116,7 @@ def test_quick_fig5_fig6(tmp_path):
     assert "paper A0" in report and "numerical A_c" in report
     ds = tp.load(tmp_path / "data" / "fig5a-linear-quick.nc")
     n, numerical, analytic = critical_amplitude_sweep(ds)
-    assert list(n) == list(_data.FIG5_N_QUICK)
+    assert list(n) == list(_fig5.FIG5_N_QUICK)
     assert np.isfinite(numerical).any(), f"p reached 1 for no N of the quick sweep: {numerical}"
     for k, num in zip(n, numerical, strict=True):
         if not np.isfinite(num):
@@ -203,13 +203,11 @@ def test_cache_key_is_the_scans_own_config_fingerprint(tmp_path, monkeypatch):
 def test_table1_report_gives_each_p_max_its_interval_and_says_how_wide_they_are():
     import xarray as xr
 
-    from taichi_pend._paper import _reports
-
     p = np.array([[[0.30, 0.55], [0.45, 0.40]], [[0.10, 0.05], [0.20, 0.15]]])
     ds = xr.Dataset({"p": (("length", "omega_min", "omega_max"), p)},
                     coords={"length": [0.5, 9.8], "omega_min": [100.0, 200.0], "omega_max": [400.0, 500.0]},
                     attrs={"n_runs": 20})
-    text = _reports.table_1(ds, "linear")
+    text = _diagrams.table1_report(ds, "linear")
     low, high = tp.wilson_interval(11, 20)
     assert f"| 0.55 ({float(low):.2f}–{float(high):.2f}) |" in text, text
     assert "With 20 runs a cell" in text and "lies above its cell's own p" in text, text
@@ -219,13 +217,13 @@ def test_which_model_compares_table1_of_both_models():
     # the section of --model both: Table I's mean distance to the paper per model, in one table
     import xarray as xr
 
-    from taichi_pend._paper import _data, _reports
+    from taichi_pend._paper import _verdict
 
-    lengths = sorted(_data.PAPER_TABLE1)
+    lengths = sorted(_diagrams.PAPER_TABLE1)
     rng = np.random.default_rng(0)
     made = {m: xr.Dataset({"p": (("length", "omega_min", "omega_max"), rng.uniform(0, 1, (len(lengths), 2, 2)))},
                           coords={"length": lengths, "omega_min": [100.0, 200.0], "omega_max": [400.0, 500.0]},
                           attrs={"n_runs": 20}) for m in ("linear", "nonlinear")}
-    text = _reports.which_model({"table1"}, lambda name, m: made[m])
+    text = _verdict.which_model({"table1"}, lambda name, m: made[m])
     assert "| Table I: mean abs(p_max − paper) |" in text, text
     assert "closer to the paper" in text or "equally well" in text, text

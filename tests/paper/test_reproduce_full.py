@@ -9,7 +9,7 @@ from helpers import load_script
 
 import taichi_pend as tp
 from taichi_pend._analysis._fits import critical_amplitude_sweep
-from taichi_pend._paper import _data
+from taichi_pend._paper import _diagrams, _fig5
 
 pytestmark = pytest.mark.slow
 
@@ -31,7 +31,7 @@ def test_fig1_p_rises_with_n(out):
     ds = tp.load(out / "data" / "fig1-linear-full.nc")
     assert ds.p.shape == (21, 21, 4) and ds.attrs["n_runs"] == 100 and ds.attrs["n_steps"] == 100_000
     mean = ds.p.mean(["omega_min", "omega_max"]).values
-    assert np.all(np.diff(mean) > 0), f"mean p over the diagram should rise with N = {_data.FIG1_N}: {mean}"
+    assert np.all(np.diff(mean) > 0), f"mean p over the diagram should rise with N = {_diagrams.FIG1_N}: {mean}"
 
 
 def test_fig2_reports_the_correlations_of_its_data(out):
@@ -54,7 +54,7 @@ def test_fig3_mean_tau_falls_with_epsilon(out):
 def test_table1_p_max_grows_with_length_to_one_at_g(out):
     run_script("fig4", out)
     report = run_script("table1", out)
-    rows = _data.table1(tp.load(out / "data" / "fig4-linear-full.nc"))
+    rows = _diagrams.table1(tp.load(out / "data" / "fig4-linear-full.nc"))
     p_max = {ell: p for ell, _, _, p in rows}
     assert p_max[9.8] == 1.0, "the paper's Table I has p_max = 1 at l = g"
     assert p_max[0.5] < p_max[9.8]
@@ -66,8 +66,8 @@ def test_fig5_fits_and_fig6_critical_amplitude(out):
     run_script("fig5b", out)
     run_script("fig6", out)
     assert "paper A0" in report
-    fits = _data.boltzmann_fits(tp.load(out / "data" / "fig5a-linear-full.nc"))
-    a0_paper = _data.PAPER_FIG5A[40][2][0]
+    fits = _fig5.boltzmann_fits(tp.load(out / "data" / "fig5a-linear-full.nc"))
+    a0_paper = _fig5.PAPER_FIG5A[40][2][0]
     assert fits[40] is not None and abs(fits[40].A0 - a0_paper) < 0.02 * a0_paper, (
         f"N = 40: A0 = {fits[40].A0:.2f}, the paper's {a0_paper}")
     # the collapse of Fig. 5b: N^1/2 A0 nearly the same for N = 10 and 40

@@ -14,7 +14,7 @@ import xarray as xr  # noqa: E402
 import taichi_pend as tp  # noqa: E402
 from taichi_pend._config import Numerics  # noqa: E402
 from taichi_pend._paper import _fig5_thresholds, _reproduce  # noqa: E402
-from taichi_pend._paper._data import PAPER_FIG5A  # noqa: E402
+from taichi_pend._paper._fig5 import PAPER_FIG5A  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore:Covariance of the parameters could not be estimated")
 

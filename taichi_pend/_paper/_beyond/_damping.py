@@ -192,7 +192,5 @@ def _without_horizon(rows, ds) -> str:
             f"its 95 % interval in {holds} of {len(free)} cells), while to the horizon it lies up to {drop:.3f} A_c "
             "lower: what moves A0 with γ is the horizon, through the slower falls, not the upright position's "
             "stability." + (f" At γ = {', '.join(f'{g:g}' for g in left)} 1/s a run of that length does not "
-                            f"settle the late exponent (γ T / 2 < {DECAY_SETTLED:g}), and the weak parametric "
-                            "instabilities above A_c,r (the exponents experiment) are not damped out: left out."
-                            if left else ""))
+                            f"settle the late exponent (γ T / 2 < {DECAY_SETTLED:g}): left out." if left else ""))
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..._analysis._stats import wilson_interval
 from ..._analysis._survival_curves import plot_survival, survival_curve
-from .._data import fig5_config
+from .._fig5 import fig5_config
 from .._figures import save_figure
 from .._tables import markdown_table
 
