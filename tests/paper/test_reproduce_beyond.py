@@ -92,6 +92,10 @@ def test_theory_puts_the_prediction_beside_every_measured_a0(tmp_path):
     for t, angle, n, damping, measured, predicted in rows:
         assert abs(float(measured) - float(predicted)) < 0.05, (t, angle, n, damping, measured, predicted)
     assert report.count("| none: ") == 2 and "no finite-horizon threshold" in report
+    # p(A) itself, member by member: the predicted curve near the measured one, where it is open
+    assert (out / "theory-p-of-A-linear.png").stat().st_size > 1000
+    gap = re.search(r"N = 10: predicted within (\d\.\d+) of measured, inside its 95 % interval at (\d+) %", report)
+    assert gap and float(gap.group(1)) <= 0.15, report[-3000:]
     assert not set(_reproduce.GROUPS["theory"]) & (set(_reproduce.DEFAULT) | set(_reproduce.GROUPS["beyond"]))
     data = tp.load(out / "data" / "horizon-linear-quick.nc")
     assert {"A_star_predicted", "A0_predicted"} <= set(data) and list(data.horizon.values) == [5.0, 5.0, 10.0, 10.0]

@@ -22,7 +22,8 @@ import numpy as np
 from ... import _theory
 from ..._analysis._amplitudes import combined_fingerprint
 from ..._analysis._bootstrap import threshold_intervals
-from ..._analysis._bracket import BELOW
+from ..._analysis._bracket import BELOW, stands
+from ..._analysis._stats import wilson_interval
 from ..._physics import omega0_squared
 from ..._scan import _predicted
 from ..._scan._predicted import predict_thresholds
@@ -80,9 +81,35 @@ def horizon_run(parts, progress=None):
     return out
 
 
+#: The cells whose p(A) the figure draws, measured beside predicted, at the smallest N: (T in s,
+#: theta0 in degrees, gamma in 1/s); those the run does not have are left out
+P_CELLS = ((10.0, 1.0, 0.0), (10.0, 1.0, 1.5), (40.0, 0.1, 0.0), (40.0, 10.0, 0.0))
+#: The amplitudes of each cell's p(A), A / A_c
+P_RATIOS = np.linspace(0.0, 1.5, 151)
+
+
+def _p_curves(cell, ac: float) -> dict:
+    """p(A) of one cell's members at A = ``P_RATIOS`` A_c, measured (with its 95 % Wilson interval)
+    and predicted (the members' predicted thresholds), and over the amplitudes where either lies
+    strictly between 0 and 1, the largest difference and the share with the prediction inside the
+    measured interval."""
+    amp = P_RATIOS[:, None] * ac
+    n = cell.sizes["run"]
+    measured = stands(cell.bracket_status.values[None, :], cell.A_star.values[None, :], amp).sum(axis=1)
+    predicted = stands(cell.bracket_status_predicted.values[None, :], cell.A_star_predicted.values[None, :],
+                       amp).sum(axis=1) / n
+    low, high = wilson_interval(measured, n)
+    p = measured / n
+    open_ = ((p > 0) & (p < 1)) | ((predicted > 0) & (predicted < 1))
+    return dict(p=p, p_low=np.asarray(low), p_high=np.asarray(high), p_predicted=predicted,
+                p_gap=float(np.max(np.abs(p - predicted)[open_])) if open_.any() else 0.0,
+                p_inside=float(np.mean(((low <= predicted) & (predicted <= high))[open_])) if open_.any() else 1.0)
+
+
 def horizon_analysis(ds):
     """Per (T, theta0, N, gamma): A0 / A_c with its bootstrap interval, the predicted A0 / A_c, the
-    horizon factor r* and whether the cell has a finite-horizon threshold at all."""
+    horizon factor r*, whether the cell has a finite-horizon threshold at all, and p(A) measured
+    and predicted (:func:`_p_curves`)."""
     a0 = threshold_intervals(ds, n_boot=N_BOOT[int(ds.attrs["n_runs"]) < 1000])
     omega0_sq = float(omega0_squared(ds.attrs["problem"], length=float(ds.length), g=float(ds.attrs["g"])))
     rows = {}
@@ -101,7 +128,7 @@ def horizon_analysis(ds):
                     predicted=float(ds.A0_predicted.sel(**at)) / ac, r_star=float(r_star),
                     all_stand=bool((status == BELOW).all()), falling=int((status != BELOW).sum()),
                     falling_predicted=int((ds.bracket_status_predicted.sel(**at) != BELOW).sum()),
-                    runs=int(status.size))
+                    runs=int(status.size), **_p_curves(ds.sel(**at), ac))
     return rows
 
 
@@ -153,7 +180,38 @@ def horizon_figure(ds, out_dir, model, analysis=None):
     fig.suptitle(rf"What a threshold measures: $A_0/A_c$ (points, 95 % intervals), predicted (×), and $r^*$ of "
                  rf"a slow part from rest (dashed); {model} model, $N_{{run}} = {int(ds.attrs['n_runs'])}$",
                  fontsize=10)
-    return save_figure(fig, out_dir, f"theory-horizon-{model}")
+    paths = save_figure(fig, out_dir, f"theory-horizon-{model}")
+    return paths + _p_figure(rows, out_dir, model, int(ds.attrs["n_runs"]))
+
+
+def _p_cells(rows) -> list:
+    """The keys of :data:`P_CELLS` that ``rows`` has (at its smallest N) and that have a threshold."""
+    n = min(k[2] for k in rows)
+    return [(t, a, n, g) for t, a, g in P_CELLS if (t, a, n, g) in rows and np.isfinite(rows[(t, a, n, g)]["r_star"])]
+
+
+def _p_figure(rows, out_dir, model, n_runs):
+    """p(A) measured (steps, 95 % Wilson band) and predicted (dashed) in the cells of :data:`P_CELLS`."""
+    import matplotlib.pyplot as plt
+
+    keys = _p_cells(rows)
+    if not keys:
+        return []
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.6 * len(keys), 3.6), constrained_layout=True, sharey=True,
+                             squeeze=False)
+    for ax, key in zip(axes[0], keys, strict=True):
+        r = rows[key]
+        ax.fill_between(P_RATIOS, r["p_low"], r["p_high"], step="post", color="C0", alpha=0.25, lw=0)
+        ax.step(P_RATIOS, r["p"], where="post", color="C0", label="measured")
+        ax.step(P_RATIOS, r["p_predicted"], where="post", color="C3", ls="--", label="predicted")
+        ax.set_title(rf"$\tau_{{max}}$ = {key[0]:g} s, $\theta_0$ = {key[1]:g}°, γ = {key[3]:g} 1/s, N = {key[2]}",
+                     fontsize=9)
+        ax.set_xlabel(r"$A / A_c$")
+    axes[0][0].set_ylabel("p(A)")
+    axes[0][0].legend(fontsize="small", loc="upper left")
+    fig.suptitle(f"p(A) measured (95 % Wilson band) and predicted member by member ({model} model, "
+                 f"$N_{{run}} = {n_runs}$)", fontsize=10)
+    return save_figure(fig, out_dir, f"theory-p-of-A-{model}")
 
 
 def horizon_report(ds, model, analysis=None) -> str:
@@ -205,5 +263,11 @@ def horizon_report(ds, model, analysis=None) -> str:
                  f"{b['high']:.3f}) at {t1:g} s, predicted {a['predicted']:.3f} and {b['predicted']:.3f}; a slow "
                  f"part from rest gives r* = {a['r_star']:.3f} and {b['r_star']:.3f}: a threshold below A_c "
                  "measured to a finite horizon is that horizon's, not the upright pendulum's stability.")
+    keys = _p_cells(rows)
+    if keys:
+        text += (" p(A) itself (the figure of p(A); over the amplitudes where p is neither 0 nor 1): " + "; ".join(
+            f"τ_max = {k[0]:g} s, θ0 = {k[1]:g}°, γ = {k[3]:g} 1/s, N = {k[2]}: predicted within "
+            f"{rows[k]['p_gap']:.2f} of measured, inside its 95 % interval at {100 * rows[k]['p_inside']:.0f} % of "
+            "the amplitudes" for k in keys) + ".")
     return text + "\n\n" + markdown_table(("τ_max (s)", "θ0 (°)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
                                             "predicted A0 / A_c", "r* (from rest)"), lines)
