@@ -277,6 +277,7 @@ def exponents_report(ds, model, analysis=None) -> str:
             member = [abs(r["member_move"]) for _, r in doubled if np.isfinite(r["member_move"])]
             text += (f" '{crit}': A0 moves by at most {100 * max(a0_moves):.1f} % when the run doubles, the "
                      f"members' own thresholds by {100 * max(member):.2f} % at most (median over the members).")
+    text += "\n\n![thresholds without a horizon against the run's length](theory-stability-linear.png)"
     return text + "\n\n" + markdown_table(("criterion", "T (s)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
                                             "median A* / A_c,r", "move from T/2", "members' median move", "above the bracket"), lines)
 

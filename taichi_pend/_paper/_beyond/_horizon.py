@@ -268,6 +268,6 @@ def horizon_report(ds, model, analysis=None) -> str:
         text += (" p(A) itself (the figure of p(A); over the amplitudes where p is neither 0 nor 1): " + "; ".join(
             f"τ_max = {k[0]:g} s, θ0 = {k[1]:g}°, γ = {k[3]:g} 1/s, N = {k[2]}: predicted within "
             f"{rows[k]['p_gap']:.2f} of measured, inside its 95 % interval at {100 * rows[k]['p_inside']:.0f} % of "
-            "the amplitudes" for k in keys) + ".")
+            "the amplitudes" for k in keys) + f".\n\n![p(A) measured and predicted](theory-p-of-A-{model}.png)")
     return text + "\n\n" + markdown_table(("τ_max (s)", "θ0 (°)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
                                             "predicted A0 / A_c", "r* (from rest)"), lines)
