@@ -28,14 +28,16 @@ norm(y)^2 = theta^2 + theta'^2 / omega0^2, after T = n_steps dt:
   second run to T/2 (its steps are the first half's, bit for bit).  At either end the slow
   state is the run's state less the micromotion xi = sum_i (a_i / omega_i^2) sin(omega_i t +
   phi_i): Theta = theta / (1 + xi), Theta' = (theta' - Theta xi') / (1 + xi), measured in the
-  norm s^2 Theta^2 + Theta'^2 with s^2 = abs(kappa^2) + gamma^2 / 4, kappa^2 = omega0^2 -
-  sum_i a_i^2 / (2 omega_i^2), in which the averaged equation's damped oscillation shrinks at
-  the same rate gamma / 2 all round its orbit.  lambda_late = ln(norm(T) / norm(T/2)) / (T/2).
-  The first half lets the start's part along the other direction die away: the averaged
-  equation's two exponents differ by sqrt(gamma^2 + 4 kappa^2) >= gamma, so lambda_late is
-  within about exp(-gamma T / 2) / (T / 2) of lambda where lambda_T is off by the start's
-  logarithm over T.  A damped member's sign of lambda_late (``decays``) thus settles within
-  runs of a few 1/gamma; undamped, a bounded member's lambda_late is of either sign.
+  norm Q = (Theta' + gamma Theta / 2)^2 + s^2 Theta^2 with s^2 = abs(kappa^2 + gamma^2 / 4),
+  kappa^2 = omega0^2 - sum_i a_i^2 / (2 omega_i^2): u = exp(gamma t / 2) Theta obeys u'' =
+  (kappa^2 + gamma^2 / 4) u, so where the averaged equation's slow motion is a damped
+  oscillation Q shrinks exactly as exp(-gamma t).  lambda_late = ln(norm(T) / norm(T/2)) / (T/2),
+  norm = sqrt(Q).  Where it is not (kappa^2 + gamma^2 / 4 > 0: an overdamped or growing slow
+  motion) the first half lets the start's part along the other direction die away: the two
+  exponents differ by 2 s, so lambda_late is within about exp(-2 s T / 2) / (T / 2) of lambda,
+  where lambda_T is off by the start's logarithm over T; at the threshold kappa^2 = 0, 2 s =
+  gamma.  A damped member's sign of lambda_late (``decays``) thus settles within runs of a few
+  1/gamma; undamped, a bounded member's lambda_late is of either sign.
 """
 
 from __future__ import annotations
@@ -151,11 +153,11 @@ def _slow_log_norm(result: MemberResult, members: Members, t: float) -> np.ndarr
     xi, dxi = micromotion_sums(omega, omega * t + members.phi, weights=a)  # xi(t), xi'(t)
     slow = result.theta / (1.0 + xi)
     dslow = (result.dtheta - slow * dxi) / (1.0 + xi)
+    gamma = members.damping
     kappa_sq = members.omega0_sq - inverse_square_sum(omega, a**2, terms) / 2
-    rate_sq = np.abs(kappa_sq) + members.damping**2 / 4
-    rate_sq = np.where(rate_sq > 0, rate_sq, np.abs(members.omega0_sq))
+    rate_sq = np.abs(kappa_sq + gamma**2 / 4)  # 0 at critical damping, where Q = u'^2 e^(-gamma t) exactly
     with np.errstate(divide="ignore"):
-        return 0.5 * np.log(rate_sq * slow**2 + dslow**2) + result.tracks[:, 0] * np.log(2.0)
+        return 0.5 * np.log((dslow + gamma / 2 * slow) ** 2 + rate_sq * slow**2) + result.tracks[:, 0] * np.log(2.0)
 
 
 def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, late: bool = False,

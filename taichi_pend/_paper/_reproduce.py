@@ -4,9 +4,10 @@ NetCDF, plot it, and write ``report.md`` with our numbers next to the paper's.
 Each experiment is an :class:`Experiment` (its scan, its figure, its report section; see
 ``EXPERIMENTS``), defined in its own module: the paper's stability diagrams in ``_diagrams``,
 its Figs. 5 and 6 in ``_fig5``, the thresholds and maps in ``_fig5_thresholds`` and ``_maps``,
-the experiments beyond the paper in ``_beyond/``; ``_verdict`` compares the two models.  The ``taichi-pend reproduce`` command calls :func:`reproduce`; the
-figure scripts in ``scripts/`` take their experiment's keywords from :func:`experiment_config`,
-as :func:`compute` does, so the two compute the same data.  Data are cached under ``OUT/data``,
+the experiments beyond the paper in ``_beyond/``; ``_verdict`` compares the two models.  The
+``taichi-pend reproduce`` command calls :func:`reproduce`; the figure scripts in ``scripts/``
+take their experiment's keywords from :func:`experiment_config`, as :func:`compute` does, so the
+two compute the same data.  Data are cached under ``OUT/data``,
 keyed on the scan's config fingerprint (its inputs, numerics, arch and the package version): a
 cache made under another fingerprint is recomputed, never reused.
 """

@@ -233,6 +233,9 @@ def search_plan(grid: Grid, numerics: Numerics, search: Search):
     if search.criterion != "horizon" and numerics.method != "recurrence":
         raise ValueError(f"criterion={search.criterion!r} with method={numerics.method!r}: the exponent runs use the "
                          "recurrence; leave method at 'recurrence'")
+    if search.criterion == "decay" and numerics.n_steps < 2:
+        raise ValueError(f"criterion='decay' with n_steps={numerics.n_steps}: the late exponent needs two halves; "
+                         "give n_steps >= 2")
     if search.criterion == "decay" and np.min(grid.damping) <= 0.0:
         raise ValueError(f"criterion='decay' with damping={grid.damping!r}: an undamped member's exponent is >= 0, so "
                          "its state never decays; give every damping > 0, or use criterion 'rotation' or 'exponent'")

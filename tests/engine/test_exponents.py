@@ -136,44 +136,54 @@ def test_a_damped_stable_member_decays_at_half_gamma():
         assert abs(got + gamma / 2) < 2.0 / run.horizon, f"A = {r} A_c,r: lambda_T {got}, not -gamma/2"
 
 
-def test_the_late_exponent_is_floquets_within_a_fraction_of_one_over_t():
+def test_the_late_exponent_is_floquets_far_closer_than_the_exponent():
     # damped, on both sides of the boundary: the run's first half lets the start's part along
-    # the other direction die away, so lambda_late meets Floquet's lambda where lambda_T is off
-    # by the start's logarithm over T (measured: at most 0.03 1/s at T = 10 s, 0.006 at 40 s,
-    # where lambda_T is off by up to 0.21 and 0.044)
+    # the other direction die away, and the slow norm shrinks at gamma / 2 all round a damped
+    # orbit, so lambda_late meets Floquet's lambda where lambda_T is off by the start's logarithm
+    # over T (measured: at most 0.023 1/s at T = 10 s and 0.0005 at 40 s, where lambda_T is off
+    # by up to 0.21 and 0.044)
     gamma, n = 0.8, RATIOS.size
     exact = np.array([floquet(r * A_CR, gamma)[0] for r in RATIOS])
-    for T in (10, 40):
+    for T, bound in ((10, 0.03), (40, 0.002)):
         run = tp.lyapunov(np.full((n, 1), OMEGA), np.full((n, 1), PHI), RATIOS * A_CR, W0_SQ, damping=gamma,
                           n_steps=int(T * 1e4), late=True)
-        assert np.all(np.abs(run.late - exact) < 0.35 / T), f"T = {T} s: lambda_late {run.late}, Floquet's {exact}"
+        assert np.all(np.abs(run.late - exact) < bound), f"T = {T} s: lambda_late {run.late}, Floquet's {exact}"
         assert np.array_equal(run.decays, exact < 0), f"T = {T} s: decays {run.decays}, Floquet's lambda {exact}"
 
 
-def test_the_late_exponent_equals_the_reference():
+@pytest.mark.parametrize("per_term", [False, True], ids=["A", "a_i"])
+def test_the_late_exponent_equals_the_reference(per_term):
     # the kernels' states at T/2 and T (times 2^bits) against the float64 reference's, each less
-    # its micromotion in the slow norm, term by term here
+    # its micromotion in the slow norm, term by term here; one amplitude a member, or one a term
+    # (ragged N: the padding has frequencies but no amplitude)
     from taichi_pend._engine._reference import exponents_reference
 
     members = exponent_ensemble(seed=4)
+    amp = members.amp[:, 0]
+    if per_term:
+        terms = np.arange(members.omega.shape[1])[None, :] < members.n_sines[:, None]
+        amp = np.where(terms, amp[:, None] * np.random.default_rng(2).uniform(0.5, 1.5, members.omega.shape), 0.0)
     numerics = Numerics(n_steps=20_000)
-    run = tp.lyapunov(members.omega, members.phi, members.amp[:, 0], members.omega0_sq, n_sines=members.n_sines,
+    run = tp.lyapunov(members.omega, members.phi, amp, members.omega0_sq, n_sines=members.n_sines,
                       damping=members.damping, late=True, numerics=numerics)
 
     def slow_log_norm(n_steps):
-        theta, dtheta, *_ = exponents_reference(members.omega, members.phi, members.amp, members.omega0_sq,
-                                                numerics.replace(n_steps=n_steps), members.n_sines, members.damping)
+        theta, dtheta, *_ = exponents_reference(members.omega, members.phi, amp if per_term else amp[:, None],
+                                                members.omega0_sq, numerics.replace(n_steps=n_steps),
+                                                members.n_sines, members.damping)
         t = n_steps * numerics.dt
         out = []
         for m in range(members.size):
-            omega, phi = members.omega[m, :members.n_sines[m]], members.phi[m, :members.n_sines[m]]
-            a = np.broadcast_to(members.amp[m], omega.shape)
+            n = members.n_sines[m]
+            omega, phi = members.omega[m, :n], members.phi[m, :n]
+            a = amp[m, :n] if per_term else np.full(n, amp[m])
             xi = sum(a / omega**2 * np.sin(omega * t + phi))
             dxi = sum(a / omega * np.cos(omega * t + phi))
             slow = theta[m] / (1 + xi)
             dslow = (dtheta[m] - slow * dxi) / (1 + xi)
-            rate_sq = abs(members.omega0_sq[m] - sum(a**2 / (2 * omega**2))) + members.damping[m] ** 2 / 4
-            out.append(0.5 * np.log(rate_sq * slow**2 + dslow**2))
+            gamma = members.damping[m]
+            rate_sq = abs(members.omega0_sq[m] - sum(a**2 / (2 * omega**2)) + gamma**2 / 4)
+            out.append(0.5 * np.log((dslow + gamma / 2 * slow) ** 2 + rate_sq * slow**2))
         return np.array(out)
 
     want = (slow_log_norm(20_000) - slow_log_norm(10_000)) / 1.0
@@ -188,6 +198,8 @@ def test_the_late_exponent_refuses_bad_input():
         tp.lyapunov(*args, late=True, n_steps=1)
     with pytest.raises(ValueError, match="late=True"):
         tp.lyapunov(*args, n_steps=10).decays
+    with pytest.raises(ValueError, match="criterion='decay' with n_steps=1"):
+        tp.thresholds(omega_min=100.0, omega_max=200.0, n_sines=2, n_runs=2, n_steps=1, damping=0.5, criterion="decay")
     with pytest.raises(ValueError, match="criterion='decay' with damping"):
         tp.thresholds(omega_min=100.0, omega_max=200.0, n_sines=2, n_runs=2, n_steps=10, damping=[0.0, 0.5],
                       criterion="decay")

@@ -242,7 +242,10 @@ def test_a_threshold_search_in_the_member_layout_is_the_lanes_layouts(monkeypatc
                resync_every=700, rtol=0.02)
     lanes = tp.thresholds(**cfg)
     with using_policy(layout="member"):  # the member layout (the GPU's default) on the CPU
+        calls = []
+        record_member_launches(monkeypatch, calls)
         member = tp.thresholds(**cfg)
+        assert calls, "the search did not run in the member layout"
         np.testing.assert_array_equal(member.A_star.values, lanes.A_star.values)
         np.testing.assert_array_equal(member.bracket_status.values, lanes.bracket_status.values)
 

@@ -19,8 +19,8 @@ section (``taichi-pend reproduce --only beyond``): ``_damping``, ``_own``, ``_su
 * ``horizon`` (the group ``theory``, not in ``beyond``: several times its cost): the measured A0
   beside ``tp.predict_thresholds``' and the horizon factor over tau_max, theta0, gamma and N.
 * ``exponents`` (the group ``theory``): each member's Lyapunov exponent and rotation number over
-  A / A_c,r against the averaged equation's, and the thresholds of the two criteria without a
-  horizon (``Search.criterion``) over the run's length.
+  A / A_c,r against the averaged equation's, and the thresholds of the three criteria without
+  a horizon (``Search.criterion``: rotation, exponent and, damped, decay) over the run's length.
 * ``spectra``: every member's threshold at N = 10 and 40 for other frequency laws and
   amplitude exponents (:data:`SPECTRA`), A0 against each law's general A_c and against the
   paper's uniform-law formula.

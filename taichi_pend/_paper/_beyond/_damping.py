@@ -57,6 +57,7 @@ def damping_run(horizon, decay, progress=None):
     out.attrs["config_fingerprint"] = combined_fingerprint([measured.attrs["config_fingerprint"],
                                                             free.attrs["config_fingerprint"]])
     out.attrs["decay_run"] = float(decay["n_steps"] * decay["dt"])
+    out.attrs["decay_damping"] = np.asarray(decay["damping"], dtype=float)  # the rates it searched
     return out
 
 
@@ -87,7 +88,7 @@ def damping_analysis(ds):
     horizon.attrs["config_fingerprint"] = ds.attrs["horizon_fingerprint"]
     a0 = threshold_intervals(horizon, n_boot=n_boot)
     predicted = predict_thresholds(horizon).A0
-    damped = ds.sel(damping=ds.damping[ds.A0_decay.notnull().any("n_sines")])
+    damped = ds.sel(damping=np.atleast_1d(ds.attrs["decay_damping"]))
     free = threshold_intervals(damped[["A_star_decay"]].rename(A_star_decay="A_star").assign(
         bracket_status=damped.bracket_status_decay.astype(int)), n_boot=n_boot)
     a_c = ds.A_c  # the same for every gamma of one N
@@ -178,10 +179,10 @@ def damping_report(ds, model, analysis=None) -> str:
 
 def _without_horizon(rows, ds) -> str:
     """What the search without a horizon (criterion "decay") says beside the finite horizon's."""
-    free = {k: r for k, r in rows.items() if np.isfinite(r["free"])}
+    settled = sorted(float(g) for g in np.atleast_1d(ds.attrs["decay_damping"]))
+    free = {k: r for k, r in rows.items() if k[1] in settled and np.isfinite(r["free"])}
     if not free:
         return ""
-    settled = sorted({g for _, g in free})
     left = sorted({g for _, g in rows if g > 0} - set(settled))
     low, high = min(r["free"] for r in free.values()), max(r["free"] for r in free.values())
     drop = max(r["free"] - r["a0"] for r in free.values())

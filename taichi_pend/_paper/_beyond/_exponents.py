@@ -1,13 +1,15 @@
 r"""Stability without a horizon: each member's Lyapunov exponent and rotation number against A,
-beside the averaged equation's, and the thresholds of the two criteria without a horizon over
+beside the averaged equation's, and the thresholds of the three criteria without a horizon over
 the run's length (``taichi-pend reproduce --only exponents``, in the group ``theory``).
 
 The members are those of the other experiments beyond the paper (l = g, omega in [300, 600]
 rad/s, N = 10 and 40, drawn from the same seed).  ``tp.lyapunov`` of each at A = r A_c,r, r from
 0.5 to 2, gives lambda_T and Omega against the averaged equation's kappa = omega0 sqrt(1 - r^2)
 and omega0 sqrt(r^2 - 1).  ``tp.thresholds`` with ``criterion="rotation"`` (the slow part
-oscillates) and ``"exponent"`` (lambda_T below its tolerance) over runs of 10 to 80 s says how
-far either threshold is from a number that does not move with the run.  The linearised equation
+oscillates) and ``"exponent"`` (lambda_T below its tolerance) over runs of 10 to 80 s, and with
+friction ``"decay"`` (the late exponent below zero; more members a cell, :data:`DECAY_SEARCHES`)
+over runs of 10 to 40 s, says how far each threshold is from a number that does not move with
+the run.  The linearised equation
 is the same for both models: the experiment runs the linear one whatever ``model``.
 """
 
@@ -44,7 +46,7 @@ EXPONENTS = {True: ((5.0, 10.0), (0.0,), 16, 6, 9, 5.0),
 #: The "decay" searches (damped members only): (run lengths T in s, friction rates gamma > 0 in
 #: 1/s, members per cell), quick and full; more members than the others', so that the median of
 #: their thresholds is known to a fraction of the half per cent it is to move by at most
-DECAY_SEARCHES = {True: ((5.0, 10.0), (0.5,), 16), False: ((10.0, 20.0, 40.0), (0.5, 1.5), 1000)}
+DECAY_SEARCHES = {True: ((10.0, 20.0), (0.5,), 16), False: ((10.0, 20.0, 40.0), (0.5, 1.5), 1000)}
 CRITERIA = ("rotation", "exponent", "decay")
 #: The searches' bracket (A / A_c) and coarse pass: wider than the horizon's, whose thresholds lie
 #: below A_c; weak instabilities reach 2 A_c,r
@@ -208,7 +210,7 @@ def _curves_panels(axes, curves, horizon):
 def exponents_figure(ds, out_dir, model, analysis=None):
     """Two figures, named for the linear equation whatever ``model`` (the one they integrate):
     lambda_T / omega0 and Omega / omega0 of every member against r = A / A_c,r with the averaged
-    curves; A0 / A_c of both criteria against the run's length T."""
+    curves; A0 / A_c of the three criteria against the run's length T."""
     import matplotlib.pyplot as plt
 
     result = exponents_analysis(ds) if analysis is None else analysis
@@ -265,7 +267,8 @@ def exponents_report(ds, model, analysis=None) -> str:
     text = ("Each member's λ_T and Ω from `tp.lyapunov` at A = r A_c,r over "
             f"{float(ds.attrs['curves_horizon']):g} s, against the averaged equation: " + "; ".join(parts) + ". "
             "The searches without a horizon (`tp.thresholds(criterion=...)`, "
-            f"{int(ds.attrs['n_runs'])} members per cell): 'rotation' is the upper edge of the amplitudes where the "
+            f"{int(ds.attrs['n_runs'])} members per cell, {int(ds.attrs['decay_n_runs'])} for 'decay'): 'rotation' is "
+            "the upper edge of the amplitudes where the "
             "slow part does not oscillate, 'exponent' that of λ_T above its tolerance, 'decay' (γ > 0 only) that of a "
             "state that does not shrink over the run's second half.")
     if moves:
@@ -278,6 +281,7 @@ def exponents_report(ds, model, analysis=None) -> str:
             text += (f" '{crit}': A0 moves by at most {100 * max(a0_moves):.1f} % when the run doubles, the "
                      f"members' own thresholds by {100 * max(member):.2f} % at most (median over the members).")
     text += "\n\n![thresholds without a horizon against the run's length](theory-stability-linear.png)"
-    return text + "\n\n" + markdown_table(("criterion", "T (s)", "N", "γ (1/s)", "A0 / A_c", "95 % interval",
-                                            "median A* / A_c,r", "move from T/2", "members' median move", "above the bracket"), lines)
+    columns = ("criterion", "T (s)", "N", "γ (1/s)", "A0 / A_c", "95 % interval", "median A* / A_c,r", "move from T/2",
+               "members' median move", "above the bracket")
+    return text + "\n\n" + markdown_table(columns, lines)
 
