@@ -153,11 +153,11 @@ def _slow_log_norm(result: MemberResult, members: Members, t: float) -> np.ndarr
     xi, dxi = micromotion_sums(omega, omega * t + members.phi, weights=a)  # xi(t), xi'(t)
     slow = result.theta / (1.0 + xi)
     dslow = (result.dtheta - slow * dxi) / (1.0 + xi)
-    gamma = members.damping
+    damping = members.damping
     kappa_sq = members.omega0_sq - inverse_square_sum(omega, a**2, terms) / 2
-    rate_sq = np.abs(kappa_sq + gamma**2 / 4)  # 0 at critical damping, where Q = u'^2 e^(-gamma t) exactly
+    rate_sq = np.abs(kappa_sq + damping**2 / 4)  # 0 at critical damping, where Q = u'^2 e^(-gamma t) exactly
     with np.errstate(divide="ignore"):
-        return 0.5 * np.log((dslow + gamma / 2 * slow) ** 2 + rate_sq * slow**2) + result.tracks[:, 0] * np.log(2.0)
+        return 0.5 * np.log((dslow + damping / 2 * slow) ** 2 + rate_sq * slow**2) + result.tracks[:, 0] * np.log(2.0)
 
 
 def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, late: bool = False,
