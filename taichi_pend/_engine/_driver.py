@@ -20,12 +20,12 @@ from . import _lanes, _layout, _member, _runtime
 from ._kernels import on_build
 from ._lanes import LANES, WORKSPACE_MEMBERS, members_that_fit
 from ._members import MemberResult, Members
+from ._policy import LAYOUTS
 from ._policy import current as current_policy
 from ._tifuncs import numpy_real
 
 __all__ = ["integrate", "member_bytes", "members_that_fit", "LANES", "LAYOUTS", "WORKSPACE_MEMBERS"]
 
-LAYOUTS = ("lanes", "member")
 
 
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:

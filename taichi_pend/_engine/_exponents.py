@@ -51,7 +51,7 @@ from .._physics import inverse_square_sum, micromotion_sums
 from ._driver import integrate
 from ._members import MemberResult, Members, prepare_members
 
-__all__ = ["Exponents", "exponent_run", "exponents_of", "exponent_tolerance", "lyapunov"]
+__all__ = ["Exponents", "check_late_steps", "exponent_run", "exponents_of", "exponent_tolerance", "lyapunov"]
 
 
 def exponent_tolerance(omega0_sq, horizon: float):
@@ -126,6 +126,12 @@ def exponents_of(result: MemberResult, members: Members, numerics: Numerics) -> 
         rotation = np.where(n >= 2, np.pi * (n - 1) / ((last - first) * numerics.dt), np.nan)
     return Exponents(lyapunov=(end - start) / T, rotation=rotation, crossings=n, horizon=T,
                      tolerance=exponent_tolerance(omega0_sq, T))
+
+
+def check_late_steps(n_steps: int, where: str) -> None:
+    """Refuse a late exponent of a run of fewer than two steps (``where`` names the caller)."""
+    if n_steps < 2:
+        raise ValueError(f"{where} with n_steps={n_steps}: the late exponent needs two halves; give n_steps >= 2")
 
 
 def exponent_run(members: Members, numerics: Numerics, late: bool = False, **integrate_options) -> Exponents:
@@ -212,9 +218,8 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, lat
                          "give a nonzero theta0 (the default is 1 degree)")
     if not isinstance(late, (bool, np.bool_)):
         raise ValueError(f"lyapunov: late={late!r}: give True (also the late exponent) or False")
-    if late and numerics.n_steps < 2:
-        raise ValueError(f"lyapunov: late=True with n_steps={numerics.n_steps}: the late exponent needs two halves; "
-                         "give n_steps >= 2")
+    if late:
+        check_late_steps(numerics.n_steps, "lyapunov: late=True")
     return exponent_run(members, numerics, late=bool(late))
 
 

@@ -14,7 +14,10 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 
-__all__ = ["WorkPolicy", "current", "using"]
+__all__ = ["LAYOUTS", "WorkPolicy", "current", "using"]
+
+#: The layouts an integration can run in (``_engine._lanes``, ``_engine._member``).
+LAYOUTS = ("lanes", "member")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +68,7 @@ class WorkPolicy:
     layout: str | None = None
 
     def __post_init__(self):
-        if self.layout not in (None, "lanes", "member"):
+        if self.layout is not None and self.layout not in LAYOUTS:
             raise ValueError(f"layout={self.layout!r} must be 'lanes', 'member' or None (the arch's)")
         if not isinstance(self.share_excitations, bool):
             raise ValueError(f"share_excitations={self.share_excitations!r} must be True or False")

@@ -51,7 +51,7 @@ from .._config import (
     keyword_signature,
     route_keywords,
 )
-from .._engine import _runtime
+from .._engine import _runtime, check_late_steps
 from .._engine._policy import current as current_policy
 from .._physics import averaged_threshold, inverse_square_sum
 from . import _chunked_run
@@ -233,9 +233,8 @@ def search_plan(grid: Grid, numerics: Numerics, search: Search):
     if search.criterion != "horizon" and numerics.method != "recurrence":
         raise ValueError(f"criterion={search.criterion!r} with method={numerics.method!r}: the exponent runs use the "
                          "recurrence; leave method at 'recurrence'")
-    if search.criterion == "decay" and numerics.n_steps < 2:
-        raise ValueError(f"criterion='decay' with n_steps={numerics.n_steps}: the late exponent needs two halves; "
-                         "give n_steps >= 2")
+    if search.criterion == "decay":
+        check_late_steps(numerics.n_steps, "criterion='decay'")
     if search.criterion == "decay" and np.min(grid.damping) <= 0.0:
         raise ValueError(f"criterion='decay' with damping={grid.damping!r}: an undamped member's exponent is >= 0, so "
                          "its state never decays; give every damping > 0, or use criterion 'rotation' or 'exponent'")
