@@ -72,12 +72,15 @@ CHILD = textwrap.dedent("""
     damped, own = damped == "1", own == "1"
     timings = []
 
+    def friction(spec):  # whether the kernel has the friction term (KernelSpec.reads; before it, .damped)
+        return "damping" in getattr(spec, "reads", ()) or getattr(spec, "damped", False)
+
     def timed(build, kind):
         def wrapped(*args, **kwargs):
             kernel = build(*args, **kwargs)
             spec = args[0] if kind != "resync" else None
             label = kind if spec is None else (
-                f"{kind} {spec.model} {spec.precision} points={spec.points} damped={spec.damped} "
+                f"{kind} {spec.model} {spec.precision} points={spec.points} damped={friction(spec)} "
                 f"libm={spec.libm}" + (f" N={spec.n_sines} group={spec.group}" if spec.n_sines else ""))
             first = [True]
 

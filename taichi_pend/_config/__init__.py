@@ -17,7 +17,7 @@ attributes of a result and its config fingerprint.  A new option is one field.  
 Search), ``_keywords``.
 """
 
-from ._grid import GRID_AXES, UNITS, Grid
+from ._grid import GRID_AXES, PENDULUM_AXES, PENDULUM_COLUMNS, UNITS, Grid
 from ._keywords import keyword_signature, route_keywords, unknown_keyword
 from ._numerics import (
     DEFAULT_RESYNC,
@@ -35,5 +35,5 @@ from ._runs import PROGRESS, RunOptions, Search, parse_shard
 
 __all__ = ["Grid", "Numerics", "RunOptions", "Search", "MODELS",
            "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT", "MAX_EXCITATION_TOL", "MAX_STEPS",
-           "MAX_THETA_STEP", "GRID_AXES", "UNITS", "keyword_signature", "parse_shard", "route_keywords",
+           "MAX_THETA_STEP", "GRID_AXES", "PENDULUM_AXES", "PENDULUM_COLUMNS", "UNITS", "keyword_signature", "parse_shard", "route_keywords",
            "unknown_keyword", "DEFAULT_RESYNC", "PROGRESS"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,7 @@ from .._validation import (
 )
 from ._keywords import keywords_checked, toml_key
 
-__all__ = ["GRID_AXES", "Grid", "UNITS"]
+__all__ = ["GRID_AXES", "Grid", "PENDULUM_AXES", "PENDULUM_COLUMNS", "PendulumAxis", "UNITS"]
 
 #: Grid axes in the order their dimensions appear in a result, with their units.
 UNITS = {
@@ -35,6 +36,33 @@ UNITS = {
 }
 
 GRID_AXES = tuple(UNITS)
+
+
+@dataclasses.dataclass(frozen=True)
+class PendulumAxis:
+    """A grid axis that reaches the kernels as it is: each pendulum's value of it is a column of
+    the members' table (``Members.pendulum``) of the same name, which the RK4 step reads
+    (``_engine._tifuncs.step_funcs``) and the reference too (``_engine._reference``).  Its value
+    0 is the paper's pendulum: a launch whose pendulums all have 0 runs a kernel that never
+    reads the column, so their results do not depend on the others of the call.
+
+    ``check(value)`` raises ``ValueError`` for a bad value (a number or an array), at the grid and at
+    :func:`taichi_pend.simulate`.  Adding one: the ``Grid`` field, its unit in :data:`UNITS`,
+    an entry here, its term in the step and in the reference, its keyword in ``simulate``'s
+    docstring (docs/contributing.rst).
+    """
+
+    check: Callable[[Any], None]
+
+
+#: The grid axes that reach the kernels, by name (see :class:`PendulumAxis`).
+PENDULUM_AXES = {
+    "damping": PendulumAxis(check=check_damping),
+}
+
+#: The columns of the members' per-pendulum table, in its order: omega0^2 (1/s^2, from the
+#: problem and the length; always read) and the :data:`PENDULUM_AXES`.
+PENDULUM_COLUMNS = ("omega0_sq", *PENDULUM_AXES)
 
 
 def _axis(name: str, value, *, integer: bool = False):
@@ -134,8 +162,9 @@ class Grid:
             values = np.atleast_1d(getattr(self, name))
             if np.any(values <= 0):
                 raise ValueError(f"{name} must be > 0, got {values.tolist()}")
-        put("damping", _axis("damping", self.damping))
-        check_damping(self.damping)
+        for name, axis in PENDULUM_AXES.items():
+            put(name, _axis(name, getattr(self, name)))
+            axis.check(getattr(self, name))
         put("n_sines", _axis("n_sines", self.n_sines, integer=True))
         if isinstance(self.amplitude, str):
             if self.amplitude != "critical":

@@ -71,12 +71,15 @@ def route_keywords(function: str, kwargs: dict, **targets) -> dict:
     return out
 
 
-def keyword_signature(function, *classes, leading=()) -> inspect.Signature:
+def keyword_signature(function, *classes, leading=(), keywords=None) -> inspect.Signature:
     """``function``'s signature with the fields of ``classes`` spelled out as keyword-only
-    parameters (after ``leading`` names of its own), for ``help()`` and editors."""
+    parameters (after ``leading`` names of its own and ``keywords``, name -> default, that its
+    ``**`` takes), for ``help()`` and editors."""
     own = inspect.signature(function).parameters
     params = [own[name] for name in leading]
-    seen = set(leading)
+    params += [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default)
+               for name, default in (keywords or {}).items()]
+    seen = set(leading) | set(keywords or {})
     for cls in classes:
         for f in dataclasses.fields(cls):
             if f.name in seen:

@@ -46,10 +46,10 @@ import dataclasses
 
 import numpy as np
 
-from .._config import Numerics, keyword_signature, route_keywords
+from .._config import PENDULUM_AXES, Numerics, keyword_signature, route_keywords
 from .._physics import inverse_square_sum, micromotion_sums
 from ._driver import integrate
-from ._members import MemberResult, Members, prepare_members
+from ._members import MemberResult, Members, pendulum_keywords, prepare_members
 
 __all__ = ["Exponents", "check_late_steps", "exponent_run", "exponents_of", "exponent_tolerance", "lyapunov"]
 
@@ -115,7 +115,7 @@ class Exponents:
 def exponents_of(result: MemberResult, members: Members, numerics: Numerics) -> Exponents:
     """The :class:`Exponents` of an exponent run's ``result`` (``integrate(..., exponents=True)``)."""
     bits, count, first, last = result.tracks.T
-    omega0_sq = members.omega0_sq
+    omega0_sq = members.pendulum["omega0_sq"]
     scale_sq = np.where(omega0_sq != 0, np.abs(omega0_sq), 1.0)  # the norm's theta'^2 / omega0^2
     T = numerics.horizon
     start = 0.5 * np.log(numerics.theta0**2 + numerics.dtheta0**2 / scale_sq)
@@ -159,15 +159,15 @@ def _slow_log_norm(result: MemberResult, members: Members, t: float) -> np.ndarr
     xi, dxi = micromotion_sums(omega, omega * t + members.phi, weights=a)  # xi(t), xi'(t)
     slow = result.theta / (1.0 + xi)
     dslow = (result.dtheta - slow * dxi) / (1.0 + xi)
-    damping = members.damping
-    kappa_sq = members.omega0_sq - inverse_square_sum(omega, a**2, terms) / 2
+    damping = members.pendulum["damping"]
+    kappa_sq = members.pendulum["omega0_sq"] - inverse_square_sum(omega, a**2, terms) / 2
     rate_sq = np.abs(kappa_sq + damping**2 / 4)  # 0 at critical damping, where Q = u'^2 e^(-gamma t) exactly
     with np.errstate(divide="ignore"):
         return 0.5 * np.log((dslow + damping / 2 * slow) ** 2 + rate_sq * slow**2) + result.tracks[:, 0] * np.log(2.0)
 
 
-def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, late: bool = False,
-             numerics: Numerics | None = None, **numerics_fields) -> Exponents:
+def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, late: bool = False,
+             numerics: Numerics | None = None, **fields) -> Exponents:
     r"""Each member's largest Lyapunov exponent and rotation number over one run: stability
     without a horizon.
 
@@ -189,8 +189,9 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, lat
         run to T/2: half as much work again.
     numerics : Numerics, optional
         How to integrate; its ``model`` is not read, and its ``method`` must be "recurrence".
-    **numerics_fields
-        Fields of :class:`taichi_pend.Numerics` by name.
+    **fields
+        Fields of :class:`taichi_pend.Numerics` by name, and the per-pendulum parameters
+        (``damping``) as for :func:`taichi_pend.simulate`.
 
     Returns
     -------
@@ -207,12 +208,13 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, lat
         For ``method="direct"``, for theta0 = dtheta0 = 0 (the upright position, which never
         moves), or the inputs :func:`taichi_pend.simulate` refuses.
     """
-    numerics = route_keywords("lyapunov", numerics_fields, numerics=(Numerics, numerics))["numerics"]
+    pendulum, fields = pendulum_keywords(fields)
+    numerics = route_keywords("lyapunov", fields, numerics=(Numerics, numerics))["numerics"]
     if numerics.method != "recurrence":
         raise ValueError(f"lyapunov: method={numerics.method!r}: the exponent runs use the recurrence; "
                          "leave method at 'recurrence'")
-    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines, damping)
-    numerics.check_resolution(members.max_omega(), members.max_rate_sq(), float(members.damping.max()))
+    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines, **pendulum)
+    members.check_resolution(numerics)
     if numerics.theta0 == 0.0 and numerics.dtheta0 == 0.0:
         raise ValueError("lyapunov: theta0 = dtheta0 = 0 is the upright position itself, which never moves; "
                          "give a nonzero theta0 (the default is 1 degree)")
@@ -223,5 +225,5 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, lat
     return exponent_run(members, numerics, late=bool(late))
 
 
-lyapunov.__signature__ = keyword_signature(
-    lyapunov, Numerics, leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping", "late"))
+lyapunov.__signature__ = keyword_signature(lyapunov, Numerics, leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"),
+                                           keywords=dict.fromkeys(PENDULUM_AXES, 0.0))

@@ -35,6 +35,8 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 
+from .._config import PENDULUM_AXES
+
 __all__ = ["KernelSpec", "block_dim", "built", "describe", "on_build"]
 
 #: Who is told when a kernel is built (see :func:`on_build`)
@@ -107,10 +109,12 @@ class KernelSpec:
         Member-layout recurrence only: the pendulums a thread steps through one computation of
         their shared excitation s(t) (1: a thread per pendulum).  Rows of the launch hold the
         pendulums of one excitation, up to ``group`` of them (-1 for an empty place).
-    damped : bool
-        The step has the friction term -gamma theta' (each pendulum's gamma, 1/s).  False: the
-        undamped step, operation for operation (gamma is not read), for the pendulums with
-        gamma = 0, which the driver launches apart, so their results never depend on others'.
+    reads : tuple of str
+        The per-pendulum parameters of ``PENDULUM_AXES`` the step reads (``("damping",)``: the
+        friction term -gamma theta').  One left out is 0 for every pendulum of the launch and
+        not read: the step without its term, operation for operation (``()``: the paper's
+        pendulum).  The layouts launch each set apart (``Members.kernel_reads``), so a
+        pendulum's results never depend on the others of its call.
     exponents : bool
         An exponent run (``_exponents``): the linear step, no fall test, the state renormalised
         by powers of two and theta's zero crossings counted and dated (each pendulum's
@@ -133,7 +137,7 @@ class KernelSpec:
     amp_per_term: bool = False
     points: int = 0
     group: int = 1
-    damped: bool = False
+    reads: tuple = ()
     exponents: bool = False
     libm: bool = True
 
@@ -152,6 +156,8 @@ class KernelSpec:
             raise ValueError(f"exponents=True with method={self.method!r}, model={self.model!r}: the exponents "
                              "are the linearised equation's, run by the recurrence; use method='recurrence', "
                              "model='linear'")
+        if not set(self.reads) <= set(PENDULUM_AXES):
+            raise ValueError(f"reads={self.reads}: the kernels read the per-pendulum parameters {list(PENDULUM_AXES)}")
         if not set(self.n_interpolated) <= set(self.n_sines):
             raise ValueError(f"n_interpolated={self.n_interpolated} must be among n_sines={self.n_sines}")
 
@@ -168,8 +174,7 @@ def describe(spec: KernelSpec) -> str:
         options.append(f"{spec.group} pendulums a thread")
     if spec.amp_per_term:
         options.append("amplitudes per term")
-    if spec.damped:
-        options.append("damped")
+    options += [f"with {name}" for name in spec.reads]
     if spec.exponents:
         options.append("exponents")
     if not spec.libm:

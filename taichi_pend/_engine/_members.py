@@ -6,10 +6,11 @@ import dataclasses
 
 import numpy as np
 
-from .._validation import as_finite_array, check_damping
+from .._config import PENDULUM_AXES, PENDULUM_COLUMNS
+from .._validation import as_finite_array
 from . import _policy
 
-__all__ = ["Members", "MemberResult", "excitations", "prepare_members"]
+__all__ = ["Members", "MemberResult", "excitations", "pendulum_keywords", "prepare_members", "reads_of"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -17,27 +18,54 @@ class Members:
     """A validated ensemble, C-contiguous and typed for the kernels.
 
     omega, phi : (M, Nmax) float64;  amp : (M, 1) or (M, Nmax) float64;
-    omega0_sq : (M,) float64;  n_sines : (M,) int32, each in [1, Nmax];
+    n_sines : (M,) int32, each in [1, Nmax];
+    pendulum : dict name -> (M,) float64, the per-pendulum parameters the step reads, one per
+    column of :data:`PENDULUM_COLUMNS` in its order (``omega0_sq`` in 1/s^2, ``damping`` gamma >= 0
+    in 1/s, ...); a :data:`PENDULUM_AXES` column left out is 0 for every member;
     excitation : (M,) int64 or None: where the maker knows it, the first member with the same
-    terms as each (N, omega_i and phi_i; see :func:`excitations`, which finds it otherwise);
-    damping : (M,) float64 gamma >= 0 in 1/s (None: 0 for every member).
+    terms as each (N, omega_i and phi_i; see :func:`excitations`, which finds it otherwise).
     """
 
     omega: np.ndarray
     phi: np.ndarray
     amp: np.ndarray
-    omega0_sq: np.ndarray
     n_sines: np.ndarray
+    pendulum: dict
     excitation: np.ndarray | None = None
-    damping: np.ndarray | None = None
 
     def __post_init__(self):
-        if self.damping is None:
-            object.__setattr__(self, "damping", np.zeros(self.omega.shape[0]))
+        unknown = sorted(set(self.pendulum) - set(PENDULUM_COLUMNS))
+        if unknown or "omega0_sq" not in self.pendulum:
+            raise ValueError(f"Members.pendulum has columns {sorted(self.pendulum)}: give omega0_sq and any of "
+                             f"{list(PENDULUM_AXES)}")
+        M = self.omega.shape[0]
+        object.__setattr__(self, "pendulum", {name: np.ascontiguousarray(
+            np.broadcast_to(self.pendulum.get(name, 0.0), (M,)), dtype=np.float64) for name in PENDULUM_COLUMNS})
 
     @property
     def size(self) -> int:
         return self.omega.shape[0]
+
+    def table(self) -> np.ndarray:
+        """The per-pendulum parameters as one (M, P) float64 array, a column each of
+        :data:`PENDULUM_COLUMNS` in its order (the kernels' ``pendulum`` argument)."""
+        return np.ascontiguousarray(np.stack([self.pendulum[name] for name in PENDULUM_COLUMNS], axis=1))
+
+    def kernel_reads(self) -> np.ndarray:
+        """Each member's set of :data:`PENDULUM_AXES` that are nonzero for it, shape (M,) int64:
+        bit j for the j-th axis (see :func:`reads_of`).  The layouts launch each set apart."""
+        bits = np.zeros(self.size, dtype=np.int64)
+        for j, name in enumerate(PENDULUM_AXES):
+            bits |= (self.pendulum[name] != 0).astype(np.int64) << j
+        return bits
+
+    def subset(self, rows, **changes) -> Members:
+        """The members ``rows`` (an index array), with ``changes`` to fields (``amp``,
+        ``excitation``) given for those rows."""
+        fields = dict(omega=self.omega[rows], phi=self.phi[rows], amp=self.amp[rows], n_sines=self.n_sines[rows],
+                      pendulum={name: column[rows] for name, column in self.pendulum.items()},
+                      excitation=None if self.excitation is None else self.excitation[rows])
+        return Members(**{**fields, **changes})
 
     def max_omega(self) -> float:
         cols = np.arange(self.omega.shape[1])[None, :] < self.n_sines[:, None]
@@ -50,7 +78,17 @@ class Members:
         else:
             cols = np.arange(self.amp.shape[1])[None, :] < self.n_sines[:, None]
             s = np.sum(np.where(cols, np.abs(self.amp), 0.0), axis=1)
-        return float(np.max(np.abs(self.omega0_sq) + s))
+        return float(np.max(np.abs(self.pendulum["omega0_sq"]) + s))
+
+    def check_resolution(self, numerics) -> None:
+        """``numerics.check_resolution`` for these members (their fastest term, largest rate and
+        damping)."""
+        numerics.check_resolution(self.max_omega(), self.max_rate_sq(), float(self.pendulum["damping"].max()))
+
+
+def reads_of(bits: int) -> tuple:
+    """The names of the :data:`PENDULUM_AXES` in a set of :meth:`Members.kernel_reads`."""
+    return tuple(name for j, name in enumerate(PENDULUM_AXES) if int(bits) >> j & 1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,8 +105,9 @@ class MemberResult:
     tracks: np.ndarray | None = None
 
 
-def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0) -> Members:
-    """Check shapes and values of a member-level ensemble; see :func:`simulate`."""
+def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, **pendulum) -> Members:
+    """Check shapes and values of a member-level ensemble; see :func:`simulate` (``pendulum``:
+    the :data:`PENDULUM_AXES` by name, each a float or shape (M,))."""
     omega = as_finite_array("omega", omega, ndim=(2,))
     phi = as_finite_array("phi", phi, ndim=(2,))
     M, N = omega.shape
@@ -87,15 +126,19 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
         amp = amp[:, None]
     elif amp.shape != omega.shape:
         raise ValueError(f"amplitude has shape {amp.shape}; use (M,)=({M},) or (M, N)={omega.shape}")
-    omega0_sq = as_finite_array("omega0_sq", omega0_sq, ndim=(0, 1))
-    omega0_sq = np.broadcast_to(omega0_sq, (M,)) if omega0_sq.ndim == 0 else omega0_sq
-    if omega0_sq.shape != (M,):
-        raise ValueError(f"omega0_sq has shape {omega0_sq.shape}; use a float or shape (M,)=({M},)")
-    damping = as_finite_array("damping", damping, ndim=(0, 1))
-    damping = np.broadcast_to(damping, (M,)) if damping.ndim == 0 else damping
-    if damping.shape != (M,):
-        raise ValueError(f"damping has shape {damping.shape}; use a float or shape (M,)=({M},)")
-    check_damping(damping)
+    unknown = sorted(set(pendulum) - set(PENDULUM_AXES))
+    if unknown:
+        raise TypeError(f"prepare_members: unknown keyword {unknown[0]!r}; the per-pendulum parameters are "
+                        f"{list(PENDULUM_AXES)}")
+    columns = {}
+    for name, value in {"omega0_sq": omega0_sq, **pendulum}.items():
+        value = as_finite_array(name, value, ndim=(0, 1))
+        value = np.broadcast_to(value, (M,)) if value.ndim == 0 else value
+        if value.shape != (M,):
+            raise ValueError(f"{name} has shape {value.shape}; use a float or shape (M,)=({M},)")
+        if name in PENDULUM_AXES:
+            PENDULUM_AXES[name].check(value)
+        columns[name] = value
     if n_sines is None:
         ns = np.full(M, N, dtype=np.int32)
     else:
@@ -105,14 +148,14 @@ def prepare_members(omega, phi, amplitude, omega0_sq, n_sines=None, damping=0.0)
         if np.any(raw < 1) or np.any(raw > N):
             raise ValueError(f"n_sines must lie in [1, {N}] (the number of columns of omega)")
         ns = raw.astype(np.int32)
-    return Members(
-        omega=np.ascontiguousarray(omega),
-        phi=np.ascontiguousarray(phi),
-        amp=np.ascontiguousarray(amp),
-        omega0_sq=np.ascontiguousarray(omega0_sq, dtype=np.float64),
-        n_sines=ns,
-        damping=np.ascontiguousarray(damping, dtype=np.float64),
-    )
+    return Members(omega=np.ascontiguousarray(omega), phi=np.ascontiguousarray(phi), amp=np.ascontiguousarray(amp),
+                   n_sines=ns, pendulum=columns)
+
+
+def pendulum_keywords(kwargs: dict) -> tuple[dict, dict]:
+    """``kwargs`` split into the :data:`PENDULUM_AXES` among them and the rest."""
+    return ({k: v for k, v in kwargs.items() if k in PENDULUM_AXES},
+            {k: v for k, v in kwargs.items() if k not in PENDULUM_AXES})
 
 
 def _row_hashes(key: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._config import Numerics
+from .._config import PENDULUM_AXES, PENDULUM_COLUMNS, Numerics
 from . import _interp
 
 __all__ = ["simulate_reference", "exponents_reference", "excitation_direct", "interpolated_excitation"]
@@ -82,24 +82,30 @@ def _recurrence_excitation(omega, phi, amp, c2, coarse_k, k_start, n_seg, dt):
     return f_half
 
 
-def _rk4_step(th, p, omega0_sq, f0, f1, f2, dt, model, damping=0.0):
-    """One classic RK4 step of theta'' + gamma theta' = (omega0_sq - f) g(theta) with f0, f1, f2 at the
-    step's start, middle and end; returns (theta, theta') after it."""
+def _acceleration(pend, f, th, pt, model):
+    """theta'' at a stage of (theta, theta') = (th, pt): (omega0^2 - f) g(theta), less the
+    terms of the per-pendulum parameters (``pend``: name -> (M,), every ``PENDULUM_COLUMNS``)."""
+    return (pend["omega0_sq"] - f) * _restoring(th, model) - pend["damping"] * pt
+
+
+def _rk4_step(th, p, pend, f0, f1, f2, dt, model):
+    """One classic RK4 step of theta'' = :func:`_acceleration` with f0, f1, f2 at the step's
+    start, middle and end; returns (theta, theta') after it."""
     h = dt * 0.5
     k1t = p
-    k1p = (omega0_sq - f0) * _restoring(th, model) - damping * k1t
+    k1p = _acceleration(pend, f0, th, k1t, model)
     k2t = p + h * k1p
-    k2p = (omega0_sq - f1) * _restoring(th + h * k1t, model) - damping * k2t
+    k2p = _acceleration(pend, f1, th + h * k1t, k2t, model)
     k3t = p + h * k2p
-    k3p = (omega0_sq - f1) * _restoring(th + h * k2t, model) - damping * k3t
+    k3p = _acceleration(pend, f1, th + h * k2t, k3t, model)
     k4t = p + dt * k3p
-    k4p = (omega0_sq - f2) * _restoring(th + dt * k3t, model) - damping * k4t
+    k4p = _acceleration(pend, f2, th + dt * k3t, k4t, model)
     th_new = th + dt / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
     p_new = p + dt / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
     return th_new, p_new
 
 
-def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, damping=0.0):
+def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, **pendulum):
     """Integrate every member with float64 NumPy.
 
     Parameters
@@ -116,8 +122,9 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     n_sines : ndarray of int, shape (M,), optional
         N of each member (default: every column), which with its frequencies decides whether
         the recurrence of a member is interpolated (``_interp.member_steps``).
-    damping : float or ndarray, shape (M,)
-        gamma (1/s) in theta'' + gamma theta' = (omega0^2 - f) g(theta).
+    **pendulum : float or ndarray, shape (M,)
+        The per-pendulum parameters of ``PENDULUM_AXES`` (default 0): ``damping``, gamma (1/s)
+        in theta'' + gamma theta' = (omega0^2 - f) g(theta).
 
     Returns
     -------
@@ -126,14 +133,14 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     theta, dtheta : ndarray, shape (M,)
         State after the last step, or at the fall.
     """
-    omega0_sq, damping, steps = _excitation_steps(omega, phi, amp, omega0_sq, numerics, n_sines, damping)
-    M = omega0_sq.size
+    pend, steps = _excitation_steps(omega, phi, amp, omega0_sq, numerics, n_sines, pendulum)
+    M = pend["omega0_sq"].size
     th = np.full(M, numerics.theta0)
     p = np.full(M, numerics.dtheta0)
     fallen = np.zeros(M, dtype=np.int64)
     with np.errstate(over="ignore", invalid="ignore"):
         for k, (f0, f1, f2) in steps:
-            th_new, p_new = _rk4_step(th, p, omega0_sq, f0, f1, f2, numerics.dt, numerics.model, damping)
+            th_new, p_new = _rk4_step(th, p, pend, f0, f1, f2, numerics.dt, numerics.model)
             alive = fallen == 0
             th = np.where(alive, th_new, th)
             p = np.where(alive, p_new, p)
@@ -143,8 +150,9 @@ def simulate_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=N
     return fallen, th, p
 
 
-def _excitation_steps(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, damping=0.0):
-    """(omega0^2, gamma, steps) of :func:`simulate_reference`'s arguments: ``steps`` yields
+def _excitation_steps(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines, pendulum: dict):
+    """(per-pendulum parameters, steps) of :func:`simulate_reference`'s arguments (the
+    parameters: name -> (M,), every ``PENDULUM_COLUMNS``, 0 where not given); ``steps`` yields
     ``(k, (f0, f1, f2))`` for every step k = 0 .. n_steps - 1 (0-based: from t_k to t_k+1), f at
     its start, middle and end as the kernels form it (the recurrence resynchronised every
     resync_every steps, or summed with a sine per term)."""
@@ -159,8 +167,12 @@ def _excitation_steps(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=No
     else:  # per member: f = A s, s over the member's first n_sines terms
         scale = np.broadcast_to(amp.reshape(-1) if amp.ndim else amp, (M,))
         terms = (np.arange(N)[None, :] < np.asarray(n_sines)[:, None]).astype(float)
-    omega0_sq = np.broadcast_to(np.asarray(omega0_sq, float), omega.shape[:1])
-    damping = np.broadcast_to(np.asarray(damping, float), omega.shape[:1])
+    unknown = sorted(set(pendulum) - set(PENDULUM_AXES))
+    if unknown:
+        raise TypeError(f"simulate_reference: unknown keyword {unknown[0]!r}; use any of {list(PENDULUM_AXES)}")
+    given = {"omega0_sq": omega0_sq, **pendulum}
+    pend = {name: np.broadcast_to(np.asarray(given.get(name, 0.0), float), omega.shape[:1])
+            for name in PENDULUM_COLUMNS}
     dt = numerics.dt
     h = dt * 0.5
     c2 = 2.0 * np.cos(omega * h)
@@ -181,10 +193,10 @@ def _excitation_steps(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=No
                 yield k_start + j - 1, f
                 k += 2
 
-    return omega0_sq, damping, steps()
+    return pend, steps()
 
 
-def exponents_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, damping=0.0):
+def exponents_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=None, **pendulum):
     """An exponent run with float64 NumPy: the linear equation theta'' + gamma theta' =
     (omega0^2 - f) theta (whatever ``numerics.model``), no fall test, from (theta0, theta0').
 
@@ -201,15 +213,15 @@ def exponents_reference(omega, phi, amp, omega0_sq, numerics: Numerics, n_sines=
     first, last : ndarray, shape (M,)
         The first and the latest crossing, in steps (0 where there is none).
     """
-    omega0_sq, damping, steps = _excitation_steps(omega, phi, amp, omega0_sq, numerics, n_sines, damping)
-    M = omega0_sq.size
+    pend, steps = _excitation_steps(omega, phi, amp, omega0_sq, numerics, n_sines, pendulum)
+    M = pend["omega0_sq"].size
     th = np.full(M, numerics.theta0)
     p = np.full(M, numerics.dtheta0)
     count = np.zeros(M, dtype=np.int64)
     first, last = np.zeros(M), np.zeros(M)
     with np.errstate(divide="ignore", invalid="ignore"):
         for k, (f0, f1, f2) in steps:
-            th_new, p = _rk4_step(th, p, omega0_sq, f0, f1, f2, numerics.dt, "linear", damping)
+            th_new, p = _rk4_step(th, p, pend, f0, f1, f2, numerics.dt, "linear")
             crossed = (th < 0) != (th_new < 0)
             when = k + th / (th - th_new)
             first = np.where(crossed & (count == 0), when, first)

@@ -3,15 +3,15 @@ terms, integrated by the dispatcher (``_driver``)."""
 
 from __future__ import annotations
 
-from .._config import Numerics, keyword_signature, route_keywords
+from .._config import PENDULUM_AXES, Numerics, keyword_signature, route_keywords
 from ._driver import integrate
-from ._members import prepare_members
+from ._members import pendulum_keywords, prepare_members
 
 __all__ = ["simulate"]
 
 
-def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, numerics: Numerics | None = None,
-             return_state: bool = False, **numerics_fields):
+def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, numerics: Numerics | None = None,
+             return_state: bool = False, **fields):
     r"""Integrate an ensemble of driven inverted pendulums, one Taichi thread per member.
 
     Each member m solves the paper's Eq. (General), with friction where ``damping`` > 0,
@@ -39,10 +39,12 @@ def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
         results do not change with the damped members beside it).
     numerics : Numerics, optional
         How to integrate (default ``Numerics()``: dt = 1e-4 s, n_steps = 1e5, theta0 = 1 degree).
-    **numerics_fields
+    **fields
         Fields of :class:`taichi_pend.Numerics` by name (``dt``, ``n_steps``, ``theta0``,
         ``dtheta0``, ``model``, ``method``, ``precision``, ``resync_every``,
-        ``excitation_tol``); with ``numerics`` given too, they update it.
+        ``excitation_tol``); with ``numerics`` given too, they update it.  The per-pendulum
+        parameters above (``damping``) are keywords too: every ``Grid`` axis that reaches the
+        kernels.
     return_state : bool
         Return a :class:`MemberResult` (tau, fell, final theta and dtheta) instead of tau.
 
@@ -52,12 +54,13 @@ def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, damping=0.0, num
         Survival time in steps; ``n_steps`` means the member never fell (a member falling at
         exactly the last step also has tau = n_steps; ``return_state`` tells them apart).
     """
-    numerics = route_keywords("simulate", numerics_fields, numerics=(Numerics, numerics))["numerics"]
-    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines, damping)
-    numerics.check_resolution(members.max_omega(), members.max_rate_sq(), float(members.damping.max()))
+    pendulum, fields = pendulum_keywords(fields)
+    numerics = route_keywords("simulate", fields, numerics=(Numerics, numerics))["numerics"]
+    members = prepare_members(omega, phi, amplitude, omega0_sq, n_sines, **pendulum)
+    members.check_resolution(numerics)
     result = integrate(members, numerics)
     return result if return_state else result.tau
 
 
-simulate.__signature__ = keyword_signature(simulate, Numerics,
-                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines", "damping"))
+simulate.__signature__ = keyword_signature(simulate, Numerics, leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"),
+                                           keywords=dict.fromkeys(PENDULUM_AXES, 0.0))

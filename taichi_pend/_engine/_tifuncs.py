@@ -10,11 +10,12 @@ import math
 
 import numpy as np
 
+from .._config import PENDULUM_AXES, PENDULUM_COLUMNS
 from . import _runtime
 from ._sin import restoring_func
 
 __all__ = ["HALF_PI", "GRID_THREADS", "RESCALE_BITS", "real_type", "numpy_real", "arith_type", "fall_threshold",
-           "propagator", "step_funcs", "exponent_funcs"]
+           "propagator", "pendulum_funcs", "step_funcs", "exponent_funcs"]
 
 HALF_PI = math.pi / 2
 #: Threads of a Vulkan launch of a parallel loop with a run-time bound (Taichi's SPIR-V code
@@ -99,60 +100,83 @@ def propagator(real=None):
     return propagator
 
 
-def step_funcs(linear: bool, real=None, *, libm: bool = True, damped: bool = False):
+def pendulum_funcs(real, reads=(), width=None):
+    """The per-pendulum parameters as a Taichi struct with a field per column of
+    ``PENDULUM_COLUMNS`` (``pend.omega0_sq``, ``pend.damping``, ...; real scalars, or vectors of
+    ``width`` pendulums), for the layouts' loads and the RK4 step:
+
+    ``(Pendulum, read, pick)``: the struct type (``Pendulum(0)``: every field 0); ``read``, per
+    column in table order, whether a kernel that ``reads`` those ``PENDULUM_AXES`` loads it
+    (omega0_sq always; one not read stays 0, and the step leaves its term out); ``pick(pend,
+    g)``: pendulum g of a struct of vectors, as a struct of scalars (``g`` a compile-time int).
+    """
+    ti = _runtime.taichi()
+    Scalar = ti.types.struct(**{name: real for name in PENDULUM_COLUMNS})
+    Pendulum = Scalar if width is None else ti.types.struct(
+        **{name: ti.types.vector(width, real) for name in PENDULUM_COLUMNS})
+    read = tuple(name not in PENDULUM_AXES or name in reads for name in PENDULUM_COLUMNS)
+
+    @ti.func
+    def pick(pend, g: ti.template()):
+        out = Scalar(0)
+        for c in ti.static(range(len(PENDULUM_COLUMNS))):
+            out[PENDULUM_COLUMNS[c]] = pend[PENDULUM_COLUMNS[c]][g]
+        return out
+
+    return Pendulum, read, pick
+
+
+def step_funcs(linear: bool, real=None, *, libm: bool = True, reads=()):
     """The RK4 step and the survival test as Taichi functions (scalars or lane vectors), their
     arithmetic in the real type ``real`` (None: the type of the arguments, ``dt`` of the step
     and ``th`` of the test; see :func:`arith_type`); ``libm`` as in ``_sin.restoring_func``.
-    ``damped``: the step takes the friction term -gamma theta' (else ``gamma`` is not read, and
-    the step is the undamped one, operation for operation)."""
+
+    ``rk4(th, p, pend, f0, f1, f2, dt)`` steps theta'' = (omega0^2 - f(t)) g(theta), less the
+    terms of the per-pendulum parameters of ``reads`` (a :func:`pendulum_funcs` struct
+    ``pend``): -gamma theta' for ``damping``.  A parameter not in ``reads`` is not read, and
+    the step is the one without it, operation for operation; with none, the linear model's
+    step is its propagator."""
     ti = _runtime.taichi()
     prop = propagator(real)
 
     restoring = restoring_func(linear, real, libm=libm)
+    term = {name: name in reads for name in PENDULUM_AXES}  # whether the step has the parameter's term
+    propagated = linear and not reads
 
     @ti.func
-    def rk4(th, p, omega0_sq, f0, f1, f2, dt, damping):
-        # classic RK4 for theta' = p, p' = (omega0^2 - f(t)) g(theta) - gamma p; f at t,
-        # t+dt/2, t+dt; gamma (1/s) only where damped
+    def accel(pend, f, th, pt):
+        # theta'' at a stage of (theta, theta') = (th, pt), f the stage's excitation
+        a = (pend.omega0_sq - f) * restoring(th)
+        if ti.static(term["damping"]):
+            a = a - pend.damping * pt
+        return a
+
+    @ti.func
+    def rk4(th, p, pend, f0, f1, f2, dt):
+        # classic RK4 for theta' = p, p' = accel(f(t), theta, p); f at t, t+dt/2, t+dt
         th_new = th
         p_new = p
-        if ti.static(damped):
-            # the stages with friction: each stage's k_t is theta' at its point, so -gamma k_t
-            # (the same stages, in the same order, as _reference's damped step)
-            rt, _ = ti.static(arith_type(real, dt))
-            two = ti.cast(2.0, rt)
-            hh = dt * ti.cast(0.5, rt)
-            k1t = p
-            k1p = (omega0_sq - f0) * restoring(th) - damping * k1t
-            k2t = p + hh * k1p
-            k2p = (omega0_sq - f1) * restoring(th + hh * k1t) - damping * k2t
-            k3t = p + hh * k2p
-            k3p = (omega0_sq - f1) * restoring(th + hh * k2t) - damping * k3t
-            k4t = p + dt * k3p
-            k4p = (omega0_sq - f2) * restoring(th + dt * k3t) - damping * k4t
-            sixth = dt / ti.cast(6.0, rt)
-            th_new = th + sixth * (k1t + two * k2t + two * k3t + k4t)
-            p_new = p + sixth * (k1p + two * k2p + two * k3p + k4p)
-        elif ti.static(linear):
+        if ti.static(propagated):
             # P (see propagator) does not depend on the state, so the loop-carried chain is
             # one mul + one FMA instead of the ~8 dependent operations of the stage form.
-            p11, p12, p21, p22 = prop(omega0_sq, f0, f1, f2, dt)
+            p11, p12, p21, p22 = prop(pend.omega0_sq, f0, f1, f2, dt)
             th_new = p11 * th + p12 * p
             p_new = p21 * th + p22 * p
         else:
             # the same stages, in the same order, as the float64 NumPy step of _reference (kept
-            # twice on purpose: one is the Taichi kernel, the other the reference it is tested on)
+            # twice on purpose: one is the Taichi kernel, the other the reference it is tested on);
+            # each stage's k_t is theta' at its point
             rt, _ = ti.static(arith_type(real, dt))
             two = ti.cast(2.0, rt)
             hh = dt * ti.cast(0.5, rt)
             k1t = p
-            k1p = (omega0_sq - f0) * restoring(th)
+            k1p = accel(pend, f0, th, k1t)
             k2t = p + hh * k1p
-            k2p = (omega0_sq - f1) * restoring(th + hh * k1t)
+            k2p = accel(pend, f1, th + hh * k1t, k2t)
             k3t = p + hh * k2p
-            k3p = (omega0_sq - f1) * restoring(th + hh * k2t)
+            k3p = accel(pend, f1, th + hh * k2t, k3t)
             k4t = p + dt * k3p
-            k4p = (omega0_sq - f2) * restoring(th + dt * k3t)
+            k4p = accel(pend, f2, th + dt * k3t, k4t)
             sixth = dt / ti.cast(6.0, rt)
             th_new = th + sixth * (k1t + two * k2t + two * k3t + k4t)
             p_new = p + sixth * (k1p + two * k2p + two * k3p + k4p)

@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from .. import _spectra
-from .._config import Numerics
+from .._config import PENDULUM_COLUMNS, Numerics
 from .._engine import Members, _runtime, integrate
 from ._sampling import draw_cells
 
@@ -24,17 +24,17 @@ __all__ = ["ChunkTask", "members_of", "run_chunk", "split_cells"]
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ChunkTask:
     """Cells to integrate.  ``cells``: (k,) global cell indices; ``omega_min, omega_max, n_sines,
-    omega0_sq, amp, a_c, damping``: (k,) their omega_min, omega_max (rad/s), N, omega0^2, A and
-    perturbative A_c (1/s^2) and damping gamma (1/s)."""
+    amp, a_c``: (k,) their omega_min, omega_max (rad/s), N, A and perturbative A_c (1/s^2);
+    ``pendulum``: name -> (k,) their per-pendulum parameters (``PENDULUM_COLUMNS``: omega0^2,
+    damping, ...)."""
 
     cells: np.ndarray
     omega_min: np.ndarray
     omega_max: np.ndarray
     n_sines: np.ndarray
-    omega0_sq: np.ndarray
     amp: np.ndarray
     a_c: np.ndarray
-    damping: np.ndarray
+    pendulum: dict
     root: np.random.SeedSequence
     numerics: Numerics
     n_runs: int
@@ -50,9 +50,9 @@ class ChunkTask:
     @classmethod
     def from_plan(cls, plan, cells: np.ndarray, *, arch: str = "auto", threads: int | None = None):
         cells = np.asarray(cells, dtype=np.int64)
-        per_cell = {k: plan.cells[k][cells]
-                    for k in ("omega_min", "omega_max", "n_sines", "omega0_sq", "amp", "damping")}
+        per_cell = {k: plan.cells[k][cells] for k in ("omega_min", "omega_max", "n_sines", "amp")}
         return cls(cells=cells, a_c=plan.a_c.reshape(-1)[cells], root=plan.root, numerics=plan.numerics,
+                   pendulum={k: plan.cells[k][cells] for k in PENDULUM_COLUMNS},
                    n_runs=plan.n_runs, n_max=plan.n_max, n_values=plan.n_values, keep_tau=plan.keep_tau,
                    shared=plan.shares_excitations, frequency_law=plan.grid.frequency_law,
                    amplitude_exponent=plan.grid.amplitude_exponent,
@@ -81,8 +81,8 @@ def members_of(task: ChunkTask) -> Members:
     excitation = (first[:, None] * n_runs + np.arange(n_runs)[None, :]).reshape(-1)
     weights = term_weights(task, omega)
     amp = rep(task.amp)[:, None] if weights is None else rep(task.amp)[:, None] * weights
-    return Members(omega=omega, phi=phi, amp=amp, omega0_sq=rep(task.omega0_sq),
-                   n_sines=rep(task.n_sines, np.int32), excitation=excitation, damping=rep(task.damping))
+    return Members(omega=omega, phi=phi, amp=amp, n_sines=rep(task.n_sines, np.int32), excitation=excitation,
+                   pendulum={name: rep(values) for name, values in task.pendulum.items()})
 
 
 def term_weights(task: ChunkTask, omega: np.ndarray):

@@ -5,8 +5,6 @@ the linearised equation; and what the engine's launches report to the search (:c
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from .._engine import exponent_run, integrate
@@ -29,10 +27,7 @@ def stands_at(members, a_c, ratios, rows, numerics, n_values, weights=None, noti
     # rows of one member share its excitation: the subset's first row of it
     shared = members.excitation[rows]
     _, first, inverse = np.unique(shared, return_index=True, return_inverse=True)
-    subset = dataclasses.replace(members, omega=members.omega[rows], phi=members.phi[rows], amp=amp,
-                                 omega0_sq=members.omega0_sq[rows], n_sines=members.n_sines[rows],
-                                 damping=members.damping[rows],
-                                 excitation=first[inverse.ravel()].astype(np.int64))
+    subset = members.subset(rows, amp=amp, excitation=first[inverse.ravel()].astype(np.int64))
     # a member's amplitudes share its excitation, unless the amplitudes are per term
     if criterion in ("exponent", "rotation", "decay"):
         exps = exponent_run(subset, numerics, late=criterion == "decay", n_values=n_values, shared=weights is None,

@@ -12,7 +12,7 @@ import json
 
 import numpy as np
 
-from .._config import GRID_AXES, Grid, Numerics
+from .._config import GRID_AXES, PENDULUM_AXES, Grid, Numerics
 from .._physics import critical_amplitude, omega0_squared
 from .._validation import check_band
 from .._version import __version__
@@ -40,8 +40,9 @@ class ScanPlan:
     """Everything a scan computes, cell by cell, in C order over ``shape``.
 
     params : dict name -> (values (k,), is_dimension);  dims, shape : the result's grid;
-    cells : dict of flat (n_cells,) arrays ``omega_min, omega_max, n_sines, omega0_sq, amp,
-    damping`` (rad/s, rad/s, 1, 1/s^2, 1/s^2, 1/s);  a_c, amp : (shape) perturbative A_c and the amplitude used (1/s^2).
+    cells : dict of flat (n_cells,) arrays ``omega_min, omega_max, n_sines, amp`` (rad/s, rad/s,
+    1, 1/s^2) and the per-pendulum parameters ``PENDULUM_COLUMNS`` (``omega0_sq`` 1/s^2,
+    ``damping`` 1/s, ...);  a_c, amp : (shape) perturbative A_c and the amplitude used (1/s^2).
     """
 
     grid: Grid
@@ -94,10 +95,11 @@ class ScanPlan:
         grid = {name: [repr(float(v)) if name != "n_sines" else int(v) for v in values]
                 if is_dim else (repr(float(values[0])) if name != "n_sines" else int(values[0]))
                 for name, (values, is_dim) in self.params.items()}
-        if not self.params["damping"][1] and self.params["damping"][0][0] == 0.0:
-            # no friction: the configuration of the undamped pendulum as it has always been
-            # written, so that its fingerprints (and checkpoints) stay valid
-            del grid["damping"]
+        for name in PENDULUM_AXES:
+            if not self.params[name][1] and self.params[name][0][0] == 0.0:
+                # at 0 (no friction, ...): the configuration of the paper's pendulum as it has
+                # always been written, so that its fingerprints (and checkpoints) stay valid
+                del grid[name]
         spectrum = {}
         if self.grid.frequency_law != "uniform" or self.grid.amplitude_exponent != 0.0:  # likewise
             spectrum = {"spectrum": {"frequency_law": self.grid.frequency_law,
@@ -152,15 +154,14 @@ def plan_scan(grid: Grid, numerics: Numerics, *, keep_tau: bool = False) -> Scan
             f"the amplitude A={amp[i]:g} is negative in a grid cell (A_c={a_c[i]:g}); "
             "use amplitude >= 0, or epsilon <= amplitude_ratio * A_c"
         )
-    damping = axis("damping")
+    pendulum = dict(omega0_sq=omega0_sq, **{name: axis(name) for name in PENDULUM_AXES})
     # sum_i |a_i| <= N A max_i c_i, c_i = (omega_i / omega_ref)^alpha largest at a band's edge
     centre = np.sqrt(omega_min * omega_max)
     c_max = np.maximum(omega_max / centre, omega_min / centre) ** abs(grid.amplitude_exponent)
     numerics.check_resolution(float(omega_max.max()), float(np.max(np.abs(omega0_sq) + n_sines * amp * c_max)),
-                              float(damping.max()))
+                              float(pendulum["damping"].max()))
     cells = {k: np.ascontiguousarray(v).reshape(-1) for k, v in
-             dict(omega_min=omega_min, omega_max=omega_max, n_sines=n_sines, omega0_sq=omega0_sq, amp=amp,
-                  damping=damping).items()}
+             dict(omega_min=omega_min, omega_max=omega_max, n_sines=n_sines, amp=amp, **pendulum).items()}
     return ScanPlan(grid=grid, numerics=numerics, root=as_seed_sequence(grid.seed), keep_tau=keep_tau,
                     params=params, dims=dims, shape=shape, cells=cells, a_c=np.array(a_c, dtype=float),
                     amp=np.array(amp, dtype=float))

@@ -21,7 +21,7 @@ from .._config import Grid, Numerics, Search, keyword_signature, route_keywords
 from .._engine import _runtime
 from .._physics import micromotion_sums
 from .._theory import averaged_stands, slow_start
-from ._chunked_run import Outcome, config_fingerprint
+from ._chunked_run import Outcome, config_fingerprint, default_max_memory
 from ._thresholds import (
     member_draw_sums,
     members_critical_amplitudes,
@@ -102,6 +102,7 @@ def predict_thresholds(grid=None, *, numerics: Numerics | None = None, search: S
     if arch is not None and fingerprint != result.attrs["config_fingerprint"]:
         raise ValueError("predict_thresholds: grid: the configuration read from the result does not give its "
                          "config_fingerprint (were its attributes changed?); pass the search's parameters as keywords")
+    _check_memory(plan)
     ratio, status = _predicted_ratios(plan, search)
     shape = (plan.n_cells, plan.n_runs)
     outcome = Outcome(plan=plan, arrays={"ratio": ratio.reshape(shape), "status": status.reshape(shape),
@@ -114,6 +115,18 @@ def predict_thresholds(grid=None, *, numerics: Numerics | None = None, search: S
 
 
 predict_thresholds.__signature__ = keyword_signature(predict_thresholds, Grid, Numerics, Search, leading=("grid",))
+
+
+def _check_memory(plan) -> None:
+    """Refuse a prediction whose members (all held at once: their draws, sums and the search's
+    state, taken as 8 (4 N + 560) bytes each, about 4.1 kB at N = 3 to 30) need more than a
+    scan's default memory budget."""
+    need = plan.n_members * 8 * (4 * plan.n_max + 560)
+    budget = default_max_memory()
+    if need > budget:
+        raise ValueError(f"predict_thresholds: n_runs={plan.n_runs}: the prediction holds its {plan.n_members} members "
+                         f"at once, ~{need / 2**20:.0f} MiB, more than a scan's budget (a quarter of the memory available "
+                         f"now, {budget / 2**20:.0f} MiB); lower n_runs or the grid's size")
 
 
 def _member_sums(plan):

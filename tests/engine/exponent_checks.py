@@ -24,7 +24,7 @@ def exponent_ensemble(seed: int = 5, n_members: int = 20):
     omega0_sq = np.full(n_members, 9.8)
     damping = np.where(rng.random(n_members) < 0.3, rng.uniform(0.2, 2.0, n_members), 0.0)
     amplitude[-2:], omega0_sq[-2:], damping[-2:] = 0.0, (1e4, -1e4), (0.0, 200.0)
-    return prepare_members(omega, phi, amplitude, omega0_sq, n_sines, damping)
+    return prepare_members(omega, phi, amplitude, omega0_sq, n_sines, damping=damping)
 
 
 def check_exponents_against_reference(layout: str, precision: str, excitation_tol: float | None = None,
@@ -39,8 +39,8 @@ def check_exponents_against_reference(layout: str, precision: str, excitation_to
     numerics = Numerics(n_steps=n_steps, precision=precision, **extra)
     result = integrate(members, numerics, layout=layout, exponents=True)
     theta, dtheta, count, first, last = exponents_reference(members.omega, members.phi, members.amp,
-                                                            members.omega0_sq, numerics, members.n_sines,
-                                                            members.damping)
+                                                            members.pendulum["omega0_sq"], numerics, members.n_sines,
+                                                            damping=members.pendulum["damping"])
     bits = result.tracks[:, 0]
     assert bits[-2] >= RESCALE_BITS and bits[-1] <= -RESCALE_BITS, f"no renormalisation both ways: bits {bits[-2:]}"
     assert not result.fell.any(), "an exponent run tested for falls"

@@ -19,7 +19,7 @@ KERNELS = [("lanes", "recurrence"), ("member", "recurrence"), ("member", "direct
 
 
 def _run(omega, phi, amp, w0, damping, numerics, layout):
-    members = prepare_members(omega, phi, amp, w0, None, damping)
+    members = prepare_members(omega, phi, amp, w0, None, damping=damping)
     return integrate(members, numerics, layout=layout)
 
 

@@ -164,13 +164,14 @@ def test_the_late_exponent_equals_the_reference(per_term):
         terms = np.arange(members.omega.shape[1])[None, :] < members.n_sines[:, None]
         amp = np.where(terms, amp[:, None] * np.random.default_rng(2).uniform(0.5, 1.5, members.omega.shape), 0.0)
     numerics = Numerics(n_steps=20_000)
-    run = tp.lyapunov(members.omega, members.phi, amp, members.omega0_sq, n_sines=members.n_sines,
-                      damping=members.damping, late=True, numerics=numerics)
+    omega0_sq, damping = members.pendulum["omega0_sq"], members.pendulum["damping"]
+    run = tp.lyapunov(members.omega, members.phi, amp, omega0_sq, n_sines=members.n_sines, damping=damping, late=True,
+                      numerics=numerics)
 
     def slow_log_norm(n_steps):
         theta, dtheta, *_ = exponents_reference(members.omega, members.phi, amp if per_term else amp[:, None],
-                                                members.omega0_sq, numerics.replace(n_steps=n_steps),
-                                                members.n_sines, members.damping)
+                                                omega0_sq, numerics.replace(n_steps=n_steps), members.n_sines,
+                                                damping=damping)
         t = n_steps * numerics.dt
         out = []
         for m in range(members.size):
@@ -181,8 +182,8 @@ def test_the_late_exponent_equals_the_reference(per_term):
             dxi = sum(a / omega * np.cos(omega * t + phi))
             slow = theta[m] / (1 + xi)
             dslow = (dtheta[m] - slow * dxi) / (1 + xi)
-            gamma = members.damping[m]
-            rate_sq = abs(members.omega0_sq[m] - sum(a**2 / (2 * omega**2)) + gamma**2 / 4)
+            gamma = damping[m]
+            rate_sq = abs(omega0_sq[m] - sum(a**2 / (2 * omega**2)) + gamma**2 / 4)
             out.append(0.5 * np.log((dslow + gamma / 2 * slow) ** 2 + rate_sq * slow**2))
         return np.array(out)
 

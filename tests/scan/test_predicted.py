@@ -102,3 +102,6 @@ def test_what_it_refuses(measured):
         tp.predict_thresholds(tampered)
     with pytest.raises(TypeError, match="omega_minn"):
         tp.predict_thresholds(omega_minn=300.0, omega_max=600.0, n_sines=10)
+    # every member is held at once: a prediction larger than a scan's memory budget is refused before any draw
+    with pytest.raises(ValueError, match="n_runs=1000000000: the prediction holds"):
+        tp.predict_thresholds(omega_min=300.0, omega_max=600.0, n_sines=10, n_runs=10**9)

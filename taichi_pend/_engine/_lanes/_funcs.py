@@ -5,8 +5,9 @@ workspace (:func:`term_sums`), and a row of pendulums' load, fall check, step an
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
 
+from ..._config import PENDULUM_COLUMNS
 from .. import _runtime
-from .._tifuncs import fall_threshold
+from .._tifuncs import fall_threshold, pendulum_funcs
 
 __all__ = ["term_sums", "lane_funcs", "track_funcs"]
 
@@ -54,35 +55,36 @@ def term_sums(ws, real):
     return two_sums
 
 
-def lane_funcs(lanes: int, real, damped: bool = False):
+def lane_funcs(lanes: int, real, reads=()):
     """Taichi functions on the ``lanes`` lanes of one row of pendulums, shared by the lanes
-    kernels: ``load`` (the damping only where ``damped``), ``advance`` (keep the new state of
-    the standing lanes, then test for falls) and ``store``."""
+    kernels: ``load`` (the per-pendulum parameters a kernel of ``reads`` reads, see
+    ``_tifuncs.pendulum_funcs``), ``advance`` (keep the new state of the standing lanes, then
+    test for falls) and ``store``."""
     ti = _runtime.taichi()
     L = lanes
     vec = ti.types.vector(L, real)
     half_pi = fall_threshold(real)
+    Pendulum, read, _ = pendulum_funcs(real, reads, L)
 
     @ti.func
-    def load(r, omega0_sq: ti.template(), amplitude: ti.template(), damping: ti.template(),
-             theta: ti.template(), dtheta: ti.template(), state: ti.template()):
-        # the lanes of pendulum row r: omega0^2, the amplitude A, the damping gamma, theta,
-        # theta', and 1 where a pendulum stands
-        omega0_sq_m = vec(0.0)
+    def load(r, amplitude: ti.template(), pendulum: ti.template(), theta: ti.template(), dtheta: ti.template(),
+             state: ti.template()):
+        # the lanes of pendulum row r: the amplitude A, the per-pendulum parameters (omega0^2,
+        # damping, ...: the columns of ``pendulum``), theta, theta', and 1 where a pendulum stands
         A = vec(0.0)
-        damping_m = vec(0.0)
+        pend = Pendulum(0)
         th = vec(0.0)
         p = vec(0.0)
         alive = ti.Vector.zero(ti.i32, L)
         for lane in ti.static(range(L)):
-            omega0_sq_m[lane] = ti.cast(omega0_sq[r, lane], real)
             A[lane] = ti.cast(amplitude[r, lane], real)
-            if ti.static(damped):
-                damping_m[lane] = ti.cast(damping[r, lane], real)
+            for c in ti.static(range(len(PENDULUM_COLUMNS))):
+                if ti.static(read[c]):
+                    pend[PENDULUM_COLUMNS[c]][lane] = ti.cast(pendulum[r, lane, c], real)
             th[lane] = theta[r, lane]
             p[lane] = dtheta[r, lane]
             alive[lane] = 1 if state[r, lane] == 0 else 0
-        return omega0_sq_m, A, damping_m, th, p, alive
+        return A, pend, th, p, alive
 
     @ti.func
     def check_falls(th, alive: ti.template(), fell_at: ti.template(), n_alive: ti.template(), step):

@@ -116,22 +116,21 @@ def _rows_func(spec, ws, real):
     vec = ti.types.vector(L, real)
     bound = fall_threshold(real)
     exponents = spec.exponents
-    rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm, damped=spec.damped)
-    load, advance, store = lane_funcs(L, real, spec.damped)
+    rk4, _ = step_funcs(spec.model == "linear", libm=spec.libm, reads=spec.reads)
+    load, advance, store = lane_funcs(L, real, spec.reads)
     load_tracks, store_tracks = track_funcs(L)
     cross, rescale = exponent_funcs()
 
     @ti.func
-    def advance_rows(b, r0, n_rows, J, k0, dtr, omega0_sq: ti.template(), amplitude: ti.template(),
-                     damping: ti.template(), theta: ti.template(), dtheta: ti.template(), state: ti.template(),
-                     tracks: ti.template()):
+    def advance_rows(b, r0, n_rows, J, k0, dtr, amplitude: ti.template(), pendulum: ti.template(),
+                     theta: ti.template(), dtheta: ti.template(), state: ti.template(), tracks: ti.template()):
         # row r0 + g holds pendulum g of each lane's excitation: f = A s with its own A (and
-        # omega0^2 and damping), s at the half steps m = 0 .. 2J of the block in Fb[b, m]
+        # omega0^2, damping, ...), s at the half steps m = 0 .. 2J of the block in Fb[b, m]
         standing = 0
         g = 0
         while g < n_rows:
             r = r0 + g
-            omega0_sq_m, A, damping_m, th0, p0, alive = load(r, omega0_sq, amplitude, damping, theta, dtheta, state)
+            A, pend, th0, p0, alive = load(r, amplitude, pendulum, theta, dtheta, state)
             n_alive = alive.sum()
             th = th0
             p = p0
@@ -143,7 +142,7 @@ def _rows_func(spec, ws, real):
                 while m < J:
                     f1 = A * Fb[b, 2 * m + 1]
                     f2 = A * Fb[b, 2 * m + 2]
-                    th_new, p_new = rk4(th, p, omega0_sq_m, f0, f1, f2, dtr, damping_m)
+                    th_new, p_new = rk4(th, p, pend, f0, f1, f2, dtr)
                     cross(th, th_new, k0 + m, count, first, last)
                     th = th_new
                     p = p_new
@@ -159,7 +158,7 @@ def _rows_func(spec, ws, real):
                 while m < J:  # (a while loop: see _member._kernels on a serial for before a nested while)
                     f1 = A * Fb[b, 2 * m + 1]
                     f2 = A * Fb[b, 2 * m + 2]
-                    th, p = rk4(th, p, omega0_sq_m, f0, f1, f2, dtr, damping_m)
+                    th, p = rk4(th, p, pend, f0, f1, f2, dtr)
                     f0 = f2
                     Th[b, m] = th
                     Dth[b, m] = p
@@ -288,9 +287,9 @@ def build_advance(spec, ws):
         n_coarse: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) K shared by a batch's lanes (0: summed)
         row_start: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) first pendulum row of each batch
         n_rows: ti.types.ndarray(dtype=ti.i32, ndim=1),  # (B,) pendulum rows of each batch
-        omega0_sq: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) omega0^2 per pendulum, 1/s^2
         amplitude: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) A per pendulum: f = A s, 1/s^2
-        damping: ti.types.ndarray(dtype=ti.f64, ndim=2),  # (R, L) gamma per pendulum, 1/s (read if damped)
+        pendulum: ti.types.ndarray(dtype=ti.f64, ndim=3),  # (R, L, P) per pendulum: omega0^2 (1/s^2), gamma
+        #                                                   (1/s), ...: PENDULUM_COLUMNS, read as spec.reads
         theta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angle, rad (in/out)
         dtheta: ti.types.ndarray(dtype=real, ndim=2),  # (R, L) angular velocity (in/out)
         state: ti.types.ndarray(dtype=ti.i32, ndim=2),  # (R, L) in: 0 standing, -1 empty lane;
@@ -344,8 +343,8 @@ def build_advance(spec, ws):
                         Fb[b, 2 * m + 2] = s2
                         s0 = s2
                         m += 1
-                standing = advance_rows(b, row_start[b], n_rows[b], J, k_start + j, dtr, omega0_sq, amplitude,
-                                        damping, theta, dtheta, state, tracks)
+                standing = advance_rows(b, row_start[b], n_rows[b], J, k_start + j, dtr, amplitude, pendulum, theta,
+                                        dtheta, state, tracks)
                 j += J
 
     return advance_lanes

@@ -4,7 +4,7 @@ that share N (and K), each excitation one lane, its pendulums in rows under it.
 :func:`make_run` builds a call's :class:`LanesRun`: the members' arrays on the Taichi side
 once; each segment packs the standing pendulums (:func:`pack`), resynchronises their
 excitations' sines in the workspace (``_workspace``) and launches once per scheme (summed,
-interpolated) and damping.
+interpolated) and set of per-pendulum parameters read (``Members.kernel_reads``).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from ..._config import Numerics
 from .. import _interp, _layout, _runtime
 from .._kernels import KernelSpec, block_dim
 from .._layout import LOOP_BUDGET, LayoutRun, loop_limit_error, to_device
-from .._members import Members, excitations
+from .._members import Members, excitations, reads_of
 from .._tifuncs import numpy_real, real_type
 from ._kernels import get_lanes_kernel, get_resync_kernel, lanes_grain, loop_iterations
 from ._workspace import BATCHES, get_workspace
@@ -125,6 +125,8 @@ class LanesRun(LayoutRun):
         dt = numerics.dt
         self.k_of = _interp.member_steps(members.omega, members.n_sines, numerics)
         self.excitation = excitations(members)
+        self.reads = members.kernel_reads()
+        self.table = members.table()  # the per-pendulum parameters, (M, P)
         # f = A s: A the member's amplitude, or 1 where the amplitudes are per term (in s)
         self.scale = members.amp[:, 0] if members.amp.shape[1] == 1 else np.ones(M)
         step = np.where(self.k_of > 0, self.k_of * dt, dt * 0.5)  # the recurrence's step per member, s
@@ -162,12 +164,12 @@ class LanesRun(LayoutRun):
 
     def segment(self, k_start: int, n_seg: int) -> int:
         live = np.flatnonzero(self.fallen == 0)
-        damped = self.members.damping > 0  # a launch of their own: gamma = 0 runs the undamped step
-        for friction in (False, True):
+        # a launch per set of per-pendulum parameters read: damping = 0 runs the undamped step
+        for bits in np.unique(self.reads[live]):
             for interpolated in (False, True):
-                rows = live[((self.k_of[live] > 0) == interpolated) & (damped[live] == friction)]
+                rows = live[((self.k_of[live] > 0) == interpolated) & (self.reads[live] == bits)]
                 if rows.size:
-                    spec = KernelSpec(points=_interp.POINTS if interpolated else 0, damped=friction, **self.spec)
+                    spec = KernelSpec(points=_interp.POINTS if interpolated else 0, reads=reads_of(bits), **self.spec)
                     self._launch(spec, rows, k_start, n_seg)
         return int(np.count_nonzero(self.fallen == 0))
 
@@ -200,14 +202,12 @@ class LanesRun(LayoutRun):
         resync = get_resync_kernel(ws, members.amp.shape[1] > 1, spec.libm)
         t_u, t_v = self._resync_times(packing.member, k_start, bool(spec.points))
         R = packing.total_rows
-        omega0_sq, amp, damping = np.zeros((R, LANES)), np.zeros((R, LANES)), np.zeros((R, LANES))
+        amp, pendulum = np.zeros((R, LANES)), np.zeros((R, LANES, self.table.shape[1]))
         th = np.zeros((R, LANES), dtype=self.theta.dtype)
         pv = np.zeros((R, LANES), dtype=self.theta.dtype)
         state = np.full((R, LANES), -1, dtype=np.int32)
-        omega0_sq[row, lane] = members.omega0_sq[order]
         amp[row, lane] = self.scale[order]
-        if spec.damped:  # else the kernel does not read it
-            damping[row, lane] = members.damping[order]
+        pendulum[row, lane] = self.table[order]
         th[row, lane] = self.theta[order]
         pv[row, lane] = self.dtheta[order]
         state[row, lane] = 0
@@ -221,7 +221,7 @@ class LanesRun(LayoutRun):
             resync(*self.device, packing.member[lanes], t_u[lanes], t_v[lanes], b1 - b0, n_max)
             # the rows are addressed from row_start, so every turn takes the whole row arrays
             kernel(b1 - b0, lanes_grain(self.arch, b1 - b0), packing.n_terms[b0:b1], packing.n_coarse[b0:b1],
-                   packing.row_start[b0:b1], packing.n_rows[b0:b1], omega0_sq, amp, damping, th, pv, state, tracks,
+                   packing.row_start[b0:b1], packing.n_rows[b0:b1], amp, pendulum, th, pv, state, tracks,
                    k_start, n_seg, self.numerics.dt)
         if spec.exponents:
             self.tracks_[order] = tracks[row, lane]

@@ -5,9 +5,10 @@ in the member layout's launches (``_member._run``) and stores as its recurrence 
 (No ``from __future__ import annotations`` here: Taichi reads the kernel annotations.)
 """
 
+from ..._config import PENDULUM_COLUMNS
 from .. import _runtime
 from .._sin import phase_sine
-from .._tifuncs import real_type, step_funcs
+from .._tifuncs import pendulum_funcs, real_type, step_funcs
 from ._kernels import store_funcs
 
 __all__ = ["build_direct"]
@@ -19,7 +20,7 @@ def _direct_body(spec):
     ti = _runtime.taichi()
     real = real_type(spec.precision)
     pt = 1 if spec.amp_per_term else 0  # amplitude column stride
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, damped=spec.damped)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, reads=spec.reads)
     store = store_funcs()
     sine = phase_sine(spec.libm)
 
@@ -32,7 +33,7 @@ def _direct_body(spec):
         return ti.cast(s, real)
 
     @ti.func
-    def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), omega0_sq, damping, n,
+    def body(m, omega: ti.template(), phi: ti.template(), amp: ti.template(), pend, n,
              theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), k_start, n_run, dt):
         h = dt * 0.5
         th = theta[m]
@@ -45,7 +46,7 @@ def _direct_body(spec):
         while j < n_run and fell == 0:
             f1 = direct_f(m, n, ti.cast(k + 1, ti.f64) * h, omega, phi, amp)
             f2 = direct_f(m, n, ti.cast(k + 2, ti.f64) * h, omega, phi, amp)
-            th, p = rk4(th, p, omega0_sq, f0, f1, f2, dtr, damping)
+            th, p = rk4(th, p, pend, f0, f1, f2, dtr)
             f0 = f2
             k += 2
             j += 1
@@ -60,9 +61,9 @@ def build_direct(spec):
     ti = _runtime.taichi()
     real = real_type(spec.precision)
     body = _direct_body(spec)
+    Pendulum, read, _ = pendulum_funcs(real, spec.reads)
     block_dim = spec.block_dim
     nd_f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
-    nd_f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
     nd_real_1 = ti.types.ndarray(dtype=real, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
@@ -76,8 +77,7 @@ def build_direct(spec):
         omega: nd_f64_2,  # (M, Nmax) angular frequencies omega_i, rad/s
         phi: nd_f64_2,  # (M, Nmax) phases phi_i, rad
         amp: nd_f64_2,  # (M, 1) or (M, Nmax) amplitudes a_i, 1/s^2
-        omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
-        damping: nd_f64_1,  # (M,) gamma, 1/s (read where damped)
+        pendulum: nd_f64_2,  # (M, P) omega0^2 (1/s^2), gamma (1/s), ...: PENDULUM_COLUMNS, read as spec.reads
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
         theta: nd_real_1,  # (M,) angle, rad (in/out)
         dtheta: nd_real_1,  # (M,) angular velocity, rad/s (in/out)
@@ -90,11 +90,11 @@ def build_direct(spec):
         for t in range(n_rows):
             m = rows[row0 + t]
             if fallen[m] == 0:
-                damping_m = ti.cast(0.0, real)
-                if ti.static(spec.damped):
-                    damping_m = ti.cast(damping[m], real)
-                body(m, omega, phi, amp, ti.cast(omega0_sq[m], real), damping_m, n_sines[m], theta, dtheta, fallen,
-                     k_start, n_run, dt)
+                pend = Pendulum(0)
+                for c in ti.static(range(len(PENDULUM_COLUMNS))):
+                    if ti.static(read[c]):
+                        pend[PENDULUM_COLUMNS[c]] = ti.cast(pendulum[m, c], real)
+                body(m, omega, phi, amp, pend, n_sines[m], theta, dtheta, fallen, k_start, n_run, dt)
 
     return advance_direct
 

@@ -120,12 +120,11 @@ def _summed_body(spec, N):
 
     @ti.func
     def body(row, m, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
-             c2a: ti.template(), u0: ti.template(), v0: ti.template(), omega0_sq: ti.template(),
-             damping: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
-             tracks: ti.template(), k_start, n_run, resync_every, dt):
+             c2a: ti.template(), u0: ti.template(), v0: ti.template(), pendulum: ti.template(),
+             theta: ti.template(), dtheta: ti.template(), fallen: ti.template(), tracks: ti.template(), k_start,
+             n_run, resync_every, dt):
         # m: the member whose terms are the row's excitation
-        A, omega0_sq_m, damping_m, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta,
-                                                                fallen)
+        A, pend, th, p, fell, standing = load(row, rows, amp, pendulum, theta, dtheta, fallen)
         bits, count, first, last = load_tracks(row, rows, tracks)
         u = ti.Vector.zero(real, N)  # sin(omega_i t_k + phi_i) at the current half step
         v = ti.Vector.zero(real, N)  # ... at the previous half step
@@ -151,8 +150,8 @@ def _summed_body(spec, N):
                 u = c2 * v - u  # now the half step 2k+2
                 f2 = A * u.sum()
                 j += 1
-                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j, k_start, bits,
-                                             count, first, last)
+                th, p, fell, standing = step(pend, th, p, fell, f0, f1, f2, dtr, j, k_start, bits, count, first,
+                                             last)
                 f0 = f2
         store(row, rows, th, p, fell, theta, dtheta, fallen, k_start, bits, count, first, last, tracks)
 
@@ -185,10 +184,9 @@ def _interpolated_body(spec, N):
     @ti.func
     def body(row, m, kc, rows: ti.template(), omega: ti.template(), phi: ti.template(), amp: ti.template(),
              c2a: ti.template(), wts: ti.template(), u0: ti.template(), v0: ti.template(),
-             omega0_sq: ti.template(), damping: ti.template(), theta: ti.template(), dtheta: ti.template(),
-             fallen: ti.template(), tracks: ti.template(), k_start, n_run, resync_every, dt):
-        A, omega0_sq_m, damping_m, th, p, fell, standing = load(row, rows, amp, omega0_sq, damping, theta, dtheta,
-                                                                fallen)
+             pendulum: ti.template(), theta: ti.template(), dtheta: ti.template(), fallen: ti.template(),
+             tracks: ti.template(), k_start, n_run, resync_every, dt):
+        A, pend, th, p, fell, standing = load(row, rows, amp, pendulum, theta, dtheta, fallen)
         bits, count, first, last = load_tracks(row, rows, tracks)
         u = ti.Vector.zero(real, N)  # sin(omega_i T_j + phi_i) at the latest coarse point
         v = ti.Vector.zero(real, N)  # ... at the one before
@@ -229,8 +227,8 @@ def _interpolated_body(spec, N):
                 f2 = A * interpolate(wts, kc, 2 * r + 2, win)  # at r = K - 1 the next node, exact
                 r += 1
                 j += 1
-                th, p, fell, standing = step(omega0_sq_m, damping_m, th, p, fell, f0, f1, f2, dtr, j, k_start, bits,
-                                             count, first, last)
+                th, p, fell, standing = step(pend, th, p, fell, f0, f1, f2, dtr, j, k_start, bits, count, first,
+                                             last)
                 f0 = f2
         store(row, rows, th, p, fell, theta, dtheta, fallen, k_start, bits, count, first, last, tracks)
 
@@ -258,7 +256,6 @@ def build_recurrence(spec):
     nd_real_2 = ti.types.ndarray(dtype=real, ndim=2)
     nd_real_1 = ti.types.ndarray(dtype=real, ndim=1)
     nd_f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
-    nd_f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
     nd_i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
     nd_i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
@@ -274,8 +271,7 @@ def build_recurrence(spec):
         weights: nd_real_3,  # (K_MAX + 1, 2 K_MAX + 1, P) interpolation weights (_interp.weight_table)
         u0: nd_real_2,  # (Nmax, >= row0 + n_rows) scratch of the resync, column = the thread's row
         v0: nd_real_2,  # (Nmax, >= row0 + n_rows) the same
-        omega0_sq: nd_f64_1,  # (M,) omega0^2, 1/s^2
-        damping: nd_f64_1,  # (M,) gamma, 1/s (read where damped)
+        pendulum: nd_f64_2,  # (M, P) omega0^2 (1/s^2), gamma (1/s), ...: PENDULUM_COLUMNS, read as spec.reads
         n_sines: nd_i32_1,  # (M,) N of each member (uses columns [0, N))
         n_coarse: nd_i32_1,  # (M,) K of each member (0: f summed at every half step)
         theta: nd_real_1,  # (M,) angle, rad (in/out)
@@ -292,10 +288,10 @@ def build_recurrence(spec):
             row = row0 + t
             m = rows[row, 0]  # the row's first pendulum: its terms are the row's excitation
             if ti.static(interpolated):
-                ti.static(interp)(row, m, n_coarse[m], rows, omega, phi, amp, c2, weights, u0, v0, omega0_sq,
-                                  damping, theta, dtheta, fallen, tracks, k_start, n_run, resync_every, dt)
+                ti.static(interp)(row, m, n_coarse[m], rows, omega, phi, amp, c2, weights, u0, v0, pendulum, theta,
+                                  dtheta, fallen, tracks, k_start, n_run, resync_every, dt)
             else:
-                ti.static(summed)(row, m, rows, omega, phi, amp, c2, u0, v0, omega0_sq, damping, theta, dtheta,
-                                  fallen, tracks, k_start, n_run, resync_every, dt)
+                ti.static(summed)(row, m, rows, omega, phi, amp, c2, u0, v0, pendulum, theta, dtheta, fallen, tracks,
+                                  k_start, n_run, resync_every, dt)
 
     return advance_recurrence

@@ -5,30 +5,32 @@ test, or an exponent run's crossings and renormalisation) and store.
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """
 
+from ..._config import PENDULUM_COLUMNS
 from .. import _runtime
-from .._tifuncs import exponent_funcs, step_funcs
+from .._tifuncs import exponent_funcs, pendulum_funcs, step_funcs
 
 __all__ = ["row_funcs"]
 
 
 def row_funcs(spec, real):
     """The G = ``spec.group`` pendulums of a launch row, which share the excitation s(t) of the
-    row's first one: ``load`` their A (f = A s), omega0^2 and state into register vectors,
+    row's first one: ``load`` their A (f = A s), per-pendulum parameters (omega0^2, damping,
+    ...: ``_tifuncs.pendulum_funcs``, those of ``spec.reads``) and state into register vectors,
     ``step`` them by one RK4 step from their f at its three half steps, ``store`` them.  A
     pendulum's ``fell`` is 0 while it stands, then the 1-based step of the launch at which it
     fell; -1 marks an empty place of the row (or a member that had fallen), never stepped."""
     ti = _runtime.taichi()
     G = spec.group
     exponents = spec.exponents
-    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, damped=spec.damped)
+    rk4, has_fallen = step_funcs(spec.model == "linear", real, libm=spec.libm, reads=spec.reads)
     cross, rescale = exponent_funcs(real)
+    Pendulum, read, pick = pendulum_funcs(real, spec.reads, G)
 
     @ti.func
-    def load(row, rows: ti.template(), amp: ti.template(), omega0_sq: ti.template(), damping: ti.template(),
-             theta: ti.template(), dtheta: ti.template(), fallen: ti.template()):
+    def load(row, rows: ti.template(), amp: ti.template(), pendulum: ti.template(), theta: ti.template(),
+             dtheta: ti.template(), fallen: ti.template()):
         A = ti.Vector.zero(real, G)
-        omega0_sq_m = ti.Vector.zero(real, G)
-        damping_m = ti.Vector.zero(real, G)
+        pend = Pendulum(0)
         th = ti.Vector.zero(real, G)
         p = ti.Vector.zero(real, G)
         fell = ti.Vector([-1] * G, dt=ti.i32)
@@ -42,14 +44,14 @@ def row_funcs(spec, real):
                         A[g] = ti.cast(amp[m, 0], real)
                     else:
                         A[g] = ti.cast(1.0, real)
-                    omega0_sq_m[g] = ti.cast(omega0_sq[m], real)
-                    if ti.static(spec.damped):
-                        damping_m[g] = ti.cast(damping[m], real)
+                    for c in ti.static(range(len(PENDULUM_COLUMNS))):
+                        if ti.static(read[c]):
+                            pend[PENDULUM_COLUMNS[c]][g] = ti.cast(pendulum[m, c], real)
                     th[g] = theta[m]
                     p[g] = dtheta[m]
                     fell[g] = 0
                     standing += 1
-        return A, omega0_sq_m, damping_m, th, p, fell, standing
+        return A, pend, th, p, fell, standing
 
     @ti.func
     def load_tracks(row, rows: ti.template(), tracks: ti.template()):
@@ -69,7 +71,7 @@ def row_funcs(spec, real):
         return bits, count, first, last
 
     @ti.func
-    def step(omega0_sq, damping, th, p, fell, f0, f1, f2, dtr, j, k0, bits: ti.template(), count: ti.template(),
+    def step(pend, th, p, fell, f0, f1, f2, dtr, j, k0, bits: ti.template(), count: ti.template(),
              first: ti.template(), last: ti.template()):
         # step j (1-based) of the launch for every standing pendulum; f0, f1, f2: each one's
         # f = A s at the step's half steps; an exponent run (from step k0 of the launch's
@@ -78,7 +80,7 @@ def row_funcs(spec, real):
         if ti.static(exponents):
             for g in ti.static(range(G)):
                 if fell[g] == 0:
-                    th_new, p_new = rk4(th[g], p[g], omega0_sq[g], f0[g], f1[g], f2[g], dtr, damping[g])
+                    th_new, p_new = rk4(th[g], p[g], pick(pend, g), f0[g], f1[g], f2[g], dtr)
                     c = count[g]
                     fi = first[g]
                     la = last[g]
@@ -93,7 +95,7 @@ def row_funcs(spec, real):
                     p[g] = p_new
                     standing += 1
         elif ti.static(G == 1):  # a row of one runs only while it stands: no test before the step
-            th_new, p_new = rk4(th[0], p[0], omega0_sq[0], f0[0], f1[0], f2[0], dtr, damping[0])
+            th_new, p_new = rk4(th[0], p[0], pick(pend, 0), f0[0], f1[0], f2[0], dtr)
             th[0] = th_new
             p[0] = p_new
             if has_fallen(th_new):
@@ -103,7 +105,7 @@ def row_funcs(spec, real):
         else:
             for g in ti.static(range(G)):
                 if fell[g] == 0:
-                    th_new, p_new = rk4(th[g], p[g], omega0_sq[g], f0[g], f1[g], f2[g], dtr, damping[g])
+                    th_new, p_new = rk4(th[g], p[g], pick(pend, g), f0[g], f1[g], f2[g], dtr)
                     th[g] = th_new
                     p[g] = p_new
                     if has_fallen(th_new):

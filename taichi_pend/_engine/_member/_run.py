@@ -2,8 +2,8 @@
 ``member_group`` pendulums (``_policy``) that share an excitation (the recurrence; s(t) computed once a
 row) or per member (the direct method), the per-term state in kernel-local vectors.
 
-:func:`make_run` builds a call's :class:`MemberRun`: a kernel per body (N, scheme and damping;
-see :meth:`MemberRun.bodies`), the members' arrays on the Taichi side once, and launch rounds of
+:func:`make_run` builds a call's :class:`MemberRun`: a kernel per body (N, scheme and the
+per-pendulum parameters read; see :meth:`MemberRun.bodies`), the members' arrays on the Taichi side once, and launch rounds of
 :func:`member_stride` steps between which the host reads the falls and re-packs the standing
 members (:func:`member_rows`).
 """
@@ -15,11 +15,11 @@ import functools
 
 import numpy as np
 
-from ..._config import Numerics
+from ..._config import PENDULUM_AXES, Numerics
 from .. import _interp, _layout, _policy, _runtime
 from .._kernels import KernelSpec, block_dim, built, describe
 from .._layout import LayoutRun, fit_in_loop_limit, loop_limit_error, to_device
-from .._members import Members, excitations
+from .._members import Members, excitations, reads_of
 from .._tifuncs import GRID_THREADS, numpy_real, real_type
 from ._direct import build_direct
 from ._kernels import build_recurrence, loop_iterations
@@ -128,12 +128,17 @@ def member_spec(members: Members, numerics: Numerics, n_values, arch: str, k_of:
                       libm=_layout.libm_sines(arch))
 
 
+#: The sets of per-pendulum parameters a kernel may read (``Members.kernel_reads``)
+READ_SETS = 1 << len(PENDULUM_AXES)
+
+
 def body_spec(spec: KernelSpec, body: int) -> KernelSpec:
-    """The kernel of one body (:meth:`MemberRun.bodies`): the direct method's, damped or not;
-    the recurrence's of one N, scheme and damping."""
+    """The kernel of one body (:meth:`MemberRun.bodies`): the direct method's of one set of
+    per-pendulum parameters read; the recurrence's of one N, scheme and such set."""
     if spec.method == "direct":
-        return dataclasses.replace(spec, damped=bool(body))
-    return dataclasses.replace(group_spec(spec, body // 4, bool(body % 2)), damped=bool(body // 2 % 2))
+        return dataclasses.replace(spec, reads=reads_of(body))
+    return dataclasses.replace(group_spec(spec, body // (2 * READ_SETS), bool(body % 2)),
+                               reads=reads_of(body // 2 % READ_SETS))
 
 
 def group_spec(spec: KernelSpec, n: int, interpolated: bool) -> KernelSpec:
@@ -165,23 +170,24 @@ class MemberRun(LayoutRun):
     that share an excitation (the member layout of the recurrence: s(t) computed once a row).
 
     Each launch round advances the standing members, packed in the order of their body (the
-    kernel: N, scheme and damping for the recurrence, damping for the direct method; a warp then
+    kernel: N, scheme and parameters read for the recurrence, parameters read for the direct
+    method; a warp then
     runs one body) and K, by ``stride`` steps (whole resync segments: the recurrence kernel
     resynchronises itself at every multiple of resync_every), a launch per body on its range of
-    the packed rows.  Pendulums with gamma = 0 run the undamped kernel whatever else the call
-    holds.  Between rounds the host reads the fall steps back and packs the members still
+    the packed rows.  Pendulums with gamma = 0 (and every other per-pendulum parameter of
+    ``PENDULUM_AXES`` at 0) run the paper's kernel whatever else the call holds.  Between rounds the host reads the fall steps back and packs the members still
     standing.  Nothing else crosses to the host: the members' arrays, c2, the weights and the
     state stay on the Taichi side.
     """
 
     @staticmethod
     def bodies(members: Members, k_of: np.ndarray, recurrence: bool) -> np.ndarray:
-        """Each member's kernel: 4 N + 2 damped + (K > 0) for the recurrence, damped for the
-        direct method."""
-        damped = (members.damping > 0).astype(np.int64)
+        """Each member's kernel: 2 (S N + reads) + (K > 0) for the recurrence, reads for the
+        direct method (reads: its ``Members.kernel_reads``, one of S = :data:`READ_SETS`)."""
+        reads = members.kernel_reads()
         if not recurrence:
-            return damped
-        return 4 * members.n_sines.astype(np.int64) + 2 * damped + (k_of > 0)
+            return reads
+        return 2 * (READ_SETS * members.n_sines.astype(np.int64) + reads) + (k_of > 0)
 
     def __init__(self, members: Members, numerics: Numerics, spec: KernelSpec, k_of: np.ndarray,
                  excitation: np.ndarray):
@@ -208,8 +214,7 @@ class MemberRun(LayoutRun):
         self.d_dtheta = to_device(ti, np.full(M, numerics.dtheta0, dtype=np_real), real)
         self.d_fallen = to_device(ti, np.zeros(M, dtype=np.int32), ti.i32)
         om, ph, amp = (to_device(ti, a, ti.f64) for a in (members.omega, members.phi, members.amp))
-        d_w0 = to_device(ti, members.omega0_sq, ti.f64)
-        d_gamma = to_device(ti, members.damping, ti.f64)
+        d_pendulum = to_device(ti, members.table(), ti.f64)
         d_n = to_device(ti, members.n_sines, ti.i32)
         state = (self.d_theta, self.d_dtheta, self.d_fallen)
         # an exponent run's tracks (bits, crossings, first, latest crossing); one unread row else
@@ -220,10 +225,10 @@ class MemberRun(LayoutRun):
             c2 = to_device(ti, (2.0 * np.cos(members.omega * step[:, None])).astype(np_real), real)
             weights = to_device(ti, _interp.weight_table(_interp.K_MAX, _interp.POINTS).astype(np_real), real)
             scratch = tuple(ti.ndarray(real, (members.omega.shape[1], M)) for _ in range(2))
-            self.fixed = (om, ph, amp, c2, weights, *scratch, d_w0, d_gamma, d_n, to_device(ti, k_of, ti.i32),
+            self.fixed = (om, ph, amp, c2, weights, *scratch, d_pendulum, d_n, to_device(ti, k_of, ti.i32),
                           *state, self.d_tracks)
         else:
-            self.fixed = (om, ph, amp, d_w0, d_gamma, d_n, *state)
+            self.fixed = (om, ph, amp, d_pendulum, d_n, *state)
         self.fallen = np.zeros(M, dtype=np.int32)
 
     def segment(self, k_start: int, n_seg: int) -> int:
