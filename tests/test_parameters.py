@@ -2,6 +2,7 @@
 keyword arguments, the scan-file keys, the result attributes and the fingerprint."""
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 import xarray as xr
 
 import taichi_pend as tp
+from taichi_pend._config import PENDULUM_AXES
 
 GRID = dict(omega_min=[100.0, 200.0], omega_max=450.0, n_sines=[3, 20], length=0.05, n_runs=12, seed=4)
 NUMERICS = dict(n_steps=2000, theta0=0.3, resync_every=600)
@@ -43,9 +45,14 @@ def _fields(cls):
 def test_every_field_is_documented_and_recorded():
     # the keyword arguments, scan-file keys and attributes come from the fields by construction;
     # what can drift is the prose: the docstrings and the README must name every field
+    # (scan's docstring leaves the per-pendulum axes beyond damping to Grid's: one home for each)
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    for name in _fields(tp.Grid):
+        given = re.search(rf"^    (\w+, )*{name}(, \w+)* :", tp.Grid.__doc__, re.M)
+        assert given, f"Grid's docstring does not give {name}"
     for name in _fields(tp.Grid) + _fields(tp.Numerics) + _fields(tp.RunOptions):
-        assert f"``{name}``" in tp.scan.__doc__, f"scan's docstring does not name {name}"
+        if name not in PENDULUM_AXES or name == "damping":
+            assert f"``{name}``" in tp.scan.__doc__, f"scan's docstring does not name {name}"
         assert f"`{name}`" in readme, f"README.md does not name {name}"
     for name in _fields(tp.Numerics):
         assert f"``{name}``" in tp.simulate.__doc__, f"simulate's docstring does not name {name}"

@@ -140,7 +140,8 @@ def add_slurm_command(sub) -> None:
     t.add_argument("--command", choices=("scan", "thresholds"), default="scan",
                    help="the job: taichi-pend scan (default) or taichi-pend thresholds")
     t.add_argument("--shards", type=int, default=None,
-                   help=f"array tasks, one shard each (default {DEFAULT_SHARDS}, or one per cell where the job has fewer)")
+                   help=f"array tasks, one shard each (default {DEFAULT_SHARDS}, or one per cell where the job has "
+                        "fewer)")
     t.add_argument("--cpus", type=int, default=None,
                    help="CPUs per task (default: the most a node of the partition has, from sinfo; else 16)")
     t.add_argument("--mem", default="16G", help="memory per task (default 16G)")

@@ -13,7 +13,8 @@
 Their fields drive everything else: the keyword arguments of :func:`taichi_pend.scan`,
 :func:`taichi_pend.thresholds` and :func:`taichi_pend.simulate` (:func:`route_keywords`,
 :func:`keyword_signature`), the keys of a TOML scan file (``toml`` in a field's metadata), the
-attributes of a result and its config fingerprint.  A new option is one field.  One module each: ``_numerics``, ``_grid``, ``_runs`` (RunOptions and
+attributes of a result and its config fingerprint.  A new option is one field.  One module
+each: ``_numerics``, ``_grid``, ``_runs`` (RunOptions and
 Search), ``_keywords``.
 """
 
@@ -35,5 +36,6 @@ from ._runs import PROGRESS, RunOptions, Search, parse_shard
 
 __all__ = ["Grid", "Numerics", "RunOptions", "Search", "MODELS",
            "METHODS", "PRECISIONS", "MAX_OMEGA_DT", "MAX_STIFFNESS_DT", "MAX_EXCITATION_TOL", "MAX_STEPS",
-           "MAX_THETA_STEP", "GRID_AXES", "PENDULUM_AXES", "PENDULUM_COLUMNS", "UNITS", "keyword_signature", "parse_shard", "route_keywords",
+           "MAX_THETA_STEP", "GRID_AXES", "PENDULUM_AXES", "PENDULUM_COLUMNS", "UNITS", "keyword_signature",
+           "parse_shard", "route_keywords",
            "unknown_keyword", "DEFAULT_RESYNC", "PROGRESS"]

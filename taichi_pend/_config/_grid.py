@@ -46,18 +46,22 @@ class PendulumAxis:
     0 is the paper's pendulum: a launch whose pendulums all have 0 runs a kernel that never
     reads the column, so their results do not depend on the others of the call.
 
-    ``check(value)`` raises ``ValueError`` for a bad value (a number or an array), at the grid and at
-    :func:`taichi_pend.simulate`.  Adding one: the ``Grid`` field, its unit in :data:`UNITS`,
-    an entry here, its term in the step and in the reference, its keyword in ``simulate``'s
-    docstring (docs/contributing.rst).
+    ``check(value)`` raises ``ValueError`` for a bad value (a number or an array), at the grid
+    and at :func:`taichi_pend.simulate`.  ``linear``: its term is linear and homogeneous in
+    (theta, theta'), as -gamma theta' is, so that the exponent runs (which renormalise the state
+    by powers of two) and :func:`taichi_pend.lyapunov` take it; where not, they refuse a nonzero
+    value.  Adding one: the ``Grid`` field, its unit in :data:`UNITS`, an entry here, its term
+    in the step and in the reference, its keyword in ``simulate``'s docstring
+    (docs/contributing.rst).
     """
 
     check: Callable[[Any], None]
+    linear: bool = False
 
 
 #: The grid axes that reach the kernels, by name (see :class:`PendulumAxis`).
 PENDULUM_AXES = {
-    "damping": PendulumAxis(check=check_damping),
+    "damping": PendulumAxis(check=check_damping, linear=True),
 }
 
 #: The columns of the members' per-pendulum table, in its order: omega0^2 (1/s^2, from the
@@ -129,7 +133,8 @@ class Grid:
         Ensemble members per cell, N_run.
     seed : int, numpy.random.SeedSequence or None
         Root of all draws.  Run r of a cell depends only on (seed, omega_min, omega_max, N, r),
-        not on A, epsilon, l or the grid, so a cell alone equals the cell in any scan.
+        not on A, epsilon, l, damping (or another per-pendulum axis) or the grid, so a cell
+        alone equals the cell in any scan.
 
     Axes are stored as a number or a tuple of numbers (floats; ints for ``n_sines``).
     """

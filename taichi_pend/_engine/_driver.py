@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from .._config import Numerics
+from .._config import PENDULUM_COLUMNS, Numerics
 from . import _lanes, _layout, _member, _runtime
 from ._kernels import on_build
 from ._lanes import LANES, WORKSPACE_MEMBERS, members_that_fit
@@ -27,12 +27,12 @@ from ._tifuncs import numpy_real
 __all__ = ["integrate", "member_bytes", "members_that_fit", "LANES", "LAYOUTS", "WORKSPACE_MEMBERS"]
 
 
-
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     """Memory one member of up to ``n_max`` terms needs while integrated, in bytes.
 
-    Its omega, phi, amplitude (``amp_cols`` columns), omega0^2 and damping in float64 on the host and
-    the Taichi side, N, its state (theta, theta', fall step, tau), and the larger of the two
+    Its omega, phi and amplitude (``amp_cols`` columns) in float64 on the host and the Taichi
+    side, its per-pendulum parameters (``PENDULUM_COLUMNS``: omega0^2, damping, ...) there and in
+    the host's table of them, N, its state (theta, theta', fall step, tau), and the larger of the two
     layouts' per-term scratch: the lanes layout's c2 (host and Taichi side), its share of the
     workspace fields (:func:`._lanes.member_share`) and the packing arrays of a launch; the
     member layout's c2 (host and Taichi side) and the u, v scratch of its resync (Taichi side),
@@ -42,13 +42,14 @@ def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:
     is a margin.
     """
     real = np.dtype(numpy_real(precision)).itemsize
-    inputs = 2 * 8 * (2 * n_max + amp_cols + 2) + 4
+    columns = len(PENDULUM_COLUMNS)
+    inputs = 2 * 8 * (2 * n_max + amp_cols) + 3 * 8 * columns + 4
     state = 4 * real + 16
-    packing = 10 * 8 + 2 * real  # per lane: member, t_u, t_v, omega0^2, A, sort keys, slots, rows; theta, theta'
+    # per lane: member, t_u, t_v, A, sort keys, slots, rows and the parameters; theta, theta'
+    packing = (8 + columns) * 8 + 2 * real
     lanes = real * n_max * 2 + _lanes.member_share(precision, n_max) + packing
     member = real * n_max * 5
     return inputs + state + max(lanes, member)
-
 
 
 def integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
@@ -56,7 +57,6 @@ def integrate(members: Members, numerics: Numerics, *, n_values=None, progress=N
     """See :func:`_integrate`; runs on the thread Taichi may be used from."""
     return _runtime.on_taichi_thread(_integrate, members, numerics, n_values=n_values, progress=progress,
                                      layout=layout, shared=shared, exponents=exponents)
-
 
 
 def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=None,
@@ -105,7 +105,6 @@ def _integrate(members: Members, numerics: Numerics, *, n_values=None, progress=
     tau = np.where(fell, fallen, numerics.n_steps).astype(np.int64)
     return MemberResult(tau=tau, fell=fell, theta=theta.astype(np.float64), dtheta=dtheta.astype(np.float64),
                         tracks=run.tracks() if exponents else None)
-
 
 
 def _run_segments(make_run, n_members: int, numerics: Numerics, progress):

@@ -51,7 +51,8 @@ from .._physics import inverse_square_sum, micromotion_sums
 from ._driver import integrate
 from ._members import MemberResult, Members, pendulum_keywords, prepare_members
 
-__all__ = ["Exponents", "check_late_steps", "exponent_run", "exponents_of", "exponent_tolerance", "lyapunov"]
+__all__ = ["Exponents", "check_exponent_axes", "check_late_steps", "exponent_run", "exponents_of",
+           "exponent_tolerance", "lyapunov"]
 
 
 def exponent_tolerance(omega0_sq, horizon: float):
@@ -134,10 +135,21 @@ def check_late_steps(n_steps: int, where: str) -> None:
         raise ValueError(f"{where} with n_steps={n_steps}: the late exponent needs two halves; give n_steps >= 2")
 
 
+def check_exponent_axes(pendulum: dict, where: str) -> None:
+    """Refuse an exponent run of pendulums with a nonzero per-pendulum parameter whose term is
+    not linear in the state (``PendulumAxis.linear``): a run that renormalises the state by
+    powers of two would be wrong.  ``pendulum``: name -> value(s) of each ``PENDULUM_AXES``."""
+    for name, axis in PENDULUM_AXES.items():
+        if not axis.linear and np.any(np.asarray(pendulum[name]) != 0):
+            raise ValueError(f"{where} with {name} != 0: its term is not linear in (theta, theta'), and the exponent "
+                             f"runs renormalise the state; leave {name} at 0, or measure survival to the horizon")
+
+
 def exponent_run(members: Members, numerics: Numerics, late: bool = False, **integrate_options) -> Exponents:
     """The :class:`Exponents` of an exponent run of ``members`` (the linear equation, whatever
     ``numerics.model``), with the late exponent where ``late`` (a second run, to n_steps // 2);
     ``integrate_options`` as for ``_driver.integrate``."""
+    check_exponent_axes(members.pendulum, "an exponent run")
     linear = numerics.replace(model="linear")
     whole_result = integrate(members, linear, exponents=True, **integrate_options)
     whole = exponents_of(whole_result, members, linear)
@@ -183,7 +195,8 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, late: bool = Fal
     Parameters
     ----------
     omega, phi, amplitude, omega0_sq, n_sines, damping
-        As for :func:`taichi_pend.simulate`.
+        As for :func:`taichi_pend.simulate` (its per-pendulum parameters too, where their
+        term is linear in the state).
     late : bool
         Also the late exponent over the run's second half (``late``, ``decays``), from a second
         run to T/2: half as much work again.
@@ -225,5 +238,6 @@ def lyapunov(omega, phi, amplitude, omega0_sq, *, n_sines=None, late: bool = Fal
     return exponent_run(members, numerics, late=bool(late))
 
 
-lyapunov.__signature__ = keyword_signature(lyapunov, Numerics, leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"),
-                                           keywords=dict.fromkeys(PENDULUM_AXES, 0.0))
+lyapunov.__signature__ = keyword_signature(lyapunov, Numerics,
+                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"),
+                                           keywords={**dict.fromkeys(PENDULUM_AXES, 0.0), "late": False})

@@ -83,7 +83,7 @@ def _recurrence_excitation(omega, phi, amp, c2, coarse_k, k_start, n_seg, dt):
 
 
 def _acceleration(pend, f, th, pt, model):
-    """theta'' at a stage of (theta, theta') = (th, pt): (omega0^2 - f) g(theta), less the
+    """theta'' at a stage of (theta, theta') = (th, pt): (omega0^2 - f) g(theta) plus the
     terms of the per-pendulum parameters (``pend``: name -> (M,), every ``PENDULUM_COLUMNS``)."""
     return (pend["omega0_sq"] - f) * _restoring(th, model) - pend["damping"] * pt
 

@@ -62,5 +62,6 @@ def simulate(omega, phi, amplitude, omega0_sq, *, n_sines=None, numerics: Numeri
     return result if return_state else result.tau
 
 
-simulate.__signature__ = keyword_signature(simulate, Numerics, leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"),
+simulate.__signature__ = keyword_signature(simulate, Numerics,
+                                           leading=("omega", "phi", "amplitude", "omega0_sq", "n_sines"),
                                            keywords=dict.fromkeys(PENDULUM_AXES, 0.0))

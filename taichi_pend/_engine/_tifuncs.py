@@ -131,7 +131,7 @@ def step_funcs(linear: bool, real=None, *, libm: bool = True, reads=()):
     arithmetic in the real type ``real`` (None: the type of the arguments, ``dt`` of the step
     and ``th`` of the test; see :func:`arith_type`); ``libm`` as in ``_sin.restoring_func``.
 
-    ``rk4(th, p, pend, f0, f1, f2, dt)`` steps theta'' = (omega0^2 - f(t)) g(theta), less the
+    ``rk4(th, p, pend, f0, f1, f2, dt)`` steps theta'' = (omega0^2 - f(t)) g(theta) plus the
     terms of the per-pendulum parameters of ``reads`` (a :func:`pendulum_funcs` struct
     ``pend``): -gamma theta' for ``damping``.  A parameter not in ``reads`` is not read, and
     the step is the one without it, operation for operation; with none, the linear model's

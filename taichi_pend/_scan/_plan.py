@@ -78,8 +78,9 @@ class ScanPlan:
     @property
     def shares_excitations(self) -> bool:
         """Whether cells share their members' excitations (cells that differ only in amplitude,
-        epsilon, length or damping: the same draws of (omega_min, omega_max, N)); never with
-        amplitudes per term (``amplitude_exponent`` != 0: each pendulum its own excitation)."""
+        epsilon, length or a per-pendulum axis such as damping: the same draws of (omega_min,
+        omega_max, N)); never with amplitudes per term (``amplitude_exponent`` != 0: each
+        pendulum its own excitation)."""
         if self.grid.amplitude_exponent != 0.0:
             return False
         keys = np.stack([self.cells["omega_min"], self.cells["omega_max"], self.cells["n_sines"].astype(float)],

@@ -17,7 +17,7 @@ import dataclasses
 import numpy as np
 
 from .._analysis._bracket import INSIDE
-from .._config import Grid, Numerics, Search, keyword_signature, route_keywords
+from .._config import PENDULUM_AXES, Grid, Numerics, Search, keyword_signature, route_keywords
 from .._engine import _runtime
 from .._physics import micromotion_sums
 from .._theory import averaged_stands, slow_start
@@ -32,6 +32,10 @@ from ._thresholds import (
 )
 
 __all__ = ["predict_thresholds", "predicted_ratios"]
+
+#: The per-pendulum parameters (``PENDULUM_AXES``) the averaged equation takes; a prediction
+#: refuses a nonzero value of any other.
+MODELLED_AXES = ("damping",)
 
 #: What a prediction records as the way it was made.
 PREDICTED_BY = "the averaged (Kapitza) equation of each member's slow part (taichi_pend._theory)"
@@ -96,6 +100,11 @@ def predict_thresholds(grid=None, *, numerics: Numerics | None = None, search: S
         raise ValueError(f"predict_thresholds: criterion={search.criterion!r}: the prediction is of the horizon's "
                          "thresholds; without a horizon the averaged equation's threshold is each member's own "
                          "A_c,r (a thresholds result's A_c_member)")
+    unmodelled = [name for name in PENDULUM_AXES
+                  if name not in MODELLED_AXES and np.any(np.asarray(getattr(grid, name)) != 0)]
+    if unmodelled:
+        raise ValueError(f"predict_thresholds: {unmodelled[0]} != 0: the averaged equation of the prediction has no "
+                         f"term of it; leave {unmodelled[0]} at 0 (tp.thresholds measures it)")
     plan = search_plan(grid, numerics, search)
     plan = dataclasses.replace(plan, arch=arch or _runtime.ensure_init())
     fingerprint = config_fingerprint(search_identity(plan, search))
@@ -119,14 +128,14 @@ predict_thresholds.__signature__ = keyword_signature(predict_thresholds, Grid, N
 
 def _check_memory(plan) -> None:
     """Refuse a prediction whose members (all held at once: their draws, sums and the search's
-    state, taken as 8 (4 N + 560) bytes each, about 4.1 kB at N = 3 to 30) need more than a
-    scan's default memory budget."""
+    state; 4.1 kB each measured at N = 3 and 30, taken as 8 (4 N + 560) bytes, 4.6 to 5.4 kB)
+    need more than a scan's default memory budget."""
     need = plan.n_members * 8 * (4 * plan.n_max + 560)
     budget = default_max_memory()
     if need > budget:
-        raise ValueError(f"predict_thresholds: n_runs={plan.n_runs}: the prediction holds its {plan.n_members} members "
-                         f"at once, ~{need / 2**20:.0f} MiB, more than a scan's budget (a quarter of the memory available "
-                         f"now, {budget / 2**20:.0f} MiB); lower n_runs or the grid's size")
+        raise ValueError(f"predict_thresholds: n_runs={plan.n_runs}: the prediction holds its {plan.n_members} "
+                         f"members at once, ~{need / 2**20:.0f} MiB, more than a scan's budget (a quarter of the "
+                         f"memory available now, {budget / 2**20:.0f} MiB); lower n_runs or the grid's size")
 
 
 def _member_sums(plan):

@@ -52,9 +52,10 @@ def draw_cells(root, omega_min, omega_max, n_sines, n_runs, frequency_law="unifo
     """Yield, for each of k cells (``omega_min``, ``omega_max``, ``n_sines``: shape (k,)),
     ``(first, draws)``: ``first`` the index of the first cell with the same (omega_min,
     omega_max, N), which has the same members (common random numbers: the cells that differ only
-    in amplitude, epsilon, length or damping), and ``draws`` :func:`draw_cell`'s (omega, phi) of
-    that first cell when this is it, None for the others.  Each distinct cell is drawn once, and
-    nothing is kept: a caller keeps what it needs of the draws."""
+    in amplitude, epsilon, length or a per-pendulum axis such as damping), and ``draws``
+    :func:`draw_cell`'s (omega, phi) of that first cell when this is it, None for the others.
+    Each distinct cell is drawn once, and nothing is kept: a caller keeps what it needs of the
+    draws."""
     firsts = {}
     for j in range(len(n_sines)):
         key = (float(omega_min[j]), float(omega_max[j]), int(n_sines[j]))

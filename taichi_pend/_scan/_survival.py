@@ -41,7 +41,8 @@ def scan(grid: Grid | None = None, *, numerics: Numerics | None = None, options:
     ----------
     grid : Grid, optional
         What to compute (see :class:`Grid`), or give its fields as keywords: ``omega_min``,
-        ``omega_max`` (rad/s), ``n_sines``, ``length`` (m), ``damping`` (friction gamma, 1/s),
+        ``omega_max`` (rad/s), ``n_sines``, ``length`` (m), the per-pendulum parameters of
+        :class:`Grid` (``damping``, the friction gamma in 1/s, ...),
         ``amplitude`` (1/s^2 or ``"critical"``), ``amplitude_ratio``, ``epsilon`` (1/s^2),
         ``frequency_law`` and ``amplitude_exponent`` (the drive's spectrum), ``problem``, ``g``
         (m/s^2), ``n_runs``, ``seed``.  Every sequence-valued one becomes a dimension.

@@ -44,6 +44,7 @@ import numpy as np
 from .. import _spectra
 from .._analysis._bracket import ABOVE, BELOW, INSIDE, NOT_COMPUTED, censored_quantile
 from .._config import (
+    PENDULUM_AXES,
     Grid,
     Numerics,
     RunOptions,
@@ -51,7 +52,7 @@ from .._config import (
     keyword_signature,
     route_keywords,
 )
-from .._engine import _runtime, check_late_steps
+from .._engine import _runtime, check_exponent_axes, check_late_steps
 from .._engine._policy import current as current_policy
 from .._physics import averaged_threshold, inverse_square_sum
 from . import _chunked_run
@@ -233,6 +234,8 @@ def search_plan(grid: Grid, numerics: Numerics, search: Search):
     if search.criterion != "horizon" and numerics.method != "recurrence":
         raise ValueError(f"criterion={search.criterion!r} with method={numerics.method!r}: the exponent runs use the "
                          "recurrence; leave method at 'recurrence'")
+    if search.criterion != "horizon":
+        check_exponent_axes({name: getattr(grid, name) for name in PENDULUM_AXES}, f"criterion={search.criterion!r}")
     if search.criterion == "decay":
         check_late_steps(numerics.n_steps, "criterion='decay'")
     if search.criterion == "decay" and np.min(grid.damping) <= 0.0:

@@ -1,6 +1,7 @@
 """The lanes kernels' Taichi functions on lane vectors: the terms' recurrence summed in the
 workspace (:func:`term_sums`), and a row of pendulums' load, fall check, step and store
-(:func:`lane_funcs`), and an exponent run's tracks of a row (:func:`track_funcs`).  Built per configuration inside the kernel builders, never at import.
+(:func:`lane_funcs`), and an exponent run's tracks of a row (:func:`track_funcs`).  Built per
+configuration inside the kernel builders, never at import.
 
 (No ``from __future__ import annotations`` here: Taichi reads the function annotations.)
 """

@@ -25,7 +25,8 @@ move the same bytes per term and step (3 loads, 2 stores) through global memory 
 spill's interleaved layout and caching, and its index arithmetic is extra work; what does cut
 the traffic is touching the terms less often, which the interpolated excitation does (the
 terms advance once per coarse point, every K steps, instead of twice per step: 2K times fewer
-accesses, K = 5 in Fig. 1); what a GPU makes of the spills is on the backends page.  The resync's sine loop is not unrolled (one sine call site per body instead of 2N: off
+accesses, K = 5 in Fig. 1); what a GPU makes of the spills is on the backends page.  The
+resync's sine loop is not unrolled (one sine call site per body instead of 2N: off
 the CPU the sine is ``_sin.phase_sine``, a polynomial), and writes its values to a (Nmax, rows)
 scratch indexed by the thread's slot, coalesced across a warp.
 

@@ -3,9 +3,9 @@
 row) or per member (the direct method), the per-term state in kernel-local vectors.
 
 :func:`make_run` builds a call's :class:`MemberRun`: a kernel per body (N, scheme and the
-per-pendulum parameters read; see :meth:`MemberRun.bodies`), the members' arrays on the Taichi side once, and launch rounds of
-:func:`member_stride` steps between which the host reads the falls and re-packs the standing
-members (:func:`member_rows`).
+per-pendulum parameters read; see :meth:`MemberRun.bodies`), the members' arrays on the Taichi
+side once, and launch rounds of :func:`member_stride` steps between which the host reads the
+falls and re-packs the standing members (:func:`member_rows`).
 """
 
 from __future__ import annotations
@@ -171,11 +171,11 @@ class MemberRun(LayoutRun):
 
     Each launch round advances the standing members, packed in the order of their body (the
     kernel: N, scheme and parameters read for the recurrence, parameters read for the direct
-    method; a warp then
-    runs one body) and K, by ``stride`` steps (whole resync segments: the recurrence kernel
-    resynchronises itself at every multiple of resync_every), a launch per body on its range of
-    the packed rows.  Pendulums with gamma = 0 (and every other per-pendulum parameter of
-    ``PENDULUM_AXES`` at 0) run the paper's kernel whatever else the call holds.  Between rounds the host reads the fall steps back and packs the members still
+    method; a warp then runs one body) and K, by ``stride`` steps (whole resync segments: the
+    recurrence kernel resynchronises itself at every multiple of resync_every), a launch per
+    body on its range of the packed rows.  Pendulums with gamma = 0 (and every other
+    per-pendulum parameter of ``PENDULUM_AXES`` at 0) run the paper's kernel whatever else the
+    call holds.  Between rounds the host reads the fall steps back and packs the members still
     standing.  Nothing else crosses to the host: the members' arrays, c2, the weights and the
     state stay on the Taichi side.
     """
