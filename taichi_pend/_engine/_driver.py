@@ -24,7 +24,7 @@ from ._policy import LAYOUTS
 from ._policy import current as current_policy
 from ._tifuncs import numpy_real
 
-__all__ = ["integrate", "member_bytes", "members_that_fit", "LANES", "LAYOUTS", "WORKSPACE_MEMBERS"]
+__all__ = ["integrate", "member_bytes", "members_that_fit", "LANES", "WORKSPACE_MEMBERS"]
 
 
 def member_bytes(n_max: int, amp_cols: int, precision: str) -> int:

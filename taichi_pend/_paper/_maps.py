@@ -24,6 +24,7 @@ from .._analysis._plotting import plot_threshold_map
 from .._analysis._stats import DIAGRAM_ORDER, best_cell
 from .._scan._predicted import predict_thresholds
 from .._scan._thresholds import thresholds, thresholds_fingerprint
+from ._diagrams import paper_runs
 from ._figures import save_figure
 from ._tables import markdown_table
 
@@ -53,7 +54,7 @@ def maps_config(quick: bool, model: str) -> dict:
     Fig. 1's quick grid and 20 runs."""
     step = 50 if quick else 20
     common = dict(omega_min=np.arange(100, 301, step).tolist(), omega_max=np.arange(400, 601, step).tolist(),
-                  length=9.8, n_runs=20 if quick else 100, seed=1, model=model)
+                  length=9.8, n_runs=paper_runs(quick), seed=1, model=model)
     return {"parts": [dict(common, n_sines=[n], **SEARCH[n]) for n in MAP_N]}
 
 

@@ -5,9 +5,14 @@ from __future__ import annotations
 from ..._scan._thresholds import thresholds_fingerprint
 from .._fig5_thresholds import BRACKET, COARSE
 
-__all__ = ["BEYOND_N", "fingerprint", "search"]
+__all__ = ["BEYOND_N", "DT", "FREE_BRACKET", "FREE_COARSE", "fingerprint", "search"]
 
 BEYOND_N = (10, 40)
+#: The step of the experiments' runs, s
+DT = 1e-4
+#: The bracket (A / A_c) and coarse pass of the searches without a horizon: wider than the
+#: horizon's, whose thresholds lie below A_c; weak instabilities reach 2 A_c,r
+FREE_BRACKET, FREE_COARSE = (0.25, 2.5), 18
 
 
 def fingerprint(cfg: dict) -> str:

@@ -16,7 +16,7 @@ from ..._scan._thresholds import thresholds, thresholds_fingerprint
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
 from .._tables import markdown_table
-from ._common import search
+from ._common import DT, FREE_BRACKET, FREE_COARSE, search
 
 __all__ = ["DAMPING", "DECAY_RUN", "damping_analysis", "damping_config", "damping_figure", "damping_fingerprint",
            "damping_report", "damping_run", "undriven_fall"]
@@ -38,7 +38,7 @@ def damping_config(quick: bool, model: str) -> dict:
     horizon = {**search(quick, model, 20 if quick else 200), "damping": list(DAMPING[quick])}
     settled = [g for g in DAMPING[quick] if g * DECAY_RUN[quick] / 2 >= DECAY_SETTLED]
     decay = dict(horizon, model="linear", damping=settled, criterion="decay",
-                 n_steps=int(round(DECAY_RUN[quick] / 1e-4)), dt=1e-4, bracket=[0.25, 2.5], coarse=18)
+                 n_steps=int(round(DECAY_RUN[quick] / DT)), dt=DT, bracket=list(FREE_BRACKET), coarse=FREE_COARSE)
     return {"horizon": horizon, "decay": decay}
 
 

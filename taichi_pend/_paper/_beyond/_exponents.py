@@ -34,7 +34,7 @@ from ..._scan._thresholds import (
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
 from .._tables import markdown_table
-from ._common import search
+from ._common import DT, FREE_BRACKET, FREE_COARSE, search
 
 __all__ = ["EXPONENTS", "exponents_analysis", "exponents_config", "exponents_figure", "exponents_fingerprint",
            "exponents_report", "exponents_run"]
@@ -48,10 +48,6 @@ EXPONENTS = {True: ((5.0, 10.0), (0.0,), 16, 6, 9, 5.0),
 #: their thresholds is known to a fraction of the half per cent it is to move by at most
 DECAY_SEARCHES = {True: ((10.0, 20.0), (0.5,), 16), False: ((10.0, 20.0, 40.0), (0.5, 1.5), 1000)}
 CRITERIA = ("rotation", "exponent", "decay")
-#: The searches' bracket (A / A_c) and coarse pass: wider than the horizon's, whose thresholds lie
-#: below A_c; weak instabilities reach 2 A_c,r
-BRACKET, COARSE = (0.25, 2.5), 18
-DT = 1e-4
 #: Prefix of the decay searches' names in the experiment's dataset (their own run and damping)
 DECAY = "decay_"
 
@@ -60,8 +56,8 @@ def exponents_config(quick: bool, model: str) -> dict:
     """``{"parts": [tp.thresholds keywords per (criterion, T)] of "rotation" and "exponent",
     "decay": those of "decay", "curves": the curves' members}``."""
     horizons, rates, runs, curve_runs, n_ratios, curve_t = EXPONENTS[quick]
-    base = {**search(quick, "linear", runs), "damping": list(rates), "dt": DT, "bracket": list(BRACKET),
-            "coarse": COARSE}
+    base = {**search(quick, "linear", runs), "damping": list(rates), "dt": DT, "bracket": list(FREE_BRACKET),
+            "coarse": FREE_COARSE}
     parts = [dict(base, n_steps=int(round(t / DT)), criterion=c) for c in CRITERIA[:2] for t in horizons]
     decay_horizons, decay_rates, decay_runs = DECAY_SEARCHES[quick]
     decay = [dict(base, n_runs=decay_runs, damping=list(decay_rates), n_steps=int(round(t / DT)), criterion="decay")

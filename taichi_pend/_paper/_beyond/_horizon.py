@@ -32,7 +32,7 @@ from ..._theory import horizon_factor
 from .._fig5_thresholds import N_BOOT
 from .._figures import save_figure
 from .._tables import markdown_table
-from ._common import search
+from ._common import DT, search
 
 __all__ = ["HORIZON", "horizon_analysis", "horizon_config", "horizon_figure", "horizon_fingerprint",
            "horizon_report", "horizon_run"]
@@ -41,7 +41,6 @@ __all__ = ["HORIZON", "horizon_analysis", "horizon_config", "horizon_figure", "h
 #: experiment: quick and full size
 HORIZON = {True: ((5.0, 10.0), (1.0, 10.0), (0.0, 0.5), (10,), 20),
            False: ((5.0, 10.0, 20.0, 40.0), (0.1, 1.0, 10.0), (0.0, 0.5, 1.5), (10, 40), 200)}
-DT = 1e-4
 
 
 def horizon_config(quick: bool, model: str) -> dict:
